@@ -1,0 +1,165 @@
+//! A coarse grid of per-block maximum density, walked along a ray by a 3D DDA
+//! (Amanatides & Woo 1987), as pbrt-v4's `DDAMajorantIterator` does. The eye-ray
+//! marcher uses it to skip empty space; delta tracking will use it as the majorant.
+
+use crate::math::{Bounds3, Ray};
+use glam::Vec3;
+
+/// Per-block maxima of a grid's trilinear field.
+#[derive(Clone, Debug)]
+pub struct MajorantGrid {
+    dims: [usize; 3],
+    max: Vec<f32>,
+    bounds: Bounds3,
+    cell: Vec3,
+}
+
+/// One stretch of a ray inside one majorant block.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MajorantSegment {
+    /// Where the ray enters the block.
+    pub t0: f32,
+    /// Where it leaves.
+    pub t1: f32,
+    /// The largest density the trilinear field takes in the block.
+    pub max: f32,
+}
+
+impl MajorantGrid {
+    /// Builds block maxima over blocks of `block` voxels. Each block's maximum covers
+    /// every voxel whose trilinear support reaches into it (one voxel of apron), so the
+    /// field is bounded by it everywhere in the closed block, faces included.
+    pub fn build(dims: [usize; 3], data: &[f32], block: usize, bounds: Bounds3) -> Self {
+        let bdims = dims.map(|n| n.div_ceil(block));
+        let mut max = vec![0.0f32; bdims[0] * bdims[1] * bdims[2]];
+        let range = |b: usize, n: usize| {
+            let lo = (b * block).saturating_sub(1);
+            let hi = ((b + 1) * block).min(n - 1);
+            lo..=hi
+        };
+        for bz in 0..bdims[2] {
+            for by in 0..bdims[1] {
+                for bx in 0..bdims[0] {
+                    let mut m = 0.0f32;
+                    for z in range(bz, dims[2]) {
+                        for y in range(by, dims[1]) {
+                            let row = (z * dims[1] + y) * dims[0];
+                            for x in range(bx, dims[0]) {
+                                m = m.max(data[row + x]);
+                            }
+                        }
+                    }
+                    max[(bz * bdims[1] + by) * bdims[0] + bx] = m;
+                }
+            }
+        }
+        let voxel = bounds.extent() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+        Self { dims: bdims, max, bounds, cell: voxel * block as f32 }
+    }
+
+    /// Block counts `[bx, by, bz]`.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// The maximum stored for block `(x, y, z)`.
+    pub fn block_max(&self, x: usize, y: usize, z: usize) -> f32 {
+        self.max[(z * self.dims[1] + y) * self.dims[0] + x]
+    }
+
+    /// The blocks `ray` (medium space) crosses between `t0` and `t1`, in order.
+    pub fn segments(&self, ray: &Ray, t0: f32, t1: f32) -> MajorantIter<'_> {
+        let inv_cell = self.cell.recip();
+        let q = (ray.at(t0) - self.bounds.min) * inv_cell;
+        let dq = ray.d * inv_cell;
+        let mut cell = [0i64; 3];
+        let mut step = [0i64; 3];
+        let mut t_next = [f32::INFINITY; 3];
+        let mut t_delta = [f32::INFINITY; 3];
+        for a in 0..3 {
+            let n = self.dims[a] as i64;
+            cell[a] = (q[a].floor() as i64).clamp(0, n - 1);
+            if dq[a] > 0.0 {
+                step[a] = 1;
+                t_delta[a] = 1.0 / dq[a];
+                t_next[a] = t0 + ((cell[a] + 1) as f32 - q[a]) / dq[a];
+            } else if dq[a] < 0.0 {
+                step[a] = -1;
+                t_delta[a] = -1.0 / dq[a];
+                t_next[a] = t0 + (cell[a] as f32 - q[a]) / dq[a];
+            }
+        }
+        MajorantIter { grid: self, cell, step, t_next, t_delta, t: t0, t_end: t1 }
+    }
+}
+
+/// Iterator over [`MajorantSegment`]s; see [`MajorantGrid::segments`].
+#[derive(Debug)]
+pub struct MajorantIter<'a> {
+    grid: &'a MajorantGrid,
+    cell: [i64; 3],
+    step: [i64; 3],
+    t_next: [f32; 3],
+    t_delta: [f32; 3],
+    t: f32,
+    t_end: f32,
+}
+
+impl Iterator for MajorantIter<'_> {
+    type Item = MajorantSegment;
+
+    fn next(&mut self) -> Option<MajorantSegment> {
+        if self.t >= self.t_end {
+            return None;
+        }
+        let d = self.grid.dims;
+        if (0..3).any(|a| self.cell[a] < 0 || self.cell[a] >= d[a] as i64) {
+            return None;
+        }
+        // Leave the block across the nearest face.
+        let axis = if self.t_next[0] < self.t_next[1] {
+            if self.t_next[0] < self.t_next[2] { 0 } else { 2 }
+        } else if self.t_next[1] < self.t_next[2] {
+            1
+        } else {
+            2
+        };
+        let t1 = self.t_next[axis].min(self.t_end);
+        let max = self.grid.block_max(self.cell[0] as usize, self.cell[1] as usize, self.cell[2] as usize);
+        let seg = MajorantSegment { t0: self.t, t1, max };
+        self.t = t1;
+        self.cell[axis] += self.step[axis];
+        self.t_next[axis] += self.t_delta[axis];
+        Some(seg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_tile_the_interval_and_bound_the_field() {
+        let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
+        let grid = crate::DenseGrid::from_fn([32, 32, 32], bounds, |p| {
+            (1.0 - 4.0 * (p - Vec3::splat(0.5)).length()).max(0.0)
+        })
+        .unwrap();
+        let ray = Ray::new(Vec3::new(-0.2, 0.1, 0.3), Vec3::new(1.0, 0.7, 0.2).normalize());
+        let (t0, t1) = bounds.intersect(&ray, 0.0, f32::INFINITY).unwrap();
+        let segs: Vec<_> = grid.majorant().segments(&ray, t0, t1).collect();
+        assert!((segs[0].t0 - t0).abs() < 1e-6);
+        assert!((segs.last().unwrap().t1 - t1).abs() < 1e-5);
+        for w in segs.windows(2) {
+            assert_eq!(w[0].t1, w[1].t0);
+        }
+        // The field never exceeds the block's maximum anywhere on the segment.
+        for s in &segs {
+            for k in 0..=20 {
+                let t = s.t0 + (s.t1 - s.t0) * k as f32 / 20.0;
+                assert!(grid.sample(ray.at(t)) <= s.max + 1e-6);
+            }
+        }
+        assert!(segs.iter().any(|s| s.max == 0.0), "empty blocks exist to skip");
+    }
+}

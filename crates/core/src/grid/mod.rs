@@ -1,0 +1,204 @@
+//! Density grids: a scalar field sampled on a lattice of cell centres inside a box,
+//! trilinear between them, held at the edge samples in the half-voxel shell between the
+//! outermost centres and the box faces, and zero outside the box.
+//!
+//! [`DensityGrid`] is the interface integrators use. It is an enum, not a trait object:
+//! today it has a dense layout; a sparse brick layout becomes a second variant with the
+//! same methods, and integrators do not change.
+
+mod dense;
+mod majorant;
+pub mod npy;
+pub mod vol;
+
+pub use dense::DenseGrid;
+pub use majorant::{MajorantGrid, MajorantSegment};
+
+use crate::math::Bounds3;
+use glam::Vec3;
+use std::path::PathBuf;
+
+/// The most voxels one grid may hold unless raised with the environment variable
+/// `VOLTRACE_MAX_VOXELS`: 2^31 voxels, 8 GiB of f32.
+pub const DEFAULT_MAX_VOXELS: u64 = 1 << 31;
+
+/// The voxel limit in force (see [`DEFAULT_MAX_VOXELS`]).
+pub fn max_voxels() -> u64 {
+    std::env::var("VOLTRACE_MAX_VOXELS")
+        .ok()
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or(DEFAULT_MAX_VOXELS)
+}
+
+/// Checks `dims` against the voxel limit before anything is allocated.
+pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
+    if dims.iter().any(|&n| n == 0) {
+        return Err(GridError::ZeroSize { dims });
+    }
+    let voxels = dims
+        .iter()
+        .try_fold(1u64, |acc, &n| acc.checked_mul(n as u64))
+        .unwrap_or(u64::MAX);
+    let limit = max_voxels();
+    if voxels > limit {
+        return Err(GridError::TooLarge { dims, voxels, limit });
+    }
+    Ok(voxels as usize)
+}
+
+/// Allocates a zeroed buffer, reporting failure instead of aborting.
+pub(crate) fn try_zeroed(len: usize) -> Result<Vec<f32>, GridError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len)
+        .map_err(|_| GridError::OutOfMemory { bytes: len as u64 * 4 })?;
+    v.resize(len, 0.0);
+    Ok(v)
+}
+
+/// What can go wrong building or reading a grid.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GridError {
+    /// A dimension is zero.
+    #[error("grid dimensions {dims:?} have a zero side")]
+    ZeroSize {
+        /// The requested dimensions `[nx, ny, nz]`.
+        dims: [usize; 3],
+    },
+    /// More voxels than the limit.
+    #[error(
+        "grid dimensions {dims:?} ({voxels} voxels) exceed the limit of {limit} voxels; \
+         raise it with the environment variable VOLTRACE_MAX_VOXELS if the machine has the memory"
+    )]
+    TooLarge {
+        /// The requested dimensions.
+        dims: [usize; 3],
+        /// Their product.
+        voxels: u64,
+        /// The limit in force.
+        limit: u64,
+    },
+    /// The allocator refused.
+    #[error("out of memory allocating {bytes} bytes for a grid")]
+    OutOfMemory {
+        /// The size asked for.
+        bytes: u64,
+    },
+    /// The value count does not match the dimensions.
+    #[error("grid has {got} values but dimensions {dims:?} need {expected}")]
+    LengthMismatch {
+        /// The dimensions.
+        dims: [usize; 3],
+        /// Values needed.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("density at voxel (x={x}, y={y}, z={z}) is {value}: densities must be finite")]
+    NonFinite {
+        /// Voxel x index.
+        x: usize,
+        /// Voxel y index.
+        y: usize,
+        /// Voxel z index.
+        z: usize,
+        /// The value.
+        value: f32,
+    },
+    /// A value is negative.
+    #[error("density at voxel (x={x}, y={y}, z={z}) is {value}: densities must be >= 0")]
+    Negative {
+        /// Voxel x index.
+        x: usize,
+        /// Voxel y index.
+        y: usize,
+        /// Voxel z index.
+        z: usize,
+        /// The value.
+        value: f32,
+    },
+    /// The box is empty or inverted or not finite.
+    #[error("grid bounds min {min:?} max {max:?} are not a box with positive size")]
+    BadBounds {
+        /// Lower corner.
+        min: Vec3,
+        /// Upper corner.
+        max: Vec3,
+    },
+    /// An I/O error on a file.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A file is not in the format expected.
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// A density field on a grid: the interface every integrator uses.
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+pub enum DensityGrid {
+    /// Every voxel stored.
+    Dense(DenseGrid),
+}
+
+impl DensityGrid {
+    /// Trilinear density at `p` (medium space); zero outside the box.
+    #[inline]
+    pub fn sample(&self, p: Vec3) -> f32 {
+        match self {
+            DensityGrid::Dense(g) => g.sample(p),
+        }
+    }
+
+    /// The box the grid fills (medium space).
+    pub fn bounds(&self) -> Bounds3 {
+        match self {
+            DensityGrid::Dense(g) => g.bounds(),
+        }
+    }
+
+    /// Lattice resolution `[nx, ny, nz]`.
+    pub fn dims(&self) -> [usize; 3] {
+        match self {
+            DensityGrid::Dense(g) => g.dims(),
+        }
+    }
+
+    /// Voxel edge lengths (medium space).
+    pub fn voxel_size(&self) -> Vec3 {
+        match self {
+            DensityGrid::Dense(g) => g.voxel_size(),
+        }
+    }
+
+    /// The largest density anywhere.
+    pub fn max_value(&self) -> f32 {
+        match self {
+            DensityGrid::Dense(g) => g.max_value(),
+        }
+    }
+
+    /// The coarse per-block maxima used to skip empty space and bound the density.
+    pub fn majorant(&self) -> &MajorantGrid {
+        match self {
+            DensityGrid::Dense(g) => g.majorant(),
+        }
+    }
+}
+
+impl From<DenseGrid> for DensityGrid {
+    fn from(g: DenseGrid) -> Self {
+        DensityGrid::Dense(g)
+    }
+}

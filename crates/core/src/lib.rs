@@ -1,0 +1,41 @@
+//! # voltrace-core
+//!
+//! The foundations every other voltrace crate stands on.
+//!
+//! # Overview
+//! - [`math`]: [`Ray`], [`Bounds3`] and the affine transforms between world and medium
+//!   space (glam underneath).
+//! - [`grid`]: [`DensityGrid`], the one interface integrators see for gridded
+//!   densities (today [`DenseGrid`]; a sparse layout slots in as another variant), its
+//!   [`MajorantGrid`] for empty-space skipping and delta tracking, and the `.npy` and
+//!   Mitsuba `.vol` readers and writers.
+//! - [`phase`]: the closed set of phase functions ([`PhaseFunction`]) with `eval`,
+//!   `sample` and `pdf`.
+//! - [`rng`]: deterministic per-pixel random streams.
+//! - [`stats`]: a chi-square goodness-of-fit test for samplers on the sphere.
+//!
+//! # Example
+//! ```
+//! use voltrace_core::{Bounds3, DenseGrid, Vec3};
+//! let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
+//! let grid = DenseGrid::from_fn([4, 4, 4], bounds, |p| p.x).unwrap();
+//! // Trilinear interpolation reproduces a linear field between the cell centres.
+//! assert!((grid.sample(Vec3::new(0.4, 0.5, 0.5)) - 0.4).abs() < 1e-6);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+pub mod atomic;
+pub mod grid;
+pub mod math;
+pub mod phase;
+pub mod rng;
+pub mod stats;
+
+pub use glam::{Affine3A, Mat3, Vec3};
+pub use grid::{DenseGrid, DensityGrid, GridError, MajorantGrid, MajorantSegment};
+pub use math::{Bounds3, Ray};
+pub use phase::{PhaseFunction, PhaseSample};
+
+/// Colour as linear RGB; also used for spectral quantities sampled at three wavelengths.
+pub type Rgb = Vec3;
