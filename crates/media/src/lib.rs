@@ -1,1 +1,31 @@
-//! placeholder
+//! # voltrace-media
+//!
+//! What a scene is made of, apart from the integrator: participating media, lights and
+//! cameras. Each is a closed set (an enum) so that hot loops dispatch with `match`.
+//!
+//! # Overview
+//! - [`Medium`] ([`GridMedium`]): a [`DensityGrid`](voltrace_core::DensityGrid) times
+//!   `kappa` (extinction per unit density), an albedo and a phase function, placed in
+//!   the world by an optional affine transform.
+//! - [`Light`]: [`DirectionalLight`] (the sun) and [`PointLight`] (1/r^2, may sit
+//!   inside the density).
+//! - [`Camera`]: perspective pinhole or orthographic.
+//!
+//! # Example
+//! ```
+//! use voltrace_core::{Bounds3, DenseGrid, PhaseFunction, Vec3};
+//! use voltrace_media::GridMedium;
+//! let grid = DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::ONE))?;
+//! let fog = GridMedium::new(grid.into(), 2.0, Vec3::splat(0.8), PhaseFunction::Isotropic, None)?;
+//! assert_eq!(fog.sigma_t(Vec3::splat(0.5)), 2.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+mod camera;
+mod light;
+mod medium;
+
+pub use camera::{Camera, CameraError, Projection};
+pub use light::{DirectionalLight, Light, LightSample, PointLight};
+pub use medium::{GridMedium, Medium, MediumError};

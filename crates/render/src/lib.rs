@@ -1,1 +1,61 @@
-//! placeholder
+//! # voltrace-render
+//!
+//! Integrators: they turn a [`Scene`] into a [`Film`].
+//!
+//! # Overview
+//! - [`Scene`]: media, lights, a camera and a background.
+//! - [`RenderSettings`]: image size, samples per pixel, seed, step control.
+//! - [`LightPass`] (pass 1 of the paper's §3.2): per light and medium, a [`LightGrid`]
+//!   of optical depth toward the light.
+//! - [`Integrator`]: the closed set of rendering methods; today
+//!   [`SingleScatter`], the two-pass low-albedo renderer.
+//! - [`optical_depth`]: the shared ray march of extinction, with empty-space skipping.
+//!
+//! # Example
+//! ```
+//! use voltrace_core::{Bounds3, DenseGrid, PhaseFunction, Vec3};
+//! use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
+//! use voltrace_render::{Integrator, RenderSettings, Scene, SingleScatter};
+//! let grid = DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::ONE))?;
+//! let medium = GridMedium::new(grid.into(), 2.0, Vec3::splat(0.9), PhaseFunction::Isotropic, None)?;
+//! let camera = Camera::new(Vec3::new(0.5, -2.0, 0.5), Vec3::splat(0.5), Vec3::Z,
+//!     Projection::Perspective { fov_y: 0.7 }, 1.0)?;
+//! let sun = Light::Directional(DirectionalLight { direction: Vec3::Z, irradiance: Vec3::ONE });
+//! let scene = Scene { media: vec![Medium::Grid(medium)], lights: vec![sun], camera, background: Vec3::ZERO };
+//! let settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
+//! let film = Integrator::SingleScatter(SingleScatter).render(&scene, &settings, &|_| {})?;
+//! assert!(film.alpha[8 * 16 + 8] > 0.8); // the box is opaque-ish at the centre
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+mod film;
+pub mod integrator;
+mod light_grid;
+mod scene;
+mod settings;
+mod tracking;
+
+pub use film::Film;
+pub use integrator::{Integrator, RenderStats, SingleScatter};
+pub use light_grid::{LightGrid, LightPass, NodeGrid};
+pub use scene::Scene;
+pub use settings::{LightGridMethod, LightGridSettings, RenderSettings};
+pub use tracking::{nonempty_runs, optical_depth};
+
+/// Errors from rendering.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// Settings out of range.
+    #[error("{key}: {message}")]
+    Settings {
+        /// The setting, as named in the scene file.
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A grid could not be allocated.
+    #[error(transparent)]
+    Grid(#[from] voltrace_core::GridError),
+}

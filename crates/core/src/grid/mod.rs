@@ -146,7 +146,6 @@ pub enum GridError {
 
 /// A density field on a grid: the interface every integrator uses.
 #[derive(Clone, Debug)]
-#[non_exhaustive]
 pub enum DensityGrid {
     /// Every voxel stored.
     Dense(DenseGrid),

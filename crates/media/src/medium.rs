@@ -1,0 +1,162 @@
+//! Participating media (paper §2): extinction sigma_t = kappa * rho(x), scattering
+//! sigma_s = albedo * sigma_t, and a phase function.
+//!
+//! Scene file:
+//! ```toml
+//! [[medium]]
+//! kappa = 64.0                      # extinction per unit density, inverse scene units
+//! albedo = 0.9                      # or [r, g, b]
+//! phase = { type = "hg", g = 0.85 }
+//! density = { type = "npy", file = "cloud.npy" }
+//! ```
+
+use glam::{Affine3A, Vec3};
+use voltrace_core::{Bounds3, DensityGrid, PhaseFunction, Ray, Rgb};
+
+/// Invalid medium parameters.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MediumError {
+    /// `kappa` is negative or not finite.
+    #[error("kappa = {0}: extinction per unit density must be finite and >= 0")]
+    Kappa(f32),
+    /// An albedo channel outside [0, 1].
+    #[error("albedo {0:?}: each channel must lie in [0, 1]")]
+    Albedo(Rgb),
+    /// The transform cannot be inverted.
+    #[error("the medium transform is singular (zero scale?)")]
+    SingularTransform,
+}
+
+/// The closed set of media. Deliberately exhaustive: a new variant is a compiler-guided
+/// edit of every integrator.
+#[derive(Clone, Debug)]
+pub enum Medium {
+    /// A density grid scaled by kappa.
+    Grid(GridMedium),
+}
+
+impl Medium {
+    /// Extinction at a world point.
+    #[inline]
+    pub fn sigma_t(&self, p: Vec3) -> f32 {
+        match self {
+            Medium::Grid(m) => m.sigma_t(p),
+        }
+    }
+
+    /// World-space bounding box.
+    pub fn world_bounds(&self) -> Bounds3 {
+        match self {
+            Medium::Grid(m) => m.world_bounds(),
+        }
+    }
+}
+
+/// A heterogeneous medium defined by a density grid.
+#[derive(Clone, Debug)]
+pub struct GridMedium {
+    /// The density field rho (dimensionless), in medium space.
+    pub density: DensityGrid,
+    /// Extinction per unit density (inverse scene units).
+    pub kappa: f32,
+    /// Single-scattering albedo per RGB channel, in [0, 1].
+    pub albedo: Rgb,
+    /// The phase function.
+    pub phase: PhaseFunction,
+    world_from_medium: Affine3A,
+    medium_from_world: Affine3A,
+    is_identity: bool,
+    world_bounds: Bounds3,
+}
+
+impl GridMedium {
+    /// A grid medium, validated. `world_from_medium` places the grid's box in the world
+    /// (identity if `None`).
+    pub fn new(
+        density: DensityGrid,
+        kappa: f32,
+        albedo: Rgb,
+        phase: PhaseFunction,
+        world_from_medium: Option<Affine3A>,
+    ) -> Result<Self, MediumError> {
+        if !(kappa.is_finite() && kappa >= 0.0) {
+            return Err(MediumError::Kappa(kappa));
+        }
+        if !(albedo.cmpge(Vec3::ZERO).all() && albedo.cmple(Vec3::ONE).all()) {
+            return Err(MediumError::Albedo(albedo));
+        }
+        let world_from_medium = world_from_medium.unwrap_or(Affine3A::IDENTITY);
+        let det = world_from_medium.matrix3.determinant();
+        if !(det.is_finite() && det.abs() > 1e-12) {
+            return Err(MediumError::SingularTransform);
+        }
+        let medium_from_world = world_from_medium.inverse();
+        let is_identity = world_from_medium == Affine3A::IDENTITY;
+        let world_bounds = density.bounds().transformed(&world_from_medium);
+        Ok(Self {
+            density,
+            kappa,
+            albedo,
+            phase,
+            world_from_medium,
+            medium_from_world,
+            is_identity,
+            world_bounds,
+        })
+    }
+
+    /// Maps world points to medium space.
+    pub fn medium_from_world(&self) -> &Affine3A {
+        &self.medium_from_world
+    }
+
+    /// Maps medium points to the world.
+    pub fn world_from_medium(&self) -> &Affine3A {
+        &self.world_from_medium
+    }
+
+    /// A world point in medium space.
+    #[inline]
+    pub fn to_medium(&self, p: Vec3) -> Vec3 {
+        if self.is_identity {
+            p
+        } else {
+            self.medium_from_world.transform_point3(p)
+        }
+    }
+
+    /// A world ray in medium space, its parameter `t` still world distance.
+    #[inline]
+    pub fn to_medium_ray(&self, ray: &Ray) -> Ray {
+        if self.is_identity {
+            *ray
+        } else {
+            ray.transformed(&self.medium_from_world)
+        }
+    }
+
+    /// Extinction sigma_t at a world point (inverse scene units).
+    #[inline]
+    pub fn sigma_t(&self, p: Vec3) -> f32 {
+        self.kappa * self.density.sample(self.to_medium(p))
+    }
+
+    /// World-space bounding box of the grid's box.
+    pub fn world_bounds(&self) -> Bounds3 {
+        self.world_bounds
+    }
+
+    /// Where a world ray is inside the grid's box, clipped to `[t_min, t_max]`.
+    #[inline]
+    pub fn interval(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32)> {
+        self.density.bounds().intersect(&self.to_medium_ray(ray), t_min, t_max)
+    }
+
+    /// The world length of the grid's shortest voxel edge: the natural unit of steps.
+    pub fn voxel_length(&self) -> f32 {
+        let v = self.density.voxel_size();
+        let m = &self.world_from_medium.matrix3;
+        (m.x_axis * v.x).length().min((m.y_axis * v.y).length()).min((m.z_axis * v.z).length())
+    }
+}

@@ -1,0 +1,32 @@
+//! The film: linear RGB radiance and alpha (1 - transmittance) per pixel.
+
+use voltrace_core::Rgb;
+
+/// A rendered image, row-major from the top-left.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Linear RGB radiance.
+    pub rgb: Vec<Rgb>,
+    /// 1 - transmittance of the media along the pixel's rays (pixel mean).
+    pub alpha: Vec<f32>,
+}
+
+impl Film {
+    /// The radiance at pixel `(x, y)`.
+    pub fn pixel(&self, x: usize, y: usize) -> Rgb {
+        self.rgb[y * self.width + x]
+    }
+
+    /// RGBA as interleaved f32, row-major.
+    pub fn to_rgba(&self) -> Vec<f32> {
+        self.rgb
+            .iter()
+            .zip(&self.alpha)
+            .flat_map(|(c, a)| [c.x, c.y, c.z, *a])
+            .collect()
+    }
+}

@@ -1,0 +1,78 @@
+//! Integrators: the closed set of rendering methods. Each is a plain struct; the enum
+//! forwards with `match`. They share [`Scene`](crate::Scene) and
+//! [`RenderSettings`](crate::RenderSettings) and return a [`Film`](crate::Film).
+
+mod single_scatter;
+
+pub use single_scatter::SingleScatter;
+
+use crate::{Film, RenderError, RenderSettings, Scene};
+
+/// Counters from one render, for the `bench` command and the performance notes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RenderStats {
+    /// Camera rays traced.
+    pub rays: u64,
+    /// Trilinear density lookups (pass 1 and pass 2).
+    pub density_lookups: u64,
+    /// Trilinear light-grid lookups (pass 2).
+    pub light_lookups: u64,
+    /// Seconds in pass 1 (light grids).
+    pub light_pass_seconds: f64,
+    /// Seconds in pass 2 (eye rays).
+    pub eye_pass_seconds: f64,
+}
+
+impl std::ops::Add for RenderStats {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            rays: self.rays + o.rays,
+            density_lookups: self.density_lookups + o.density_lookups,
+            light_lookups: self.light_lookups + o.light_lookups,
+            light_pass_seconds: self.light_pass_seconds + o.light_pass_seconds,
+            eye_pass_seconds: self.eye_pass_seconds + o.eye_pass_seconds,
+        }
+    }
+}
+
+/// The closed set of integrators.
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+pub enum Integrator {
+    /// The paper's low-albedo two-pass method (§3.2).
+    SingleScatter(SingleScatter),
+}
+
+impl Integrator {
+    /// Renders `scene`. `progress` is called with the number of image rows finished so
+    /// far (from any thread).
+    pub fn render(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Film, RenderError> {
+        self.render_with_stats(scene, settings, progress).map(|(film, _)| film)
+    }
+
+    /// As [`render`](Self::render), also returning counters and timings.
+    pub fn render_with_stats(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<(Film, RenderStats), RenderError> {
+        settings.validate()?;
+        match self {
+            Integrator::SingleScatter(i) => i.render(scene, settings, progress),
+        }
+    }
+
+    /// The name used in scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::SingleScatter(_) => "single_scatter",
+        }
+    }
+}

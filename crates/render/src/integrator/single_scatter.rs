@@ -1,0 +1,214 @@
+//! The low-albedo two-pass renderer (Kajiya & Von Herzen 1984, §3.2; METHOD.md §3).
+//!
+//! Pass 1 ([`LightPass`]) stores, per light and medium, the optical depth toward the
+//! light. Pass 2 marches each eye ray between lambda1 = max(0, d1) and lambda2 =
+//! min(d_global, d2) and evaluates
+//!
+//! ```text
+//! B = integral T(t) sigma_s(t) sum_i p(cos theta_i) E_i(t) exp(-tau_i(t)) dt + T(lambda2) B_behind
+//! ```
+//!
+//! Integration (the paper used Romberg): on each step of length h the extinction is
+//! integrated by the trapezoid rule and the source function J = sigma_s S / sigma_t is
+//! taken linear between the step's ends; the step's contribution
+//! `T0 [J0 (1 - e^-a) + (J1 - J0) ((1 - e^-a)/a - e^-a)]`, a = dtau, is then exact. The
+//! scheme is second order in h, stays stable in optically thick steps, and its error
+//! is set by `render.step` (in voxels). Empty majorant blocks are skipped and rays stop
+//! once T < `render.min_transmittance`.
+//!
+//! Scene file: `[render] integrator = "single_scatter"` (the default).
+
+use super::RenderStats;
+use crate::light_grid::LightPass;
+use crate::tracking::{nonempty_runs, sample_t};
+use crate::{Film, RenderError, RenderSettings, Scene};
+use glam::Vec3;
+use rand::Rng as _;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+use voltrace_core::{rng, Ray, Rgb};
+use voltrace_media::{Light, Medium};
+
+/// The two-pass single-scattering integrator.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SingleScatter;
+
+/// Per-ray counters.
+#[derive(Default)]
+struct Counts {
+    density: u64,
+    light: u64,
+}
+
+impl SingleScatter {
+    pub(crate) fn render(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<(Film, RenderStats), RenderError> {
+        let start = Instant::now();
+        let pass = LightPass::build(scene, &settings.light_grid, settings.step)?;
+        let light_pass_seconds = start.elapsed().as_secs_f64();
+
+        let start = Instant::now();
+        let (w, h) = (settings.width, settings.height);
+        let mut rgb = vec![Vec3::ZERO; w * h];
+        let mut alpha = vec![0.0f32; w * h];
+        let rows_done = AtomicUsize::new(0);
+        let counts = rgb
+            .par_chunks_mut(w)
+            .zip(alpha.par_chunks_mut(w))
+            .enumerate()
+            .map(|(y, (row_rgb, row_alpha))| {
+                let mut c = Counts::default();
+                let mut runs = Vec::new();
+                let mut perm = Vec::new();
+                for x in 0..w {
+                    let mut rng = rng::stream(settings.seed, &[x as u64, y as u64]);
+                    let (mut sum, mut sum_a) = (Vec3::ZERO, 0.0f32);
+                    film_samples(settings.spp, &mut rng, &mut perm);
+                    for &(du, dv) in &perm {
+                        let u = (x as f32 + du) / w as f32;
+                        let v = (y as f32 + dv) / h as f32;
+                        let ray = scene.camera.ray(u, v);
+                        let (l, t) = self.radiance(scene, &pass, settings, &ray, f32::INFINITY, &mut runs, &mut c);
+                        sum += l;
+                        sum_a += 1.0 - t;
+                    }
+                    row_rgb[x] = sum / settings.spp as f32;
+                    row_alpha[x] = sum_a / settings.spp as f32;
+                }
+                progress(rows_done.fetch_add(1, Ordering::Relaxed) + 1);
+                c
+            })
+            .reduce(Counts::default, |a, b| Counts { density: a.density + b.density, light: a.light + b.light });
+        let stats = RenderStats {
+            rays: (w * h * settings.spp) as u64,
+            density_lookups: counts.density + pass.density_lookups,
+            light_lookups: counts.light,
+            light_pass_seconds,
+            eye_pass_seconds: start.elapsed().as_secs_f64(),
+        };
+        Ok((Film { width: w, height: h, rgb, alpha }, stats))
+    }
+
+    /// Radiance arriving along `ray` from the media in `[0, t_max]` and the background
+    /// behind them, with the transmittance of the media.
+    #[allow(clippy::too_many_arguments)]
+    fn radiance(
+        &self,
+        scene: &Scene,
+        pass: &LightPass,
+        settings: &RenderSettings,
+        ray: &Ray,
+        t_max: f32,
+        runs: &mut Vec<(f32, f32)>,
+        counts: &mut Counts,
+    ) -> (Rgb, f32) {
+        nonempty_runs(&scene.media, ray, 0.0, t_max, runs);
+        let mut tr = 1.0f32;
+        let mut l = Vec3::ZERO;
+        if !runs.is_empty() {
+            let h = step_length(scene, settings);
+            let wo = -ray.d;
+            'runs: for &(a, b) in runs.iter() {
+                let n = ((b - a) / h).ceil().max(1.0) as usize;
+                let dt = (b - a) / n as f32;
+                let (mut s0, mut j0) = source(scene, pass, ray.at(sample_t(a, b, n, 0)), wo, counts);
+                for k in 1..=n {
+                    let (s1, j1) = source(scene, pass, ray.at(sample_t(a, b, n, k)), wo, counts);
+                    let dtau = 0.5 * (s0 + s1) * dt;
+                    if dtau > 0.0 {
+                        // Where one end has no medium, J is taken from the other end.
+                        let ja = if s0 > 0.0 { j0 } else { j1 };
+                        let jb = if s1 > 0.0 { j1 } else { j0 };
+                        let one_minus_e = -(-dtau).exp_m1();
+                        let e = 1.0 - one_minus_e;
+                        let w1 = if dtau > 1e-3 {
+                            one_minus_e / dtau - e
+                        } else {
+                            dtau * (0.5 - dtau / 3.0)
+                        };
+                        l += tr * (ja * one_minus_e + (jb - ja) * w1);
+                        tr *= e;
+                        if tr < settings.min_transmittance {
+                            break 'runs;
+                        }
+                    }
+                    (s0, j0) = (s1, j1);
+                }
+            }
+        }
+        (l + tr * scene.background, tr)
+    }
+}
+
+/// The eye-ray step in world units: `render.step` voxels of the finest medium.
+fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
+    scene
+        .media
+        .iter()
+        .map(|m| match m {
+            Medium::Grid(g) => g.voxel_length(),
+        })
+        .fold(f32::INFINITY, f32::min)
+        * settings.step
+}
+
+/// Total extinction and the source function J = sigma_s S / sigma_t at `p`, where S is
+/// the single-scattered light `sum_i p(theta_i) E_i exp(-tau_i)`; `wo` points to the eye.
+#[inline]
+fn source(scene: &Scene, pass: &LightPass, p: Vec3, wo: Vec3, counts: &mut Counts) -> (f32, Rgb) {
+    let mut sigma_t = 0.0f32;
+    let mut eta = Vec3::ZERO;
+    for (mi, medium) in scene.media.iter().enumerate() {
+        let Medium::Grid(m) = medium;
+        let pm = m.to_medium(p);
+        let rho = m.density.sample(pm);
+        counts.density += 1;
+        if rho <= 0.0 {
+            continue;
+        }
+        let st = m.kappa * rho;
+        let mut s = Vec3::ZERO;
+        for (li, light) in scene.lights.iter().enumerate() {
+            let ls = light.sample(p);
+            let phase = match light {
+                Light::Directional(_) | Light::Point(_) => m.phase.eval(wo, ls.wi),
+            };
+            s += ls.irradiance * (phase * pass.grids[mi][li].transmittance(pm));
+            counts.light += 1;
+        }
+        sigma_t += st;
+        eta += st * m.albedo * s;
+    }
+    if sigma_t > 0.0 {
+        (sigma_t, eta / sigma_t)
+    } else {
+        (0.0, Vec3::ZERO)
+    }
+}
+
+/// Sub-pixel offsets for one pixel: the centre for one sample, otherwise N-rooks
+/// stratified (each of spp rows and columns holds one jittered sample).
+fn film_samples(spp: usize, rng: &mut rng::Rng, out: &mut Vec<(f32, f32)>) {
+    out.clear();
+    if spp == 1 {
+        out.push((0.5, 0.5));
+        return;
+    }
+    let n = spp as f32;
+    out.extend((0..spp).map(|k| ((k as f32 + rng.gen::<f32>()) / n, k as f32)));
+    // Shuffle the row strata (Fisher-Yates), then jitter inside them.
+    for i in (1..spp).rev() {
+        let j = rng.gen_range(0..=i);
+        let (a, b) = (out[i].1, out[j].1);
+        out[i].1 = b;
+        out[j].1 = a;
+    }
+    for s in out.iter_mut() {
+        s.1 = (s.1 + rng.gen::<f32>()) / n;
+    }
+}

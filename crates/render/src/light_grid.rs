@@ -1,0 +1,385 @@
+//! Pass 1 of the two-pass method (Kajiya & Von Herzen 1984, §3.2; METHOD.md §3): for
+//! each light i and each medium, a grid of the optical depth tau_i(x) from the grid's
+//! nodes to the light, so that pass 2 finds the light reaching any point,
+//! `I_i(x) = L_i(x) exp(-tau_i(x))`, by one trilinear lookup.
+//!
+//! Two ways to fill it (`[render] light_grid_method`):
+//! - `"columns"` (default, directional lights): the grid is aligned with the light, its
+//!   third axis along the light's travel direction, so every column of nodes lies on one
+//!   light ray and tau is a running Simpson sum down the column: no interpolation between
+//!   nodes, no numerical diffusion of shadow edges, O(N^3) work.
+//! - `"march"` (point lights always, and every light when media overlap): the grid is
+//!   the medium's own lattice and each node marches to the light on its own, O(N^4).
+//!
+//! Deviations from K&VH, both for accuracy:
+//! - The grid stores optical depth, not the attenuated light; the light's unattenuated
+//!   value (1/r^2 for point lights) is evaluated exactly at lookup. tau is smooth where
+//!   I is not (near a point light), and interpolating tau is exact for homogeneous media.
+//! - Nodes sit on cell corners (n + 1 per axis), so the grid interpolates up to the box
+//!   faces instead of holding edge values in a half-cell shell; the columns grid is
+//!   light-aligned rather than density-aligned.
+//!
+//! Resolution: `light_grid_scale` (cells per density voxel, default 1) or
+//! `light_grid_resolution` (cells `[nx, ny, nz]` of the medium's box); the columns grid
+//! uses the same spacing, measured along each of its axes.
+
+use crate::settings::{LightGridMethod, LightGridSettings};
+use crate::tracking::optical_depth;
+use crate::{RenderError, Scene};
+use glam::{Affine3A, Mat3, Vec3};
+use rayon::prelude::*;
+use voltrace_core::{Bounds3, Ray};
+use voltrace_media::{GridMedium, Light, Medium};
+
+/// Most nodes one light grid may hold.
+pub const MAX_LIGHT_GRID_NODES: usize = 1 << 28;
+
+/// Values on the nodes of a regular lattice spanning a box, corners included, with
+/// trilinear interpolation (clamped to the box).
+#[derive(Clone, Debug)]
+pub struct NodeGrid {
+    dims: [usize; 3],
+    min: Vec3,
+    spacing: Vec3,
+    inv_spacing: Vec3,
+    data: Vec<f32>,
+}
+
+impl NodeGrid {
+    fn new(bounds: Bounds3, cells: [usize; 3]) -> Result<Self, RenderError> {
+        let dims = cells.map(|c| c + 1);
+        let len = voltrace_core::grid::check_dims(dims)?;
+        let mut data = Vec::new();
+        data.try_reserve_exact(len)
+            .map_err(|_| voltrace_core::GridError::OutOfMemory { bytes: len as u64 * 4 })?;
+        data.resize(len, 0.0);
+        let spacing = bounds.extent() / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
+        Ok(Self { dims, min: bounds.min, spacing, inv_spacing: spacing.recip(), data })
+    }
+
+    /// Node counts `[nx, ny, nz]`.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// Position of node `(i, j, k)`.
+    #[inline]
+    pub fn node(&self, i: usize, j: usize, k: usize) -> Vec3 {
+        self.min + self.spacing * Vec3::new(i as f32, j as f32, k as f32)
+    }
+
+    /// Value at node `(i, j, k)`.
+    #[inline]
+    pub fn value(&self, i: usize, j: usize, k: usize) -> f32 {
+        self.data[(k * self.dims[1] + j) * self.dims[0] + i]
+    }
+
+    /// Trilinear value at `p`, clamped to the box.
+    #[inline]
+    pub fn sample(&self, p: Vec3) -> f32 {
+        let u = (p - self.min) * self.inv_spacing;
+        let (i, fx) = cell(u.x, self.dims[0]);
+        let (j, fy) = cell(u.y, self.dims[1]);
+        let (k, fz) = cell(u.z, self.dims[2]);
+        let nx = self.dims[0];
+        let nxy = nx * self.dims[1];
+        let b = (k * self.dims[1] + j) * nx + i;
+        let d = &self.data;
+        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+        let c00 = lerp(d[b], d[b + 1], fx);
+        let c10 = lerp(d[b + nx], d[b + nx + 1], fx);
+        let c01 = lerp(d[b + nxy], d[b + nxy + 1], fx);
+        let c11 = lerp(d[b + nxy + nx], d[b + nxy + nx + 1], fx);
+        lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+    }
+}
+
+#[inline]
+fn cell(u: f32, n: usize) -> (usize, f32) {
+    let u = u.clamp(0.0, (n - 1) as f32);
+    let i = (u as usize).min(n - 2);
+    (i, u - i as f32)
+}
+
+/// The optical depth toward one light over one medium's box.
+#[derive(Clone, Debug)]
+pub struct LightGrid {
+    /// tau at each node, in the grid's own space.
+    pub tau: NodeGrid,
+    /// Maps medium-space points into the grid's space (`None`: the same space).
+    pub grid_from_medium: Option<Affine3A>,
+}
+
+impl LightGrid {
+    /// Optical depth toward the light at a medium-space point.
+    #[inline]
+    pub fn tau_at(&self, p_medium: Vec3) -> f32 {
+        match &self.grid_from_medium {
+            None => self.tau.sample(p_medium),
+            Some(t) => self.tau.sample(t.transform_point3(p_medium)),
+        }
+    }
+
+    /// Transmittance toward the light at a medium-space point.
+    #[inline]
+    pub fn transmittance(&self, p_medium: Vec3) -> f32 {
+        (-self.tau_at(p_medium)).exp()
+    }
+}
+
+/// Every light grid of a scene: `grids[medium][light]`.
+#[derive(Clone, Debug)]
+pub struct LightPass {
+    /// Indexed by medium, then light.
+    pub grids: Vec<Vec<LightGrid>>,
+    /// Density lookups made.
+    pub density_lookups: u64,
+}
+
+impl LightPass {
+    /// Runs pass 1. `step` is the march step in voxels (as for eye rays).
+    pub fn build(scene: &Scene, settings: &LightGridSettings, step: f32) -> Result<Self, RenderError> {
+        let mut grids = Vec::with_capacity(scene.media.len());
+        let mut lookups = 0u64;
+        for medium in &scene.media {
+            let Medium::Grid(m) = medium;
+            let mut per_light = Vec::with_capacity(scene.lights.len());
+            for light in &scene.lights {
+                let (grid, n) = build_one(scene, m, light, settings, step)?;
+                lookups += n;
+                per_light.push(grid);
+            }
+            grids.push(per_light);
+        }
+        Ok(Self { grids, density_lookups: lookups })
+    }
+}
+
+/// Cell counts of a medium's light grid over its box.
+fn light_cells(m: &GridMedium, s: &LightGridSettings) -> [usize; 3] {
+    s.resolution.unwrap_or_else(|| {
+        m.density.dims().map(|n| ((n as f32 * s.scale).round() as usize).max(s.min_cells).max(1))
+    })
+}
+
+fn build_one(
+    scene: &Scene,
+    m: &GridMedium,
+    light: &Light,
+    s: &LightGridSettings,
+    step: f32,
+) -> Result<(LightGrid, u64), RenderError> {
+    let cells = light_cells(m, s);
+    let bounds = m.density.bounds();
+    let spacing = bounds.extent() / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
+    let h = m.voxel_length() * step;
+    match (s.method, light) {
+        (LightGridMethod::Columns, Light::Directional(l)) if scene.media.len() == 1 => {
+            columns(m, l.direction, spacing, step)
+        }
+        _ => {
+            let mut tau = NodeGrid::new(bounds, cells)?;
+            let n = march_nodes(scene, m, light, h, &mut tau);
+            Ok((LightGrid { tau, grid_from_medium: None }, n))
+        }
+    }
+}
+
+/// Every node independently: march from the node to the light through all media.
+fn march_nodes(scene: &Scene, m: &GridMedium, light: &Light, h: f32, grid: &mut NodeGrid) -> u64 {
+    let [nx, ny, _] = grid.dims;
+    let g = &*grid;
+    let values: Vec<f32> = (0..g.data.len())
+        .into_par_iter()
+        .map(|idx| {
+            let (i, j, k) = (idx % nx, (idx / nx) % ny, idx / (nx * ny));
+            let p = m.world_from_medium().transform_point3(g.node(i, j, k));
+            let ls = light.sample(p);
+            let ray = Ray::new(p, ls.wi);
+            let t1 = ls.distance.min(far_distance(scene, &ray));
+            optical_depth(&scene.media, &ray, 0.0, t1, h)
+        })
+        .collect();
+    let nodes = values.len() as u64;
+    grid.data = values;
+    // Each node marches about half the box diagonal.
+    nodes * (0.5 * m.world_bounds().extent().length() / h).ceil() as u64
+}
+
+/// The farthest distance along `ray` at which any medium could lie.
+fn far_distance(scene: &Scene, ray: &Ray) -> f32 {
+    scene
+        .media
+        .iter()
+        .filter_map(|m| m.world_bounds().intersect(ray, 0.0, f32::INFINITY))
+        .map(|(_, b)| b)
+        .fold(0.0, f32::max)
+}
+
+/// A light-aligned grid for a directional light: axes e1, e2 across the light and e3
+/// along its travel direction (medium space), spacing along each axis the medium
+/// lattice spacing seen along it, and tau a running Simpson sum down each column.
+fn columns(
+    m: &GridMedium,
+    dir_world: Vec3,
+    spacing: Vec3,
+    step: f32,
+) -> Result<(LightGrid, u64), RenderError> {
+    let toward_light = m.medium_from_world().transform_vector3(dir_world);
+    let e3 = -toward_light.normalize();
+    let (e1, e2) = e3.any_orthonormal_pair();
+    // grid_from_medium: rows are the light axes.
+    let rot = Mat3::from_cols(e1, e2, e3).transpose();
+    let grid_from_medium = Affine3A::from_mat3(rot);
+    let box_in_light = m.density.bounds().transformed(&grid_from_medium);
+    // Spacing along a light axis: the lattice spacing measured in that direction.
+    let along = |e: Vec3| 1.0 / (e / spacing).length();
+    let sp = Vec3::new(along(e1), along(e2), along(e3));
+    let ext = box_in_light.extent();
+    let cells = [0, 1, 2].map(|a| ((ext[a] / sp[a]).ceil() as usize).max(1));
+    let nodes = cells.iter().map(|c| c + 1).product::<usize>();
+    if nodes > MAX_LIGHT_GRID_NODES {
+        return Err(RenderError::Settings {
+            key: "render.light_grid_scale",
+            message: format!(
+                "the light grid would hold {nodes} nodes (limit {MAX_LIGHT_GRID_NODES}); lower light_grid_scale"
+            ),
+        });
+    }
+    let mut tau = NodeGrid::new(box_in_light, cells)?;
+    // World length of one medium-space unit along e3: sigma_t is per world unit.
+    let world_per_unit = m.world_from_medium().transform_vector3(e3).length();
+    let medium_from_grid = grid_from_medium.inverse();
+    let [nx, ny, nz] = tau.dims;
+    let dz = tau.spacing.z;
+    // Simpson intervals per node spacing, so sub-steps are at most `step` voxels.
+    let voxel = m.density.voxel_size().min_element();
+    let sub = (((dz / (voxel * step)).ceil() as usize).max(1) * 2).max(2);
+    let kappa = m.kappa;
+    let bounds = m.density.bounds();
+    let g = &tau;
+    let column_values: Vec<Vec<f32>> = (0..nx * ny)
+        .into_par_iter()
+        .map(|col| {
+            let (i, j) = (col % nx, col / nx);
+            let top = medium_from_grid.transform_point3(g.node(i, j, 0));
+            let mut out = vec![0.0f32; nz];
+            // Integrate only where the column is inside the box, so the jump of sigma_t at
+            // the box faces falls on an interval end.
+            let Some((s_in, s_out)) = bounds.intersect(&Ray::new(top, e3), 0.0, f32::INFINITY) else {
+                return out;
+            };
+            let sigma = |s: f32| kappa * m.density.sample(top + e3 * s);
+            let mut acc = 0.0f64;
+            for (k, v) in out.iter_mut().enumerate().skip(1) {
+                let a = ((k - 1) as f32 * dz).max(s_in);
+                let b = (k as f32 * dz).min(s_out);
+                if b > a {
+                    // Simpson over [a, b] in `sub` intervals, ends pulled just inside.
+                    let ds = (b - a) / sub as f32;
+                    let eps = 1e-3 * ds;
+                    let mut sum = (sigma(a + eps) + sigma(b - eps)) as f64;
+                    for q in 1..sub {
+                        let w = if q % 2 == 1 { 4.0 } else { 2.0 };
+                        sum += w * sigma(a + ds * q as f32) as f64;
+                    }
+                    acc += sum * (ds * world_per_unit) as f64 / 3.0;
+                }
+                *v = acc as f32;
+            }
+            out
+        })
+        .collect();
+    for (col, values) in column_values.into_iter().enumerate() {
+        let (i, j) = (col % nx, col / nx);
+        for (k, v) in values.into_iter().enumerate() {
+            tau.data[(k * ny + j) * nx + i] = v;
+        }
+    }
+    let lookups = (nx * ny * (nz.saturating_sub(1) * sub + 1)) as u64;
+    Ok((LightGrid { tau, grid_from_medium: Some(grid_from_medium) }, lookups))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settings::LightGridSettings;
+    use voltrace_core::{DenseGrid, PhaseFunction};
+    use voltrace_media::{Camera, DirectionalLight, PointLight, Projection};
+
+    fn scene_with(medium: GridMedium, light: Light) -> Scene {
+        let camera = Camera::new(Vec3::new(0.5, -2.0, 0.5), Vec3::splat(0.5), Vec3::Z,
+            Projection::Perspective { fov_y: 0.6 }, 1.0).unwrap();
+        Scene { media: vec![Medium::Grid(medium)], lights: vec![light], camera, background: Vec3::ZERO }
+    }
+
+    fn homogeneous_box(sigma: f32) -> GridMedium {
+        let g = DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.5))).unwrap();
+        GridMedium::new(g.into(), sigma, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap()
+    }
+
+    /// Exact tau from `p` (medium = world here) to the light through the box.
+    fn exact_tau(m: &GridMedium, light: &Light, p: Vec3) -> f32 {
+        let ls = light.sample(p);
+        let (_, exit) = m.density.bounds().intersect(&Ray::new(p, ls.wi), 0.0, f32::INFINITY).unwrap();
+        m.kappa * exit.min(ls.distance)
+    }
+
+    /// Largest |T - exp(-tau_exact)| (a) at the light grid's own nodes inside the box and
+    /// (b) looked up at the nodes of a [cells, cells, cells/2] lattice of the box.
+    fn node_errors(method: LightGridMethod, light: Light, cells: usize) -> (f32, f32) {
+        let scene = scene_with(homogeneous_box(2.0), light);
+        let settings = LightGridSettings { method, resolution: Some([cells, cells, cells / 2]), ..Default::default() };
+        let pass = LightPass::build(&scene, &settings, 0.25).unwrap();
+        let grid = &pass.grids[0][0];
+        let Medium::Grid(m) = &scene.media[0];
+        let inside = m.density.bounds();
+        let medium_from_grid = grid.grid_from_medium.map(|t| t.inverse()).unwrap_or(Affine3A::IDENTITY);
+        let nodes = |g: &NodeGrid| {
+            let [nx, ny, nz] = g.dims();
+            (0..nz).flat_map(move |k| (0..ny).flat_map(move |j| (0..nx).map(move |i| (i, j, k))))
+        };
+        let mut at_nodes = 0.0f32;
+        for (i, j, k) in nodes(&grid.tau) {
+            let p = medium_from_grid.transform_point3(grid.tau.node(i, j, k));
+            if inside.contains(p) {
+                let want = (-exact_tau(m, &light, p)).exp();
+                at_nodes = at_nodes.max(((-grid.tau.value(i, j, k)).exp() - want).abs());
+            }
+        }
+        let check = NodeGrid::new(inside, [cells, cells, cells / 2]).unwrap();
+        let mut looked_up = 0.0f32;
+        for (i, j, k) in nodes(&check) {
+            let p = check.node(i, j, k);
+            let want = (-exact_tau(m, &light, p)).exp();
+            looked_up = looked_up.max((grid.transmittance(p) - want).abs());
+        }
+        (at_nodes, looked_up)
+    }
+
+    #[test]
+    fn march_light_grid_matches_exp_minus_tau_per_node() {
+        let sun = Light::Directional(DirectionalLight { direction: Vec3::new(1.0, -0.5, 1.0).normalize(), irradiance: Vec3::ONE });
+        assert!(node_errors(LightGridMethod::March, sun, 16).0 < 1e-4);
+        let lamp = Light::Point(PointLight { position: Vec3::new(0.3, 0.6, 0.2), intensity: Vec3::ONE });
+        assert!(node_errors(LightGridMethod::March, lamp, 16).0 < 1e-4);
+    }
+
+    #[test]
+    fn columns_light_grid_matches_exp_minus_tau_and_converges() {
+        let sun = Light::Directional(DirectionalLight { direction: Vec3::new(1.0, -0.5, 1.0).normalize(), irradiance: Vec3::ONE });
+        // At its own nodes the columns grid is exact to the Simpson sum.
+        let (at_nodes, coarse) = node_errors(LightGridMethod::Columns, sun, 16);
+        assert!(at_nodes < 1e-4, "at nodes {at_nodes}");
+        // Axis-aligned sun: columns follow the lattice, lookups are exact too.
+        let overhead = Light::Directional(DirectionalLight { direction: Vec3::Z, irradiance: Vec3::ONE });
+        let (_, e) = node_errors(LightGridMethod::Columns, overhead, 16);
+        assert!(e < 1e-4, "overhead {e}");
+        // Oblique sun: lookups between nodes err only across the kinks of tau at the
+        // box faces (tau = 0 outside), by about one cell's change of tau, and that
+        // error falls at first order with the spacing (measured: 0.098, 0.052, 0.035).
+        let (_, fine) = node_errors(LightGridMethod::Columns, sun, 64);
+        assert!(coarse < 0.12, "coarse {coarse}");
+        assert!(fine < 0.45 * coarse, "coarse {coarse}, fine {fine}");
+    }
+}

@@ -1,0 +1,104 @@
+//! Render settings: image size, sampling, and the error controls of the two passes.
+
+use crate::RenderError;
+
+/// How pass 1 finds the optical depth toward each light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightGridMethod {
+    /// A light-aligned grid for the sun whose columns follow light rays: tau is a
+    /// running sum down each column. O(N^3), no numerical diffusion. Point lights and
+    /// scenes with several media use `March`.
+    Columns,
+    /// An independent ray march from every node to the light. O(N^4); its error is the
+    /// march step's.
+    March,
+}
+
+/// Pass-1 light grid controls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightGridSettings {
+    /// Propagation method.
+    pub method: LightGridMethod,
+    /// Cells per axis relative to the density's voxels (1 = the density's resolution).
+    pub scale: f32,
+    /// Explicit cell counts `[nx, ny, nz]`, overriding `scale`.
+    pub resolution: Option<[usize; 3]>,
+    /// At least this many cells along each axis (so a one-voxel homogeneous box still
+    /// gets a useful light grid).
+    pub min_cells: usize,
+}
+
+impl Default for LightGridSettings {
+    fn default() -> Self {
+        Self { method: LightGridMethod::Columns, scale: 1.0, resolution: None, min_cells: 16 }
+    }
+}
+
+/// Settings shared by every integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels.
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Samples per pixel (stratified, N-rooks); 1 samples the pixel centre.
+    pub spp: usize,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Ray-march step, in voxels of the medium's finest axis; error falls as step^2.
+    pub step: f32,
+    /// A ray stops once its transmittance falls below this.
+    pub min_transmittance: f32,
+    /// Pass-1 controls.
+    pub light_grid: LightGridSettings,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            width: 512,
+            height: 512,
+            spp: 4,
+            seed: 0,
+            step: 0.5,
+            min_transmittance: 1e-4,
+            light_grid: LightGridSettings::default(),
+        }
+    }
+}
+
+/// Largest image side accepted.
+pub const MAX_IMAGE_SIDE: usize = 32_768;
+/// Largest samples per pixel accepted.
+pub const MAX_SPP: usize = 1 << 16;
+
+impl RenderSettings {
+    /// Checks every field, naming the scene-file key of the first bad one.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        let bad = |key, message: String| Err(RenderError::Settings { key, message });
+        for (key, v) in [("render.width", self.width), ("render.height", self.height)] {
+            if v == 0 || v > MAX_IMAGE_SIDE {
+                return bad(key, format!("{v} pixels: must lie in 1..={MAX_IMAGE_SIDE}"));
+            }
+        }
+        if self.spp == 0 || self.spp > MAX_SPP {
+            return bad("render.spp", format!("{}: must lie in 1..={MAX_SPP}", self.spp));
+        }
+        if !(self.step.is_finite() && self.step >= 1e-3 && self.step <= 16.0) {
+            return bad("render.step", format!("{}: must lie in [0.001, 16] voxels", self.step));
+        }
+        if !(self.min_transmittance >= 0.0 && self.min_transmittance < 1.0) {
+            return bad("render.min_transmittance", format!("{}: must lie in [0, 1)", self.min_transmittance));
+        }
+        let lg = &self.light_grid;
+        if !(lg.scale.is_finite() && lg.scale > 0.0 && lg.scale <= 8.0) {
+            return bad("render.light_grid_scale", format!("{}: must lie in (0, 8]", lg.scale));
+        }
+        if let Some(r) = lg.resolution {
+            if r.iter().any(|&n| n == 0 || n > 4096) {
+                return bad("render.light_grid_resolution", format!("{r:?}: each must lie in 1..=4096"));
+            }
+        }
+        Ok(())
+    }
+}
