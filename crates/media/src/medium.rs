@@ -153,9 +153,16 @@ impl GridMedium {
         self.density.bounds().intersect(&self.to_medium_ray(ray), t_min, t_max)
     }
 
-    /// The world length of the grid's shortest voxel edge: the natural unit of steps.
-    pub fn voxel_length(&self) -> f32 {
-        let v = self.density.voxel_size();
+    /// The world length of the grid's shortest voxel edge, axes of fewer than
+    /// `min_cells` voxels counted as `min_cells`: the natural unit of steps.
+    pub fn voxel_length(&self, min_cells: usize) -> f32 {
+        let dims = self.density.dims();
+        let ext = self.density.bounds().extent();
+        let v = Vec3::new(
+            ext.x / dims[0].max(min_cells) as f32,
+            ext.y / dims[1].max(min_cells) as f32,
+            ext.z / dims[2].max(min_cells) as f32,
+        );
         let m = &self.world_from_medium.matrix3;
         (m.x_axis * v.x).length().min((m.y_axis * v.y).length()).min((m.z_axis * v.z).length())
     }

@@ -137,15 +137,15 @@ pub struct LightPass {
 }
 
 impl LightPass {
-    /// Runs pass 1. `step` is the march step in voxels (as for eye rays).
-    pub fn build(scene: &Scene, settings: &LightGridSettings, step: f32) -> Result<Self, RenderError> {
+    /// Runs pass 1. `h` is the march step in scene units (as for eye rays).
+    pub fn build(scene: &Scene, settings: &LightGridSettings, h: f32) -> Result<Self, RenderError> {
         let mut grids = Vec::with_capacity(scene.media.len());
         let mut lookups = 0u64;
         for medium in &scene.media {
             let Medium::Grid(m) = medium;
             let mut per_light = Vec::with_capacity(scene.lights.len());
             for light in &scene.lights {
-                let (grid, n) = build_one(scene, m, light, settings, step)?;
+                let (grid, n) = build_one(scene, m, light, settings, h)?;
                 lookups += n;
                 per_light.push(grid);
             }
@@ -167,15 +167,14 @@ fn build_one(
     m: &GridMedium,
     light: &Light,
     s: &LightGridSettings,
-    step: f32,
+    h: f32,
 ) -> Result<(LightGrid, u64), RenderError> {
     let cells = light_cells(m, s);
     let bounds = m.density.bounds();
     let spacing = bounds.extent() / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
-    let h = m.voxel_length() * step;
     match (s.method, light) {
         (LightGridMethod::Columns, Light::Directional(l)) if scene.media.len() == 1 => {
-            columns(m, l.direction, spacing, step)
+            columns(m, l.direction, spacing, h)
         }
         _ => {
             let mut tau = NodeGrid::new(bounds, cells)?;
@@ -223,7 +222,7 @@ fn columns(
     m: &GridMedium,
     dir_world: Vec3,
     spacing: Vec3,
-    step: f32,
+    h: f32,
 ) -> Result<(LightGrid, u64), RenderError> {
     let toward_light = m.medium_from_world().transform_vector3(dir_world);
     let e3 = -toward_light.normalize();
@@ -252,9 +251,8 @@ fn columns(
     let medium_from_grid = grid_from_medium.inverse();
     let [nx, ny, nz] = tau.dims;
     let dz = tau.spacing.z;
-    // Simpson intervals per node spacing, so sub-steps are at most `step` voxels.
-    let voxel = m.density.voxel_size().min_element();
-    let sub = (((dz / (voxel * step)).ceil() as usize).max(1) * 2).max(2);
+    // Simpson intervals per node spacing, so sub-steps are at most h (world units).
+    let sub = (((dz * world_per_unit / h).ceil() as usize).max(1) * 2).max(2);
     let kappa = m.kappa;
     let bounds = m.density.bounds();
     let g = &tau;
@@ -330,7 +328,7 @@ mod tests {
     fn node_errors(method: LightGridMethod, light: Light, cells: usize) -> (f32, f32) {
         let scene = scene_with(homogeneous_box(2.0), light);
         let settings = LightGridSettings { method, resolution: Some([cells, cells, cells / 2]), ..Default::default() };
-        let pass = LightPass::build(&scene, &settings, 0.25).unwrap();
+        let pass = LightPass::build(&scene, &settings, 0.01).unwrap();
         let grid = &pass.grids[0][0];
         let Medium::Grid(m) = &scene.media[0];
         let inside = m.density.bounds();

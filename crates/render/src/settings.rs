@@ -45,8 +45,12 @@ pub struct RenderSettings {
     pub spp: usize,
     /// Seed of every random stream.
     pub seed: u64,
-    /// Ray-march step, in voxels of the medium's finest axis; error falls as step^2.
+    /// Ray-march step, in voxels of the medium's finest axis (axes with fewer than
+    /// [`MIN_STEP_CELLS`] voxels count as that many, so a one-voxel homogeneous box is
+    /// still marched finely); the error falls as step^2.
     pub step: f32,
+    /// An explicit step in scene units, overriding `step`.
+    pub step_length: Option<f32>,
     /// A ray stops once its transmittance falls below this.
     pub min_transmittance: f32,
     /// Pass-1 controls.
@@ -61,11 +65,15 @@ impl Default for RenderSettings {
             spp: 4,
             seed: 0,
             step: 0.5,
+            step_length: None,
             min_transmittance: 1e-4,
             light_grid: LightGridSettings::default(),
         }
     }
 }
+
+/// Axes of fewer voxels than this count as this many when the step is set in voxels.
+pub const MIN_STEP_CELLS: usize = 16;
 
 /// Largest image side accepted.
 pub const MAX_IMAGE_SIDE: usize = 32_768;
@@ -86,6 +94,11 @@ impl RenderSettings {
         }
         if !(self.step.is_finite() && self.step >= 1e-3 && self.step <= 16.0) {
             return bad("render.step", format!("{}: must lie in [0.001, 16] voxels", self.step));
+        }
+        if let Some(h) = self.step_length {
+            if !(h.is_finite() && h > 0.0) {
+                return bad("render.step_length", format!("{h}: must be > 0"));
+            }
         }
         if !(self.min_transmittance >= 0.0 && self.min_transmittance < 1.0) {
             return bad("render.min_transmittance", format!("{}: must lie in [0, 1)", self.min_transmittance));

@@ -21,7 +21,7 @@
 use super::RenderStats;
 use crate::light_grid::LightPass;
 use crate::tracking::{nonempty_runs, sample_t};
-use crate::{Film, RenderError, RenderSettings, Scene};
+use crate::{Film, RenderError, RenderSettings, Scene, MIN_STEP_CELLS};
 use glam::Vec3;
 use rand::Rng as _;
 use rayon::prelude::*;
@@ -49,7 +49,7 @@ impl SingleScatter {
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(Film, RenderStats), RenderError> {
         let start = Instant::now();
-        let pass = LightPass::build(scene, &settings.light_grid, settings.step)?;
+        let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
         let light_pass_seconds = start.elapsed().as_secs_f64();
 
         let start = Instant::now();
@@ -146,15 +146,17 @@ impl SingleScatter {
 }
 
 /// The eye-ray step in world units: `render.step` voxels of the finest medium.
-fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
-    scene
-        .media
-        .iter()
-        .map(|m| match m {
-            Medium::Grid(g) => g.voxel_length(),
-        })
-        .fold(f32::INFINITY, f32::min)
-        * settings.step
+pub(crate) fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
+    settings.step_length.unwrap_or_else(|| {
+        scene
+            .media
+            .iter()
+            .map(|m| match m {
+                Medium::Grid(g) => g.voxel_length(MIN_STEP_CELLS),
+            })
+            .fold(f32::INFINITY, f32::min)
+            * settings.step
+    })
 }
 
 /// Total extinction and the source function J = sigma_s S / sigma_t at `p`, where S is
