@@ -1,1 +1,27 @@
-//! placeholder
+//! # voltrace-gen
+//!
+//! Density generators (paper §5).
+//!
+//! # Overview
+//! - [`fractal_noise`]: Gaussian 1/f^beta noise by 3D FFT spectral synthesis (after
+//!   Voss), zero mean and unit variance, deterministic per seed.
+//! - [`CloudParams`] and [`cloud`]: that noise shaped into a cloud by an envelope, a
+//!   threshold and a gain.
+//! - [`fft3`]: the 3D FFT (rustfft along each axis) they are built on.
+//!
+//! # Example
+//! ```
+//! use voltrace_gen::{cloud, CloudParams};
+//! let params = CloudParams { dims: [16, 16, 16], ..CloudParams::default() };
+//! let a = cloud(&params)?;
+//! let b = cloud(&params)?;
+//! assert_eq!(a, b); // same seed, same grid
+//! assert!(a.iter().all(|&d| (0.0..=1.0).contains(&d)));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+pub mod fft3;
+mod noise;
+
+pub use noise::{cloud, fractal_noise, radial_power_spectrum, CloudParams, Envelope, GenError};

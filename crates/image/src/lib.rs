@@ -1,1 +1,42 @@
-//! placeholder
+//! # voltrace-image
+//!
+//! Writing rendered images: a tone-mapped 8-bit sRGB PNG for looking at, and a linear
+//! HDR OpenEXR (RGBA, float32, alpha = 1 - transmittance) for compositing. Both are
+//! written atomically: to a temporary file, then renamed into place.
+//!
+//! # Overview
+//! - [`ToneMap`] and [`tonemap`]: exposure, then a filmic curve or a clamp, then the sRGB
+//!   transfer function.
+//! - [`write_png`], [`write_exr`], [`read_exr_rgba`].
+//!
+//! # Example
+//! ```
+//! use voltrace_image::{tonemap, ToneMap};
+//! assert_eq!(tonemap([0.0; 3], 0.0, ToneMap::Clamp), [0, 0, 0]);
+//! assert_eq!(tonemap([1.0; 3], 0.0, ToneMap::Clamp), [255, 255, 255]);
+//! ```
+#![deny(missing_docs)]
+
+mod exr_io;
+mod png_io;
+mod tonemap;
+
+pub use exr_io::{read_exr_rgba, write_exr};
+pub use png_io::write_png;
+pub use tonemap::{tonemap, ToneMap};
+
+use std::path::PathBuf;
+
+/// Errors writing or reading images.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ImageError {
+    /// An I/O or encoder failure on a file.
+    #[error("{}: {message}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
