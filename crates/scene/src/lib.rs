@@ -1,1 +1,94 @@
-//! placeholder
+//! # voltrace-scene
+//!
+//! Scene files (TOML) in two stages, as pbrt does: [`parse`] reads the text into a
+//! [`SceneDesc`] (plain serde data, unknown keys rejected), then [`build`] validates it
+//! and makes the runtime [`Scene`](voltrace_render::Scene), loading density files and
+//! running generators. Every error is a [`SceneError`] that reads
+//! `file:line: key: what is wrong`.
+//!
+//! # Example
+//! ```
+//! let text = r#"
+//! [render]
+//! width = 8
+//! height = 8
+//! [camera]
+//! position = [0.5, -2.0, 0.5]
+//! look_at = [0.5, 0.5, 0.5]
+//! [[light]]
+//! type = "directional"
+//! direction = [0.0, 0.0, 1.0]
+//! [[medium]]
+//! kappa = 4.0
+//! density = { type = "constant", value = 1.0 }
+//! "#;
+//! let loaded = voltrace_scene::load_str(text, std::path::Path::new("inline.toml"), std::path::Path::new("."))?;
+//! assert_eq!(loaded.settings.width, 8);
+//! let bad = voltrace_scene::load_str("[camera]\nfovv = 3\n", "bad.toml".as_ref(), ".".as_ref());
+//! assert!(bad.unwrap_err().to_string().starts_with("bad.toml:2: camera.fovv: unknown field"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+mod build;
+pub mod desc;
+mod error;
+
+pub use build::{build, LoadedScene, OutputSettings, ToneCurve};
+pub use desc::SceneDesc;
+pub use error::{SceneError, Source};
+
+use std::path::Path;
+
+/// Reads and parses a scene file into its description.
+pub fn parse(text: &str, file: &Path) -> Result<SceneDesc, SceneError> {
+    let de = toml::Deserializer::new(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let message = inner.message().trim().replace('\n', "; ");
+        let mut key = (path != "." && !path.is_empty()).then_some(path);
+        // Name the unknown key itself, not only its table.
+        if let Some(rest) = message.strip_prefix("unknown field `") {
+            if let Some(field) = rest.split('`').next() {
+                key = Some(match key {
+                    Some(k) if k == field || k.ends_with(&format!(".{field}")) => k,
+                    Some(k) => format!("{k}.{field}"),
+                    None => field.to_string(),
+                });
+            }
+        }
+        let line = inner
+            .span()
+            .map(|s| error::line_of(text, s.start))
+            .or_else(|| key.as_deref().and_then(|k| error::locate(text, k)));
+        SceneError { file: file.to_owned(), line, key, message }
+    })
+}
+
+/// Reads, parses and builds the scene file at `path`; relative paths inside it are
+/// taken from its folder.
+pub fn load(path: &Path) -> Result<LoadedScene, SceneError> {
+    load_with(path, |_| {})
+}
+
+/// As [`load`], letting the caller change the description before it is built
+/// (command-line overrides).
+pub fn load_with(path: &Path, tweak: impl FnOnce(&mut SceneDesc)) -> Result<LoadedScene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: path.to_owned(),
+        line: None,
+        key: None,
+        message: format!("cannot read scene file: {e}"),
+    })?;
+    let mut desc = parse(&text, path)?;
+    tweak(&mut desc);
+    let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    build(&desc, &Source { file: path, text: &text }, base)
+}
+
+/// Parses and builds scene text; relative paths are taken from `base`.
+pub fn load_str(text: &str, file: &Path, base: &Path) -> Result<LoadedScene, SceneError> {
+    let desc = parse(text, file)?;
+    build(&desc, &Source { file, text }, base)
+}

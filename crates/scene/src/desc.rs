@@ -1,0 +1,280 @@
+//! The scene file as plain data (serde), one struct per TOML table. Every struct
+//! rejects unknown keys. `docs/SCENES.md` documents each key with units and defaults.
+
+use serde::Deserialize;
+
+/// A whole scene file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    /// `[render]`: image and integrator settings.
+    #[serde(default)]
+    pub render: RenderDesc,
+    /// `[output]`: display transform of the PNG.
+    #[serde(default)]
+    pub output: OutputDesc,
+    /// `[camera]`.
+    pub camera: CameraDesc,
+    /// `[background]`.
+    #[serde(default)]
+    pub background: BackgroundDesc,
+    /// `[[light]]`, any number.
+    #[serde(default, rename = "light")]
+    pub lights: Vec<LightDesc>,
+    /// `[[medium]]`, any number.
+    #[serde(default, rename = "medium")]
+    pub media: Vec<MediumDesc>,
+}
+
+/// `[render]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderDesc {
+    /// Integrator name.
+    pub integrator: String,
+    /// Image width, pixels.
+    pub width: usize,
+    /// Image height, pixels.
+    pub height: usize,
+    /// Samples per pixel.
+    pub spp: usize,
+    /// Random seed.
+    pub seed: u64,
+    /// March step in voxels.
+    pub step: f32,
+    /// March step in scene units (overrides `step`).
+    pub step_length: Option<f32>,
+    /// Rays stop below this transmittance.
+    pub min_transmittance: f32,
+    /// `"columns"` or `"march"`.
+    pub light_grid_method: String,
+    /// Light grid cells per density voxel.
+    pub light_grid_scale: f32,
+    /// Explicit light grid cells.
+    pub light_grid_resolution: Option<[usize; 3]>,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        let s = voltrace_render::RenderSettings::default();
+        Self {
+            integrator: "single_scatter".into(),
+            width: s.width,
+            height: s.height,
+            spp: s.spp,
+            seed: s.seed,
+            step: s.step,
+            step_length: None,
+            min_transmittance: s.min_transmittance,
+            light_grid_method: "columns".into(),
+            light_grid_scale: s.light_grid.scale,
+            light_grid_resolution: None,
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputDesc {
+    /// Exposure in stops.
+    pub exposure: f32,
+    /// `"filmic"` or `"clamp"`.
+    pub tonemap: String,
+}
+
+impl Default for OutputDesc {
+    fn default() -> Self {
+        Self { exposure: 0.0, tonemap: "filmic".into() }
+    }
+}
+
+/// `[camera]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    /// `"perspective"` (default) or `"orthographic"`.
+    #[serde(default = "perspective", rename = "type")]
+    pub kind: String,
+    /// Eye position.
+    pub position: [f32; 3],
+    /// Point looked at.
+    pub look_at: [f32; 3],
+    /// Up direction.
+    #[serde(default = "z_up")]
+    pub up: [f32; 3],
+    /// Vertical field of view, degrees (perspective).
+    pub fov: Option<f32>,
+    /// View height, scene units (orthographic).
+    pub height: Option<f32>,
+}
+
+fn perspective() -> String {
+    "perspective".into()
+}
+fn z_up() -> [f32; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+/// `[background]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BackgroundDesc {
+    /// Constant radiance, RGB.
+    pub color: [f32; 3],
+}
+
+/// A scalar or an RGB triple.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum Spectrum {
+    /// Grey.
+    Scalar(f32),
+    /// RGB.
+    Rgb([f32; 3]),
+}
+
+impl Spectrum {
+    /// As RGB.
+    pub fn rgb(self) -> [f32; 3] {
+        match self {
+            Spectrum::Scalar(v) => [v; 3],
+            Spectrum::Rgb(c) => c,
+        }
+    }
+}
+
+/// `[[light]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightDesc {
+    /// `"directional"` or `"point"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Toward the light (directional).
+    pub direction: Option<[f32; 3]>,
+    /// Irradiance facing the light (directional). Default 1.
+    pub irradiance: Option<f32>,
+    /// Position (point).
+    pub position: Option<[f32; 3]>,
+    /// Radiant intensity (point). Default 1.
+    pub intensity: Option<f32>,
+    /// Colour multiplier. Default white.
+    #[serde(default = "white")]
+    pub color: Spectrum,
+}
+
+fn white() -> Spectrum {
+    Spectrum::Scalar(1.0)
+}
+
+/// `[[medium]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumDesc {
+    /// Extinction per unit density, inverse scene units. Default 1.
+    #[serde(default = "one")]
+    pub kappa: f32,
+    /// Single-scattering albedo, scalar or RGB. Default 0.9.
+    #[serde(default = "albedo")]
+    pub albedo: Spectrum,
+    /// Phase function. Default isotropic.
+    #[serde(default)]
+    pub phase: PhaseDesc,
+    /// Where the density comes from.
+    pub density: DensityDesc,
+    /// The box the grid fills (medium space). Default: the file's (.vol) or the unit cube.
+    pub bounds: Option<BoundsDesc>,
+    /// Placement in the world.
+    pub transform: Option<TransformDesc>,
+}
+
+fn one() -> f32 {
+    1.0
+}
+fn albedo() -> Spectrum {
+    Spectrum::Scalar(0.9)
+}
+
+/// `phase = { type = ..., g = ... }`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseDesc {
+    /// `"isotropic"`, `"rayleigh"` or `"hg"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Henyey-Greenstein asymmetry.
+    pub g: Option<f32>,
+}
+
+impl Default for PhaseDesc {
+    fn default() -> Self {
+        Self { kind: "isotropic".into(), g: None }
+    }
+}
+
+/// `density = { type = ..., ... }`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityDesc {
+    /// `"npy"`, `"vol"`, `"noise"` or `"constant"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// File path, relative to the scene file (npy, vol).
+    pub file: Option<String>,
+    /// Value (constant).
+    pub value: Option<f32>,
+    /// Resolution (noise).
+    pub dims: Option<[usize; 3]>,
+    /// Spectral exponent (noise).
+    pub beta: Option<f32>,
+    /// Seed (noise).
+    pub seed: Option<u64>,
+    /// `"ellipsoid"` or `"none"` (noise).
+    pub envelope: Option<String>,
+    /// Envelope radii (noise).
+    pub envelope_radii: Option<[f32; 3]>,
+    /// Envelope weight (noise).
+    pub envelope_weight: Option<f32>,
+    /// Noise weight (noise).
+    pub noise_weight: Option<f32>,
+    /// Threshold (noise).
+    pub threshold: Option<f32>,
+    /// Gain (noise).
+    pub gain: Option<f32>,
+    /// Normalise to the maximum (noise).
+    pub normalize: Option<bool>,
+}
+
+/// `bounds = { min = [...], max = [...] }`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundsDesc {
+    /// Lower corner.
+    pub min: [f32; 3],
+    /// Upper corner.
+    pub max: [f32; 3],
+}
+
+/// `transform = { translate = ..., rotate = ..., scale = ... }`, applied as
+/// scale, then rotate, then translate.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransformDesc {
+    /// Offset.
+    pub translate: Option<[f32; 3]>,
+    /// Rotation about an axis.
+    pub rotate: Option<RotateDesc>,
+    /// Scale, uniform or per axis.
+    pub scale: Option<Spectrum>,
+}
+
+/// `rotate = { axis = [...], degrees = ... }`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotateDesc {
+    /// Rotation axis.
+    pub axis: [f32; 3],
+    /// Angle, degrees, counter-clockwise about the axis.
+    pub degrees: f32,
+}

@@ -1,0 +1,146 @@
+//! Bad scene files give `file:line: key: message` errors, never panics.
+
+use std::path::Path;
+use voltrace_scene::{load, load_str};
+
+const GOOD: &str = r#"
+[render]
+width = 8
+height = 8
+
+[camera]
+position = [0.5, -2.0, 0.5]
+look_at = [0.5, 0.5, 0.5]
+fov = 40.0
+
+[[light]]
+type = "directional"
+direction = [0.0, 0.0, 1.0]
+irradiance = 2.0
+
+[[medium]]
+kappa = 4.0
+albedo = [0.9, 0.8, 0.7]
+phase = { type = "hg", g = 0.5 }
+density = { type = "constant", value = 1.0 }
+"#;
+
+fn err(text: &str) -> String {
+    match load_str(text, Path::new("s.toml"), Path::new(".")) {
+        Ok(_) => panic!("scene should fail:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn assert_starts(got: &str, want: &str) {
+    assert!(got.starts_with(want), "error\n  {got}\nshould start with\n  {want}");
+}
+
+#[test]
+fn good_scene_builds() {
+    let s = load_str(GOOD, Path::new("s.toml"), Path::new(".")).unwrap();
+    assert_eq!((s.settings.width, s.scene.media.len(), s.scene.lights.len()), (8, 1, 1));
+}
+
+#[test]
+fn malformed_toml_names_the_line() {
+    let e = err(&GOOD.replace("kappa = 4.0", "kappa = = 4.0"));
+    assert_starts(&e, "s.toml:17:");
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_line_and_key() {
+    assert_starts(&err(&GOOD.replace("fov = 40.0", "fovv = 40.0")), "s.toml:9: camera.fovv: unknown field `fovv`");
+    assert_starts(&err(&GOOD.replace("irradiance = 2.0", "irradiance = 2.0\ncolour = 1.0")), "s.toml:15: light[0].colour: unknown field");
+    assert_starts(&err(&GOOD.replace("g = 0.5 }", "g = 0.5, k = 1 }")), "s.toml:19: medium[0].phase.k: unknown field");
+    assert_starts(&err(&format!("{GOOD}\n[extra]\na = 1\n")), "s.toml:22: extra: unknown field");
+}
+
+#[test]
+fn wrong_types_name_key_and_line() {
+    let e = err(&GOOD.replace("width = 8", "width = \"eight\""));
+    assert_starts(&e, "s.toml:3: render.width: invalid type: string");
+}
+
+#[test]
+fn bad_values_name_key_and_line() {
+    assert_starts(&err(&GOOD.replace("albedo = [0.9, 0.8, 0.7]", "albedo = [0.9, 1.8, 0.7]")), "s.toml:18: medium[0].albedo:");
+    assert_starts(&err(&GOOD.replace("g = 0.5", "g = 1.5")), "s.toml:19: medium[0].phase.g: g = 1.5");
+    assert_starts(&err(&GOOD.replace("width = 8", "width = 0")), "s.toml:3: render.width: 0 pixels");
+    assert_starts(&err(&GOOD.replace("width = 8", "width = 1000000")), "s.toml:3: render.width: 1000000 pixels");
+    assert_starts(&err(&GOOD.replace("fov = 40.0", "fov = 190.0")), "s.toml:9: camera.fov:");
+    assert_starts(&err(&GOOD.replace("kappa = 4.0", "kappa = -1.0")), "s.toml:17: medium[0].kappa:");
+    assert_starts(&err(&GOOD.replace("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 0.0]")), "s.toml:13: light[0].direction: must not be zero");
+    assert_starts(&err(&GOOD.replace("type = \"constant\", value = 1.0", "type = \"constant\", value = 1.0, beta = 2")), "s.toml:20: medium[0].density.beta: does not apply");
+    assert_starts(&err(&GOOD.replace("\"directional\"", "\"spot\"")), "s.toml:12: light[0].type: \"spot\"");
+}
+
+#[test]
+fn absurd_grid_sizes_are_refused_before_allocating() {
+    let e = err(&GOOD.replace("type = \"constant\", value = 1.0", "type = \"noise\", dims = [100000, 100000, 100000]"));
+    assert_starts(&e, "s.toml:20: medium[0].density.dims:");
+    assert!(e.contains("exceed the limit") && e.contains("VOLTRACE_MAX_VOXELS"), "{e}");
+    let e = err(&GOOD.replace("type = \"constant\", value = 1.0", "type = \"noise\", dims = [0, 4, 4]"));
+    assert!(e.contains("zero side"), "{e}");
+}
+
+fn write_npy(path: &Path, dims: [usize; 3], data: &[f32]) {
+    voltrace_core::grid::npy::write(path, dims, data).unwrap();
+}
+
+fn file_scene(dir: &Path, name: &str) -> std::path::PathBuf {
+    let text = GOOD.replace(
+        "density = { type = \"constant\", value = 1.0 }",
+        &format!("density = {{ type = \"npy\", file = \"{name}\" }}"),
+    );
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    scene
+}
+
+#[test]
+fn density_file_problems_name_the_scene_line_and_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = file_scene(dir.path(), "cloud.npy");
+    let at = format!("{}:20: medium[0].density.file: ", scene.display());
+
+    // Missing.
+    let e = load(&scene).unwrap_err().to_string();
+    assert_starts(&e, &at);
+    assert!(e.contains("cloud.npy") && e.contains("No such file"), "{e}");
+
+    // Good, then truncated.
+    let npy = dir.path().join("cloud.npy");
+    write_npy(&npy, [4, 4, 2], &[0.5; 32]);
+    assert!(load(&scene).is_ok());
+    let bytes = std::fs::read(&npy).unwrap();
+    std::fs::write(&npy, &bytes[..bytes.len() - 10]).unwrap();
+    let e = load(&scene).unwrap_err().to_string();
+    assert_starts(&e, &at);
+    assert!(e.contains("truncated"), "{e}");
+
+    // NaN and negative densities.
+    let mut data = vec![0.5f32; 32];
+    data[5] = f32::NAN;
+    write_npy(&npy, [4, 4, 2], &data);
+    let e = load(&scene).unwrap_err().to_string();
+    assert!(e.contains("voxel (x=1, y=1, z=0) is NaN"), "{e}");
+    data[5] = -2.0;
+    write_npy(&npy, [4, 4, 2], &data);
+    let e = load(&scene).unwrap_err().to_string();
+    assert!(e.contains("must be >= 0"), "{e}");
+
+    // Wrong dtype: an int32 array.
+    let mut bytes = std::fs::read(&npy).unwrap();
+    let at_descr = bytes.windows(3).position(|w| w == b"<f4").unwrap();
+    bytes[at_descr + 1] = b'i';
+    std::fs::write(&npy, bytes).unwrap();
+    let e = load(&scene).unwrap_err().to_string();
+    assert!(e.contains("dtype '<i4' is not supported"), "{e}");
+}
+
+#[test]
+fn missing_scene_file_is_an_error() {
+    let e = load(Path::new("/no/such/scene.toml")).unwrap_err().to_string();
+    assert_starts(&e, "/no/such/scene.toml: cannot read scene file");
+}
