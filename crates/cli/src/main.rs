@@ -1,1 +1,61 @@
-fn main() {}
+//! `voltrace`: the command line. A thin layer: flags, then the libraries.
+//!
+//! ```text
+//! voltrace render scenes/demo.toml -o cloud.png     # cloud.png (tone-mapped) + cloud.exr (linear RGBA)
+//! voltrace noise --dims 128,128,64 --beta 3 --seed 7 -o cloud.npy
+//! voltrace bench                                    # the benchmark scene: time, rays/s, lookups/s
+//! ```
+
+mod bench;
+mod noise;
+mod render;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Ray tracing volume densities (after Kajiya & Von Herzen 1984).
+#[derive(Parser, Debug)]
+#[command(name = "voltrace", version, about)]
+struct Cli {
+    /// Worker threads (default: all cores). Images do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a scene file to a PNG and a linear OpenEXR.
+    Render(render::RenderArgs),
+    /// Generate a 1/f noise cloud density grid (.npy or .vol).
+    Noise(noise::NoiseArgs),
+    /// Render the benchmark scene and report time, rays/s and density lookups/s.
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+            eprintln!("error: cannot start {n} threads: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    let result = match cli.command {
+        Command::Render(a) => render::run(a),
+        Command::Noise(a) => noise::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -77,28 +77,25 @@ impl NodeGrid {
     /// Trilinear value at `p`, clamped to the box.
     #[inline]
     pub fn sample(&self, p: Vec3) -> f32 {
-        let u = (p - self.min) * self.inv_spacing;
-        let (i, fx) = cell(u.x, self.dims[0]);
-        let (j, fy) = cell(u.y, self.dims[1]);
-        let (k, fz) = cell(u.z, self.dims[2]);
+        let last = Vec3::new((self.dims[0] - 1) as f32, (self.dims[1] - 1) as f32, (self.dims[2] - 1) as f32);
+        // NaN maps to the corner (max/min drop NaN), never out of bounds.
+        let u = ((p - self.min) * self.inv_spacing).max(Vec3::ZERO).min(last);
+        let i = (u.x as usize).min(self.dims[0] - 2);
+        let j = (u.y as usize).min(self.dims[1] - 2);
+        let k = (u.z as usize).min(self.dims[2] - 2);
+        let f = u - Vec3::new(i as f32, j as f32, k as f32);
         let nx = self.dims[0];
         let nxy = nx * self.dims[1];
         let b = (k * self.dims[1] + j) * nx + i;
-        let d = &self.data;
+        // One bounds check for the 2x2x2 neighbourhood.
+        let d = &self.data[b..=b + nxy + nx + 1];
         let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-        let c00 = lerp(d[b], d[b + 1], fx);
-        let c10 = lerp(d[b + nx], d[b + nx + 1], fx);
-        let c01 = lerp(d[b + nxy], d[b + nxy + 1], fx);
-        let c11 = lerp(d[b + nxy + nx], d[b + nxy + nx + 1], fx);
-        lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+        let c00 = lerp(d[0], d[1], f.x);
+        let c10 = lerp(d[nx], d[nx + 1], f.x);
+        let c01 = lerp(d[nxy], d[nxy + 1], f.x);
+        let c11 = lerp(d[nxy + nx], d[nxy + nx + 1], f.x);
+        lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z)
     }
-}
-
-#[inline]
-fn cell(u: f32, n: usize) -> (usize, f32) {
-    let u = u.clamp(0.0, (n - 1) as f32);
-    let i = (u as usize).min(n - 2);
-    (i, u - i as f32)
 }
 
 /// The optical depth toward one light over one medium's box.
@@ -215,9 +212,11 @@ fn far_distance(scene: &Scene, ray: &Ray) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// A light-aligned grid for a directional light: axes e1, e2 across the light and e3
-/// along its travel direction (medium space), spacing along each axis the medium
-/// lattice spacing seen along it, and tau a running Simpson sum down each column.
+/// A light-aligned grid for a directional light, in medium space: its x axis runs
+/// along the light's travel direction (so each row of nodes, contiguous in memory, is
+/// one column along a light ray) and y, z across it. The spacing along each axis is the
+/// medium lattice spacing seen in that direction; tau is a running Simpson sum down
+/// each row, integrated only where the row is inside the box.
 fn columns(
     m: &GridMedium,
     dir_world: Vec3,
@@ -225,16 +224,15 @@ fn columns(
     h: f32,
 ) -> Result<(LightGrid, u64), RenderError> {
     let toward_light = m.medium_from_world().transform_vector3(dir_world);
-    let e3 = -toward_light.normalize();
-    let (e1, e2) = e3.any_orthonormal_pair();
-    // grid_from_medium: rows are the light axes.
-    let rot = Mat3::from_cols(e1, e2, e3).transpose();
-    let grid_from_medium = Affine3A::from_mat3(rot);
-    let box_in_light = m.density.bounds().transformed(&grid_from_medium);
-    // Spacing along a light axis: the lattice spacing measured in that direction.
+    let along_light = -toward_light.normalize();
+    let (e1, e2) = along_light.any_orthonormal_pair();
+    // grid_from_medium: rows are the grid axes (travel direction, then across).
+    let grid_from_medium = Affine3A::from_mat3(Mat3::from_cols(along_light, e1, e2).transpose());
+    let bounds = m.density.bounds();
+    let box_in_grid = bounds.transformed(&grid_from_medium);
     let along = |e: Vec3| 1.0 / (e / spacing).length();
-    let sp = Vec3::new(along(e1), along(e2), along(e3));
-    let ext = box_in_light.extent();
+    let sp = Vec3::new(along(along_light), along(e1), along(e2));
+    let ext = box_in_grid.extent();
     let cells = [0, 1, 2].map(|a| ((ext[a] / sp[a]).ceil() as usize).max(1));
     let nodes = cells.iter().map(|c| c + 1).product::<usize>();
     if nodes > MAX_LIGHT_GRID_NODES {
@@ -245,35 +243,36 @@ fn columns(
             ),
         });
     }
-    let mut tau = NodeGrid::new(box_in_light, cells)?;
-    // World length of one medium-space unit along e3: sigma_t is per world unit.
-    let world_per_unit = m.world_from_medium().transform_vector3(e3).length();
+    let mut tau = NodeGrid::new(box_in_grid, cells)?;
+    // World length of one medium-space unit along the light: sigma_t is per world unit.
+    let world_per_unit = m.world_from_medium().transform_vector3(along_light).length();
     let medium_from_grid = grid_from_medium.inverse();
-    let [nx, ny, nz] = tau.dims;
-    let dz = tau.spacing.z;
+    let nx = tau.dims[0];
+    let dx = tau.spacing.x;
     // Simpson intervals per node spacing, so sub-steps are at most h (world units).
-    let sub = (((dz * world_per_unit / h).ceil() as usize).max(1) * 2).max(2);
+    let sub = (((dx * world_per_unit / h).ceil() as usize).max(1) * 2).max(2);
     let kappa = m.kappa;
-    let bounds = m.density.bounds();
-    let g = &tau;
-    let column_values: Vec<Vec<f32>> = (0..nx * ny)
-        .into_par_iter()
-        .map(|col| {
-            let (i, j) = (col % nx, col / nx);
-            let top = medium_from_grid.transform_point3(g.node(i, j, 0));
-            let mut out = vec![0.0f32; nz];
-            // Integrate only where the column is inside the box, so the jump of sigma_t at
-            // the box faces falls on an interval end.
-            let Some((s_in, s_out)) = bounds.intersect(&Ray::new(top, e3), 0.0, f32::INFINITY) else {
-                return out;
+    let (min, spacing_grid, ny) = (tau.min, tau.spacing, tau.dims[1]);
+    let lookups: u64 = tau
+        .data
+        .par_chunks_mut(nx)
+        .enumerate()
+        .map(|(row, out)| {
+            let (j, k) = (row % ny, row / ny);
+            let start = min + spacing_grid * Vec3::new(0.0, j as f32, k as f32);
+            let top = medium_from_grid.transform_point3(start);
+            let Some((s_in, s_out)) = bounds.intersect(&Ray::new(top, along_light), 0.0, f32::INFINITY) else {
+                return 0;
             };
-            let sigma = |s: f32| kappa * m.density.sample(top + e3 * s);
+            let sigma = |s: f32| kappa * m.density.sample(top + along_light * s);
             let mut acc = 0.0f64;
-            for (k, v) in out.iter_mut().enumerate().skip(1) {
-                let a = ((k - 1) as f32 * dz).max(s_in);
-                let b = (k as f32 * dz).min(s_out);
+            let mut count = 0u64;
+            for (i, v) in out.iter_mut().enumerate().skip(1) {
+                let a = ((i - 1) as f32 * dx).max(s_in);
+                let b = (i as f32 * dx).min(s_out);
                 if b > a {
-                    // Simpson over [a, b] in `sub` intervals, ends pulled just inside.
+                    // Simpson over [a, b] in `sub` intervals, ends pulled just inside so
+                    // they see the one-sided value at a box face.
                     let ds = (b - a) / sub as f32;
                     let eps = 1e-3 * ds;
                     let mut sum = (sigma(a + eps) + sigma(b - eps)) as f64;
@@ -282,19 +281,13 @@ fn columns(
                         sum += w * sigma(a + ds * q as f32) as f64;
                     }
                     acc += sum * (ds * world_per_unit) as f64 / 3.0;
+                    count += sub as u64 + 1;
                 }
                 *v = acc as f32;
             }
-            out
+            count
         })
-        .collect();
-    for (col, values) in column_values.into_iter().enumerate() {
-        let (i, j) = (col % nx, col / nx);
-        for (k, v) in values.into_iter().enumerate() {
-            tau.data[(k * ny + j) * nx + i] = v;
-        }
-    }
-    let lookups = (nx * ny * (nz.saturating_sub(1) * sub + 1)) as u64;
+        .sum();
     Ok((LightGrid { tau, grid_from_medium: Some(grid_from_medium) }, lookups))
 }
 

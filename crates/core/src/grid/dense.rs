@@ -17,6 +17,22 @@ pub struct DenseGrid {
     inv_voxel: Vec3,
     max_value: f32,
     majorant: MajorantGrid,
+    lookup: Lookup,
+}
+
+/// Constants of the trilinear lookup, precomputed once.
+#[derive(Clone, Copy, Debug)]
+struct Lookup {
+    /// `u = p * inv_voxel + offset` is the lattice coordinate (cell centres at integers).
+    offset: Vec3,
+    /// The box in lattice coordinates: `[-0.5, n - 0.5]`.
+    u_max: Vec3,
+    /// The largest lattice coordinate, `n - 1`.
+    last: Vec3,
+    /// The largest lower corner index, `max(n - 2, 0)`.
+    corner_max: [u32; 3],
+    /// Index steps to the upper neighbour along x, y, z (0 on one-voxel axes).
+    step: [usize; 3],
 }
 
 impl std::fmt::Debug for DenseGrid {
@@ -55,7 +71,20 @@ impl DenseGrid {
         }
         let voxel = size / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
         let majorant = MajorantGrid::build(dims, &data, MAJORANT_BLOCK, bounds);
-        Ok(Self { dims, data, bounds, voxel, inv_voxel: voxel.recip(), max_value, majorant })
+        let inv_voxel = voxel.recip();
+        let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+        let lookup = Lookup {
+            offset: -bounds.min * inv_voxel - Vec3::splat(0.5),
+            u_max: n - Vec3::splat(0.5),
+            last: n - Vec3::ONE,
+            corner_max: dims.map(|n| n.saturating_sub(2) as u32),
+            step: [
+                usize::from(dims[0] > 1),
+                if dims[1] > 1 { dims[0] } else { 0 },
+                if dims[2] > 1 { dims[0] * dims[1] } else { 0 },
+            ],
+        };
+        Ok(Self { dims, data, bounds, voxel, inv_voxel, max_value, majorant, lookup })
     }
 
     /// A grid whose voxel values are `f` at the cell centres.
@@ -126,38 +155,31 @@ impl DenseGrid {
     }
 
     /// Trilinear sample at `p` (medium space): between cell centres, held at the edge
-    /// samples in the half-voxel shell, zero outside the box.
+    /// samples in the half-voxel shell, zero outside the box (and for NaN `p`).
     #[inline]
     pub fn sample(&self, p: Vec3) -> f32 {
-        if !self.bounds.contains(p) {
+        let l = &self.lookup;
+        let u = p * self.inv_voxel + l.offset;
+        // Outside the box (comparisons with NaN are false, so NaN is outside too).
+        if !(u.cmpge(Vec3::splat(-0.5)).all() && u.cmple(l.u_max).all()) {
             return 0.0;
         }
-        let u = (p - self.bounds.min) * self.inv_voxel - Vec3::splat(0.5);
-        let (ix, fx) = axis(u.x, self.dims[0]);
-        let (iy, fy) = axis(u.y, self.dims[1]);
-        let (iz, fz) = axis(u.z, self.dims[2]);
-        let nx = self.dims[0];
-        let sx = usize::from(ix + 1 < nx);
-        let sy = if iy + 1 < self.dims[1] { nx } else { 0 };
-        let sz = if iz + 1 < self.dims[2] { nx * self.dims[1] } else { 0 };
-        let base = (iz * self.dims[1] + iy) * nx + ix;
-        let d = &self.data;
-        // SAFETY-free indexing: base + sx + sy + sz is inside by construction of axis().
-        let c00 = lerp(d[base], d[base + sx], fx);
-        let c10 = lerp(d[base + sy], d[base + sy + sx], fx);
-        let c01 = lerp(d[base + sz], d[base + sz + sx], fx);
-        let c11 = lerp(d[base + sz + sy], d[base + sz + sy + sx], fx);
-        lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+        let u = u.clamp(Vec3::ZERO, l.last);
+        let ix = (u.x as u32).min(l.corner_max[0]);
+        let iy = (u.y as u32).min(l.corner_max[1]);
+        let iz = (u.z as u32).min(l.corner_max[2]);
+        let f = u - Vec3::new(ix as f32, iy as f32, iz as f32);
+        let base = (iz as usize * self.dims[1] + iy as usize) * self.dims[0] + ix as usize;
+        let [sx, sy, sz] = l.step;
+        // One bounds check for the whole 2x2x2 neighbourhood: base + sx + sy + sz is the
+        // last index it touches, at most len - 1 by the clamping above.
+        let d = &self.data[base..=base + sx + sy + sz];
+        let c00 = lerp(d[0], d[sx], f.x);
+        let c10 = lerp(d[sy], d[sy + sx], f.x);
+        let c01 = lerp(d[sz], d[sz + sx], f.x);
+        let c11 = lerp(d[sz + sy], d[sz + sy + sx], f.x);
+        lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z)
     }
-}
-
-/// Lower lattice index and fraction along one axis, clamped to the lattice.
-#[inline]
-fn axis(u: f32, n: usize) -> (usize, f32) {
-    let max = (n - 1) as f32;
-    let u = u.clamp(0.0, max);
-    let i = (u as usize).min(n.saturating_sub(2));
-    (i, u - i as f32)
 }
 
 #[inline]

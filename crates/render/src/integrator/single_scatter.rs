@@ -65,6 +65,7 @@ impl SingleScatter {
                 let mut c = Counts::default();
                 let mut runs = Vec::new();
                 let mut perm = Vec::new();
+                let mut phase = Vec::new();
                 for x in 0..w {
                     let mut rng = rng::stream(settings.seed, &[x as u64, y as u64]);
                     let (mut sum, mut sum_a) = (Vec3::ZERO, 0.0f32);
@@ -73,7 +74,7 @@ impl SingleScatter {
                         let u = (x as f32 + du) / w as f32;
                         let v = (y as f32 + dv) / h as f32;
                         let ray = scene.camera.ray(u, v);
-                        let (l, t) = self.radiance(scene, &pass, settings, &ray, f32::INFINITY, &mut runs, &mut c);
+                        let (l, t) = self.radiance(scene, &pass, settings, &ray, f32::INFINITY, &mut runs, &mut phase, &mut c);
                         sum += l;
                         sum_a += 1.0 - t;
                     }
@@ -105,6 +106,7 @@ impl SingleScatter {
         ray: &Ray,
         t_max: f32,
         runs: &mut Vec<(f32, f32)>,
+        phase: &mut Vec<f32>,
         counts: &mut Counts,
     ) -> (Rgb, f32) {
         nonempty_runs(&scene.media, ray, 0.0, t_max, runs);
@@ -113,12 +115,22 @@ impl SingleScatter {
         if !runs.is_empty() {
             let h = step_length(scene, settings);
             let wo = -ray.d;
+            // The phase function toward each directional light is constant along the ray.
+            phase.clear();
+            for medium in &scene.media {
+                let Medium::Grid(m) = medium;
+                phase.extend(scene.lights.iter().map(|light| match light {
+                    Light::Directional(d) => m.phase.eval(wo, d.direction),
+                    Light::Point(_) => f32::NAN,
+                }));
+            }
+            let phase = &phase[..];
             'runs: for &(a, b) in runs.iter() {
                 let n = ((b - a) / h).ceil().max(1.0) as usize;
                 let dt = (b - a) / n as f32;
-                let (mut s0, mut j0) = source(scene, pass, ray.at(sample_t(a, b, n, 0)), wo, counts);
+                let (mut s0, mut j0) = source(scene, pass, ray.at(sample_t(a, b, n, 0)), wo, phase, counts);
                 for k in 1..=n {
-                    let (s1, j1) = source(scene, pass, ray.at(sample_t(a, b, n, k)), wo, counts);
+                    let (s1, j1) = source(scene, pass, ray.at(sample_t(a, b, n, k)), wo, phase, counts);
                     let dtau = 0.5 * (s0 + s1) * dt;
                     if dtau > 0.0 {
                         // Where one end has no medium, J is taken from the other end.
@@ -161,8 +173,10 @@ pub(crate) fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
 
 /// Total extinction and the source function J = sigma_s S / sigma_t at `p`, where S is
 /// the single-scattered light `sum_i p(theta_i) E_i exp(-tau_i)`; `wo` points to the eye.
+/// `phase[medium * lights + light]` holds the phase value of each directional light.
 #[inline]
-fn source(scene: &Scene, pass: &LightPass, p: Vec3, wo: Vec3, counts: &mut Counts) -> (f32, Rgb) {
+fn source(scene: &Scene, pass: &LightPass, p: Vec3, wo: Vec3, phase: &[f32], counts: &mut Counts) -> (f32, Rgb) {
+    let n_lights = scene.lights.len();
     let mut sigma_t = 0.0f32;
     let mut eta = Vec3::ZERO;
     for (mi, medium) in scene.media.iter().enumerate() {
@@ -175,12 +189,16 @@ fn source(scene: &Scene, pass: &LightPass, p: Vec3, wo: Vec3, counts: &mut Count
         }
         let st = m.kappa * rho;
         let mut s = Vec3::ZERO;
+        let grids = &pass.grids[mi];
         for (li, light) in scene.lights.iter().enumerate() {
-            let ls = light.sample(p);
-            let phase = match light {
-                Light::Directional(_) | Light::Point(_) => m.phase.eval(wo, ls.wi),
+            let (irradiance, p_light) = match light {
+                Light::Directional(d) => (d.irradiance, phase[mi * n_lights + li]),
+                Light::Point(_) => {
+                    let ls = light.sample(p);
+                    (ls.irradiance, m.phase.eval(wo, ls.wi))
+                }
             };
-            s += ls.irradiance * (phase * pass.grids[mi][li].transmittance(pm));
+            s += irradiance * (p_light * grids[li].transmittance(pm));
             counts.light += 1;
         }
         sigma_t += st;

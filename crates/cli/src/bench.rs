@@ -1,0 +1,77 @@
+//! `voltrace bench`: the benchmark scene of shared/bench/BENCH_SCENE.md, timed.
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+/// Render the benchmark scene and report its speed.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// The benchmark scene file.
+    #[arg(long, default_value = "scenes/bench/bench_ss.toml")]
+    pub scene: PathBuf,
+    /// Image side in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub size: usize,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 1)]
+    pub spp: usize,
+    /// Timed repetitions (after one warm-up).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Also write the last image here (.png and .exr).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    let loaded = crate::render::load_scene(&a.scene, |d| {
+        d.render.width = a.size;
+        d.render.height = a.size;
+        d.render.spp = a.spp;
+    })
+    .context("loading the benchmark scene (its density comes from ../shared/bench/make_bench_cloud.py)")?;
+    let threads = rayon::current_num_threads();
+    println!(
+        "voltrace bench: {} at {}x{}, {} spp, {} threads, step {} voxels",
+        a.scene.display(),
+        a.size,
+        a.size,
+        a.spp,
+        threads,
+        loaded.settings.step
+    );
+    println!("{:>4} {:>10} {:>10} {:>10} {:>12} {:>16}", "run", "light s", "eye s", "total s", "Mrays/s", "Mlookups/s");
+    let _ = crate::render::render(&loaded, true)?; // warm-up
+    let mut totals = Vec::new();
+    let mut last = None;
+    for run in 1..=a.repeat.max(1) {
+        let (film, s, total) = crate::render::render(&loaded, true)?;
+        println!(
+            "{:>4} {:>10.3} {:>10.3} {:>10.3} {:>12.2} {:>16.1}",
+            run,
+            s.light_pass_seconds,
+            s.eye_pass_seconds,
+            total,
+            s.rays as f64 / total / 1e6,
+            (s.density_lookups + s.light_lookups) as f64 / total / 1e6
+        );
+        totals.push(total);
+        last = Some((film, s));
+    }
+    totals.sort_by(f64::total_cmp);
+    let (film, s) = last.expect("at least one run");
+    println!(
+        "best {:.3} s, median {:.3} s; per frame: {} rays, {} density lookups, {} light-grid lookups",
+        totals[0],
+        totals[totals.len() / 2],
+        s.rays,
+        s.density_lookups,
+        s.light_lookups
+    );
+    if let Some(out) = a.output {
+        let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
+        voltrace_image::write_png(&out.with_extension("png"), film.width, film.height, &rgb, loaded.output.exposure, voltrace_image::ToneMap::Filmic)?;
+        voltrace_image::write_exr(&out.with_extension("exr"), film.width, film.height, &film.to_rgba())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! `voltrace noise`.
+
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+use voltrace_core::grid::{npy, vol};
+use voltrace_core::{Bounds3, Vec3};
+use voltrace_gen::{CloudParams, Envelope};
+
+/// Generate a 1/f noise cloud (see docs/SCENES.md, density type "noise").
+#[derive(clap::Args, Debug)]
+pub struct NoiseArgs {
+    /// Resolution nx,ny,nz.
+    #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [64, 64, 32])]
+    pub dims: Vec<usize>,
+    /// Spectral exponent: power ~ |k|^-beta.
+    #[arg(long, default_value_t = 3.0)]
+    pub beta: f32,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Envelope: ellipsoid or none.
+    #[arg(long, default_value = "ellipsoid")]
+    pub envelope: String,
+    /// Envelope radii (fractions of the half-extent) x,y,z.
+    #[arg(long, value_delimiter = ',', num_args = 3)]
+    pub envelope_radii: Option<Vec<f32>>,
+    /// Envelope weight.
+    #[arg(long)]
+    pub envelope_weight: Option<f32>,
+    /// Noise weight.
+    #[arg(long)]
+    pub noise_weight: Option<f32>,
+    /// Threshold subtracted before clamping at 0.
+    #[arg(long)]
+    pub threshold: Option<f32>,
+    /// Final gain.
+    #[arg(long)]
+    pub gain: Option<f32>,
+    /// Keep raw values instead of dividing by the maximum.
+    #[arg(long)]
+    pub no_normalize: bool,
+    /// Output file: .npy (numpy, index [z][y][x]) or .vol (Mitsuba).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+pub fn run(a: NoiseArgs) -> Result<()> {
+    let d = CloudParams::default();
+    let dims = [a.dims[0], a.dims[1], a.dims[2]];
+    let params = CloudParams {
+        dims,
+        beta: a.beta,
+        seed: a.seed,
+        envelope: match a.envelope.as_str() {
+            "ellipsoid" => Envelope::Ellipsoid,
+            "none" => Envelope::None,
+            other => bail!("--envelope {other}: expected ellipsoid or none"),
+        },
+        envelope_radii: a.envelope_radii.map(|r| [r[0], r[1], r[2]]).unwrap_or(d.envelope_radii),
+        envelope_weight: a.envelope_weight.unwrap_or(d.envelope_weight),
+        noise_weight: a.noise_weight.unwrap_or(d.noise_weight),
+        threshold: a.threshold.unwrap_or(d.threshold),
+        gain: a.gain.unwrap_or(d.gain),
+        normalize: !a.no_normalize,
+    };
+    let ext = a.output.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if ext != "npy" && ext != "vol" {
+        bail!("{}: the output must end in .npy or .vol", a.output.display());
+    }
+    let data = voltrace_gen::cloud(&params).context("noise generation failed")?;
+    match ext {
+        "npy" => npy::write(&a.output, dims, &data)?,
+        _ => {
+            let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+            vol::write(&a.output, dims, &data, Bounds3::new(Vec3::ZERO, n / n.max_element()))?
+        }
+    }
+    let filled = data.iter().filter(|&&v| v > 0.0).count() as f64 / data.len() as f64;
+    eprintln!("{}: {:?} voxels, {:.1}% non-zero", a.output.display(), dims, 100.0 * filled);
+    Ok(())
+}
