@@ -39,6 +39,9 @@ pub struct NoiseArgs {
     /// Keep raw values instead of dividing by the maximum.
     #[arg(long)]
     pub no_normalize: bool,
+    /// Fade to zero over this fraction of the half-extent at the box faces.
+    #[arg(long, default_value_t = 0.0)]
+    pub edge_fade: f32,
     /// Output file: .npy (numpy, index [z][y][x]) or .vol (Mitsuba).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -62,6 +65,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         threshold: a.threshold.unwrap_or(d.threshold),
         gain: a.gain.unwrap_or(d.gain),
         normalize: !a.no_normalize,
+        edge_fade: a.edge_fade,
     };
     let ext = a.output.extension().and_then(|e| e.to_str()).unwrap_or("");
     if ext != "npy" && ext != "vol" {

@@ -25,10 +25,28 @@ pub fn write_atomic(
     let mut out = BufWriter::new(file);
     write(&mut out)?;
     out.flush()?;
+    // Temporary files are private (0600); give the result the target's permissions if it
+    // existed, else the usual rw-r--r--.
+    let permissions = match std::fs::metadata(path) {
+        Ok(m) => m.permissions(),
+        Err(_) => default_permissions(out.get_ref())?,
+    };
+    out.get_ref().set_permissions(permissions)?;
     out.get_ref().sync_all()?;
     drop(out);
     tmp_path.persist(path).map_err(|e| e.error)?;
     Ok(())
+}
+
+#[cfg(unix)]
+fn default_permissions(_: &std::fs::File) -> std::io::Result<std::fs::Permissions> {
+    use std::os::unix::fs::PermissionsExt;
+    Ok(std::fs::Permissions::from_mode(0o644))
+}
+
+#[cfg(not(unix))]
+fn default_permissions(file: &std::fs::File) -> std::io::Result<std::fs::Permissions> {
+    Ok(file.metadata()?.permissions())
 }
 
 #[cfg(test)]

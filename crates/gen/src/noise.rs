@@ -9,14 +9,16 @@
 //! `d = gain * max(0, envelope_weight * env(p) + noise_weight * n(p) - threshold)`,
 //! `env = max(0, 1 - |p / envelope_radii|)` for the ellipsoid envelope; with
 //! `normalize` the result is divided by its maximum first (so `gain` is the peak).
-//! The defaults reproduce the recipe of the benchmark cloud.
+//! `edge_fade` > 0 multiplies by a smoothstep that falls to zero over that fraction of
+//! the half-extent at every box face, so noise alone cannot reach the faces and leave a
+//! boxy silhouette. The defaults (no fade) reproduce the recipe of the benchmark cloud.
 //!
 //! Scene file, or `voltrace noise` flags of the same names:
 //! ```toml
 //! density = { type = "noise", dims = [128, 128, 64], beta = 3.0, seed = 1984,
 //!             envelope = "ellipsoid", envelope_radii = [1.0, 1.0, 0.77],
 //!             envelope_weight = 1.6, noise_weight = 0.35, threshold = 0.35,
-//!             gain = 1.0, normalize = true }
+//!             gain = 1.0, normalize = true, edge_fade = 0.0 }
 //! ```
 
 use crate::fft3::fft3;
@@ -75,6 +77,9 @@ pub struct CloudParams {
     pub gain: f32,
     /// Divide by the maximum before `gain`. Default true.
     pub normalize: bool,
+    /// Fade to zero over this fraction of the half-extent at the box faces, in [0, 1].
+    /// Default 0 (no fade).
+    pub edge_fade: f32,
 }
 
 impl Default for CloudParams {
@@ -90,6 +95,7 @@ impl Default for CloudParams {
             threshold: 0.35,
             gain: 1.0,
             normalize: true,
+            edge_fade: 0.0,
         }
     }
 }
@@ -155,6 +161,9 @@ pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
             return Err(GenError::Param { key, message: format!("{v}: must be finite") });
         }
     }
+    if !(0.0..=1.0).contains(&p.edge_fade) {
+        return Err(GenError::Param { key: "edge_fade", message: format!("{}: must lie in [0, 1]", p.edge_fade) });
+    }
     if p.gain < 0.0 {
         return Err(GenError::Param { key: "gain", message: format!("{}: must be >= 0", p.gain) });
     }
@@ -176,7 +185,14 @@ pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
                     (1.0 - (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).max(0.0)
                 }
             };
-            *v = (p.envelope_weight * env + p.noise_weight * *v - p.threshold).max(0.0);
+            let mut d = (p.envelope_weight * env + p.noise_weight * *v - p.threshold).max(0.0);
+            if p.edge_fade > 0.0 {
+                let q = [coord(x, nx), coord(y, ny), coord(z, nz)];
+                let margin = q.iter().map(|c| 1.0 - c.abs()).fold(1.0f32, f32::min);
+                let t = (margin / p.edge_fade).clamp(0.0, 1.0);
+                d *= t * t * (3.0 - 2.0 * t);
+            }
+            *v = d;
         }
     });
     let max = out.iter().copied().fold(0.0f32, f32::max);
@@ -268,6 +284,19 @@ mod tests {
         assert!(centre > 0.0);
         let filled = d.iter().filter(|&&v| v > 0.0).count() as f32 / d.len() as f32;
         assert!(filled > 0.05 && filled < 0.6, "filled fraction {filled}");
+    }
+
+    #[test]
+    fn edge_fade_empties_the_faces() {
+        let p = CloudParams { dims: [24, 24, 24], seed: 5, envelope_weight: 0.0, threshold: 0.0, edge_fade: 0.2, ..CloudParams::default() };
+        let d = cloud(&p).unwrap();
+        let face = |x: usize, y: usize, z: usize| d[(z * 24 + y) * 24 + x];
+        for a in 0..24 {
+            for b in 0..24 {
+                assert_eq!(face(0, a, b) + face(23, a, b) + face(a, 0, b) + face(a, b, 23), 0.0);
+            }
+        }
+        assert!(d.iter().any(|&v| v > 0.0));
     }
 
     #[test]

@@ -288,7 +288,7 @@ fn density(
         "constant" => &["value"],
         "noise" => &[
             "dims", "beta", "seed", "envelope", "envelope_radii", "envelope_weight", "noise_weight",
-            "threshold", "gain", "normalize",
+            "threshold", "gain", "normalize", "edge_fade",
         ],
         other => {
             return Err(src.error(
@@ -310,6 +310,7 @@ fn density(
         ("threshold", d.threshold.is_some()),
         ("gain", d.gain.is_some()),
         ("normalize", d.normalize.is_some()),
+        ("edge_fade", d.edge_fade.is_some()),
     ];
     if let Some((key, _)) = present.iter().find(|(k, p)| *p && !used.contains(k)) {
         return Err(src.error(&format!("{at}.{key}"), format!("does not apply to density type \"{}\"", d.kind)));
@@ -372,6 +373,7 @@ fn density(
                 threshold: d.threshold.unwrap_or(defaults.threshold),
                 gain: d.gain.unwrap_or(defaults.gain),
                 normalize: d.normalize.unwrap_or(defaults.normalize),
+                edge_fade: d.edge_fade.unwrap_or(defaults.edge_fade),
             };
             let data = voltrace_gen::cloud(&params).map_err(|e| match e {
                 voltrace_gen::GenError::Param { key, message } => src.error(&format!("{at}.{key}"), message),

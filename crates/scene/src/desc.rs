@@ -244,6 +244,8 @@ pub struct DensityDesc {
     pub gain: Option<f32>,
     /// Normalise to the maximum (noise).
     pub normalize: Option<bool>,
+    /// Fade at the box faces (noise).
+    pub edge_fade: Option<f32>,
 }
 
 /// `bounds = { min = [...], max = [...] }`.
