@@ -10,7 +10,7 @@ use voltrace_gen::{CloudParams, Envelope};
 #[derive(clap::Args, Debug)]
 pub struct NoiseArgs {
     /// Resolution nx,ny,nz.
-    #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [64, 64, 32])]
+    #[arg(long, value_delimiter = ',', default_values_t = [64, 64, 32])]
     pub dims: Vec<usize>,
     /// Spectral exponent: power ~ |k|^-beta.
     #[arg(long, default_value_t = 3.0)]
@@ -22,7 +22,7 @@ pub struct NoiseArgs {
     #[arg(long, default_value = "ellipsoid")]
     pub envelope: String,
     /// Envelope radii (fractions of the half-extent) x,y,z.
-    #[arg(long, value_delimiter = ',', num_args = 3)]
+    #[arg(long, value_delimiter = ',')]
     pub envelope_radii: Option<Vec<f32>>,
     /// Envelope weight.
     #[arg(long)]
@@ -49,7 +49,13 @@ pub struct NoiseArgs {
 
 pub fn run(a: NoiseArgs) -> Result<()> {
     let d = CloudParams::default();
-    let dims = [a.dims[0], a.dims[1], a.dims[2]];
+    let [nx, ny, nz] = a.dims[..] else { bail!("--dims needs three numbers nx,ny,nz, got {:?}", a.dims) };
+    let dims = [nx, ny, nz];
+    let radii = match a.envelope_radii.as_deref() {
+        None => d.envelope_radii,
+        Some(&[x, y, z]) => [x, y, z],
+        Some(other) => bail!("--envelope-radii needs three numbers x,y,z, got {other:?}"),
+    };
     let params = CloudParams {
         dims,
         beta: a.beta,
@@ -59,7 +65,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             "none" => Envelope::None,
             other => bail!("--envelope {other}: expected ellipsoid or none"),
         },
-        envelope_radii: a.envelope_radii.map(|r| [r[0], r[1], r[2]]).unwrap_or(d.envelope_radii),
+        envelope_radii: radii,
         envelope_weight: a.envelope_weight.unwrap_or(d.envelope_weight),
         noise_weight: a.noise_weight.unwrap_or(d.noise_weight),
         threshold: a.threshold.unwrap_or(d.threshold),
