@@ -8,7 +8,7 @@ use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{cloud, CloudParams};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
-use voltrace_render::{Integrator, LightGridMethod, LightGridSettings, LightPass, RenderSettings, Scene, SingleScatter};
+use voltrace_render::{step_length, Integrator, LightGridMethod, LightGridSettings, LightPass, RenderSettings, Scene, SingleScatter};
 
 fn bench_scene() -> Scene {
     let dims = [128, 128, 64];
@@ -41,6 +41,8 @@ fn passes(c: &mut Criterion) {
     let coarse = LightGridSettings { method: LightGridMethod::March, resolution: Some([32, 32, 16]), ..Default::default() };
     g.bench_function("light_pass_march_32x32x16", |b| b.iter(|| LightPass::build(&scene, &coarse, h).unwrap()));
     let settings = RenderSettings { width: 128, height: 128, spp: 1, ..RenderSettings::default() };
+    let pass = LightPass::build(&scene, &settings.light_grid, step_length(&scene, &settings)).unwrap();
+    g.bench_function("eye_pass_128x128", |b| b.iter(|| SingleScatter.eye_pass(&scene, &settings, &pass, &|_| {})));
     g.bench_function("render_128x128_both_passes", |b| {
         b.iter(|| Integrator::SingleScatter(SingleScatter).render(&scene, &settings, &|_| {}).unwrap())
     });

@@ -37,7 +37,7 @@ mod settings;
 mod tracking;
 
 pub use film::Film;
-pub use integrator::{Integrator, RenderStats, SingleScatter};
+pub use integrator::{step_length, Integrator, RenderStats, SingleScatter};
 pub use light_grid::{LightGrid, LightPass, NodeGrid};
 pub use scene::Scene;
 pub use settings::{LightGridMethod, LightGridSettings, RenderSettings, MAX_IMAGE_SIDE, MAX_SPP, MIN_STEP_CELLS};

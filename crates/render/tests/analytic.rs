@@ -172,3 +172,47 @@ fn same_image_at_one_and_two_threads() {
         .unwrap();
     assert!(other != a);
 }
+
+#[test]
+fn point_light_inside_homogeneous_medium_matches_quadrature() {
+    // A point light inside a homogeneous box; rays pass 0.3 from it. Reference: the
+    // exact integrand (1/r^2 and exp(-sigma r) toward the light) by a fine f64 rule.
+    let (sigma, albedo, intensity) = (0.5f64, 0.7f64, 1.0f64);
+    let g = DenseGrid::constant(1.0, Bounds3::new(Vec3::splat(-2.0), Vec3::splat(2.0))).unwrap();
+    let m = GridMedium::new(g.into(), sigma as f32, Vec3::splat(albedo as f32), PhaseFunction::Isotropic, None).unwrap();
+    let light_pos = Vec3::new(0.0, 0.0, 0.3);
+    let lamp = Light::Point(voltrace_media::PointLight { position: light_pos, intensity: Vec3::splat(intensity as f32) });
+    let camera = Camera::new(Vec3::new(0.0, -1.5, 0.0), Vec3::ZERO, Vec3::Z, Projection::Orthographic { height: 0.02 }, 1.0).unwrap();
+    let scene = Scene { media: vec![Medium::Grid(m)], lights: vec![lamp], camera, background: Vec3::ZERO };
+    let settings = RenderSettings {
+        width: 4,
+        height: 4,
+        spp: 1,
+        step_length: Some(0.01),
+        min_transmittance: 0.0,
+        light_grid: voltrace_render::LightGridSettings { resolution: Some([32, 32, 32]), ..Default::default() },
+        ..Default::default()
+    };
+    let film = Integrator::SingleScatter(SingleScatter).render(&scene, &settings, &|_| {}).unwrap();
+    let mut want = 0.0f64;
+    for y in 0..4 {
+        for x in 0..4 {
+            let ray = scene.camera.ray((x as f32 + 0.5) / 4.0, (y as f32 + 0.5) / 4.0);
+            // The eye is inside the box: integrate from 0 to the exit at y = 2.
+            let t_exit = (2.0 - ray.o.y as f64) / ray.d.y as f64;
+            let n = 200_000;
+            let dt = t_exit / n as f64;
+            let mut sum = 0.0;
+            for k in 0..=n {
+                let t = k as f64 * dt;
+                let p = ray.o.as_dvec3() + ray.d.as_dvec3() * t;
+                let r = (light_pos.as_dvec3() - p).length();
+                let f = (-sigma * t).exp() * sigma * albedo / (4.0 * std::f64::consts::PI) * intensity / (r * r) * (-sigma * r).exp();
+                sum += if k == 0 || k == n { 0.5 * f } else { f };
+            }
+            want += sum * dt / 16.0;
+        }
+    }
+    eprintln!("point light: rendered {} want {}", mean_red(&film), want);
+    check("point light inside the medium", mean_red(&film), want as f32);
+}

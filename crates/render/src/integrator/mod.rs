@@ -4,7 +4,7 @@
 
 mod single_scatter;
 
-pub use single_scatter::SingleScatter;
+pub use single_scatter::{step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};
 

@@ -51,7 +51,19 @@ impl SingleScatter {
         let start = Instant::now();
         let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
         let light_pass_seconds = start.elapsed().as_secs_f64();
+        let (film, stats) = self.eye_pass(scene, settings, &pass, progress);
+        Ok((film, RenderStats { light_pass_seconds, ..stats }))
+    }
 
+    /// Pass 2 alone, with light grids from [`LightPass::build`] (step
+    /// [`step_length`]). Settings are assumed valid.
+    pub fn eye_pass(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        pass: &LightPass,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> (Film, RenderStats) {
         let start = Instant::now();
         let (w, h) = (settings.width, settings.height);
         let mut rgb = vec![Vec3::ZERO; w * h];
@@ -74,7 +86,7 @@ impl SingleScatter {
                         let u = (x as f32 + du) / w as f32;
                         let v = (y as f32 + dv) / h as f32;
                         let ray = scene.camera.ray(u, v);
-                        let (l, t) = self.radiance(scene, &pass, settings, &ray, f32::INFINITY, &mut runs, &mut phase, &mut c);
+                        let (l, t) = self.radiance(scene, pass, settings, &ray, f32::INFINITY, &mut runs, &mut phase, &mut c);
                         sum += l;
                         sum_a += 1.0 - t;
                     }
@@ -89,10 +101,10 @@ impl SingleScatter {
             rays: (w * h * settings.spp) as u64,
             density_lookups: counts.density + pass.density_lookups,
             light_lookups: counts.light,
-            light_pass_seconds,
+            light_pass_seconds: 0.0,
             eye_pass_seconds: start.elapsed().as_secs_f64(),
         };
-        Ok((Film { width: w, height: h, rgb, alpha }, stats))
+        (Film { width: w, height: h, rgb, alpha }, stats)
     }
 
     /// Radiance arriving along `ray` from the media in `[0, t_max]` and the background
@@ -157,8 +169,9 @@ impl SingleScatter {
     }
 }
 
-/// The eye-ray step in world units: `render.step` voxels of the finest medium.
-pub(crate) fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
+/// The march step in scene units: `render.step_length`, else `render.step` voxels of
+/// the finest medium (axes of fewer than [`MIN_STEP_CELLS`] voxels counted as that many).
+pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
     settings.step_length.unwrap_or_else(|| {
         scene
             .media
