@@ -21,6 +21,9 @@ pub struct BenchArgs {
     /// Also write the last image here (.png and .exr).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Also render with this finer step (voxels) and report the error against it.
+    #[arg(long)]
+    pub reference_step: Option<f32>,
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -68,6 +71,30 @@ pub fn run(a: BenchArgs) -> Result<()> {
         s.density_lookups,
         s.light_lookups
     );
+    if let Some(step) = a.reference_step {
+        let mut reference = crate::render::load_scene(&a.scene, |d| {
+            d.render.width = a.size;
+            d.render.height = a.size;
+            d.render.spp = a.spp;
+            d.render.step = step;
+        })?;
+        reference.settings.min_transmittance = 0.0;
+        let (r, _, seconds) = crate::render::render(&reference, true)?;
+        let (mut se, mut sum, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
+        for (a, b) in film.rgb.iter().zip(&r.rgb) {
+            let d = (*a - *b).abs().max_element() as f64;
+            se += d * d;
+            sum += b.max_element() as f64;
+            max_abs = max_abs.max(d);
+        }
+        let n = film.rgb.len() as f64;
+        println!(
+            "against step {step} voxels ({seconds:.2} s): relative RMSE {:.2e}, max abs error {:.2e} (mean radiance {:.3e})",
+            (se / n).sqrt() / (sum / n),
+            max_abs,
+            sum / n
+        );
+    }
     if let Some(out) = a.output {
         let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
         voltrace_image::write_png(&out.with_extension("png"), film.width, film.height, &rgb, loaded.output.exposure, voltrace_image::ToneMap::Filmic)?;
