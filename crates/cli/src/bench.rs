@@ -32,7 +32,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
         d.render.height = a.size;
         d.render.spp = a.spp;
     })
-    .context("loading the benchmark scene (its density comes from ../shared/bench/make_bench_cloud.py)")?;
+    .context(
+        "loading the benchmark scene (its density comes from ../shared/bench/make_bench_cloud.py)",
+    )?;
     let threads = rayon::current_num_threads();
     println!(
         "voltrace bench: {} at {}x{}, {} spp, {} threads, step {} voxels",
@@ -43,7 +45,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
         threads,
         loaded.settings.step
     );
-    println!("{:>4} {:>10} {:>10} {:>10} {:>12} {:>16}", "run", "light s", "eye s", "total s", "Mrays/s", "Mlookups/s");
+    println!(
+        "{:>4} {:>10} {:>10} {:>10} {:>12} {:>16}",
+        "run", "light s", "eye s", "total s", "Mrays/s", "Mlookups/s"
+    );
     let _ = crate::render::render(&loaded, true)?; // warm-up
     let mut totals = Vec::new();
     let mut last = None;
@@ -97,8 +102,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     if let Some(out) = a.output {
         let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
-        voltrace_image::write_png(&out.with_extension("png"), film.width, film.height, &rgb, loaded.output.exposure, voltrace_image::ToneMap::Filmic)?;
-        voltrace_image::write_exr(&out.with_extension("exr"), film.width, film.height, &film.to_rgba())?;
+        voltrace_image::write_png(
+            &out.with_extension("png"),
+            film.width,
+            film.height,
+            &rgb,
+            loaded.output.exposure,
+            voltrace_image::ToneMap::Filmic,
+        )?;
+        voltrace_image::write_exr(
+            &out.with_extension("exr"),
+            film.width,
+            film.height,
+            &film.to_rgba(),
+        )?;
     }
     Ok(())
 }

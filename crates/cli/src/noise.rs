@@ -49,7 +49,9 @@ pub struct NoiseArgs {
 
 pub fn run(a: NoiseArgs) -> Result<()> {
     let d = CloudParams::default();
-    let [nx, ny, nz] = a.dims[..] else { bail!("--dims needs three numbers nx,ny,nz, got {:?}", a.dims) };
+    let [nx, ny, nz] = a.dims[..] else {
+        bail!("--dims needs three numbers nx,ny,nz, got {:?}", a.dims)
+    };
     let dims = [nx, ny, nz];
     let radii = match a.envelope_radii.as_deref() {
         None => d.envelope_radii,
@@ -75,17 +77,30 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     };
     let ext = a.output.extension().and_then(|e| e.to_str()).unwrap_or("");
     if ext != "npy" && ext != "vol" {
-        bail!("{}: the output must end in .npy or .vol", a.output.display());
+        bail!(
+            "{}: the output must end in .npy or .vol",
+            a.output.display()
+        );
     }
     let data = voltrace_gen::cloud(&params).context("noise generation failed")?;
     match ext {
         "npy" => npy::write(&a.output, dims, &data)?,
         _ => {
             let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
-            vol::write(&a.output, dims, &data, Bounds3::new(Vec3::ZERO, n / n.max_element()))?
+            vol::write(
+                &a.output,
+                dims,
+                &data,
+                Bounds3::new(Vec3::ZERO, n / n.max_element()),
+            )?
         }
     }
     let filled = data.iter().filter(|&&v| v > 0.0).count() as f64 / data.len() as f64;
-    eprintln!("{}: {:?} voxels, {:.1}% non-zero", a.output.display(), dims, 100.0 * filled);
+    eprintln!(
+        "{}: {:?} voxels, {:.1}% non-zero",
+        a.output.display(),
+        dims,
+        100.0 * filled
+    );
     Ok(())
 }

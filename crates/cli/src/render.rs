@@ -70,10 +70,13 @@ pub fn run(a: RenderArgs) -> Result<()> {
         voltrace_image::write_exr(&exr, film.width, film.height, &film.to_rgba())?;
     }
     if !a.quiet {
-        let outputs: Vec<String> = [(!a.no_png).then(|| png.display().to_string()), (!a.no_exr).then(|| exr.display().to_string())]
-            .into_iter()
-            .flatten()
-            .collect();
+        let outputs: Vec<String> = [
+            (!a.no_png).then(|| png.display().to_string()),
+            (!a.no_exr).then(|| exr.display().to_string()),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         eprintln!(
             "{} {}x{} at {} spp in {:.2} s (light pass {:.2} s, eye pass {:.2} s) -> {}",
             loaded.integrator.name(),
@@ -90,22 +93,33 @@ pub fn run(a: RenderArgs) -> Result<()> {
 }
 
 /// Loads a scene file, applying command-line overrides.
-pub fn load_scene(path: &Path, tweak: impl FnOnce(&mut voltrace_scene::SceneDesc)) -> Result<LoadedScene> {
+pub fn load_scene(
+    path: &Path,
+    tweak: impl FnOnce(&mut voltrace_scene::SceneDesc),
+) -> Result<LoadedScene> {
     Ok(voltrace_scene::load_with(path, tweak)?)
 }
 
 /// Renders with a progress bar (hidden when stderr is not a terminal or `quiet`).
 pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f64)> {
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(loaded.settings.height as u64) };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(loaded.settings.height as u64)
+    };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} rows {elapsed} (eta {eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{spinner} rendering [{bar:40}] {pos}/{len} rows {elapsed} (eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     let start = Instant::now();
     let result = loaded
         .integrator
-        .render_with_stats(&loaded.scene, &loaded.settings, &|rows| bar.set_position(rows as u64))
+        .render_with_stats(&loaded.scene, &loaded.settings, &|rows| {
+            bar.set_position(rows as u64)
+        })
         .context("rendering failed");
     bar.finish_and_clear();
     let (film, stats) = result?;
@@ -118,6 +132,13 @@ fn write_png(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<()> {
         ToneCurve::Clamp => ToneMap::Clamp,
         ToneCurve::Filmic => ToneMap::Filmic,
     };
-    voltrace_image::write_png(path, film.width, film.height, &rgb, loaded.output.exposure, curve)?;
+    voltrace_image::write_png(
+        path,
+        film.width,
+        film.height,
+        &rgb,
+        loaded.output.exposure,
+        curve,
+    )?;
     Ok(())
 }

@@ -12,7 +12,10 @@ fn voltrace(args: &[&str]) -> Output {
 }
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 fn stderr(o: &Output) -> String {
@@ -22,7 +25,12 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn renders_every_scene_small_to_png_and_exr() {
     let dir = tempfile::tempdir().unwrap();
-    let mut scenes = vec!["scenes/demo.toml", "scenes/paper/fig1.toml", "scenes/paper/fig2.toml", "scenes/paper/fig3.toml"];
+    let mut scenes = vec![
+        "scenes/demo.toml",
+        "scenes/paper/fig1.toml",
+        "scenes/paper/fig2.toml",
+        "scenes/paper/fig3.toml",
+    ];
     // The benchmark scene reads ../shared/bench (present in CI and in the workspace).
     let bench_npy = repo().join("../shared/bench/bench_cloud_128x128x64.npy");
     if bench_npy.exists() {
@@ -30,14 +38,35 @@ fn renders_every_scene_small_to_png_and_exr() {
     }
     for scene in scenes {
         let out = dir.path().join("img.png");
-        let o = voltrace(&["render", scene, "-o", out.to_str().unwrap(), "--width", "32", "--height", "24", "--spp", "1", "-q"]);
+        let o = voltrace(&[
+            "render",
+            scene,
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--spp",
+            "1",
+            "-q",
+        ]);
         assert!(o.status.success(), "{scene}: {}", stderr(&o));
-        assert!(std::fs::metadata(&out).unwrap().len() > 100, "{scene}: PNG written");
+        assert!(
+            std::fs::metadata(&out).unwrap().len() > 100,
+            "{scene}: PNG written"
+        );
         let (w, h, rgba) = voltrace_image::read_exr_rgba(&out.with_extension("exr")).unwrap();
         assert_eq!((w, h), (32, 24));
-        assert!(rgba.iter().all(|v| v.is_finite() && *v >= 0.0), "{scene}: finite, non-negative");
+        assert!(
+            rgba.iter().all(|v| v.is_finite() && *v >= 0.0),
+            "{scene}: finite, non-negative"
+        );
         let alpha_max = rgba.chunks(4).map(|p| p[3]).fold(0.0f32, f32::max);
-        assert!(alpha_max > 0.5 && alpha_max <= 1.0, "{scene}: the cloud is in view (alpha max {alpha_max})");
+        assert!(
+            alpha_max > 0.5 && alpha_max <= 1.0,
+            "{scene}: the cloud is in view (alpha max {alpha_max})"
+        );
     }
 }
 
@@ -46,9 +75,26 @@ fn thread_count_does_not_change_the_image() {
     let dir = tempfile::tempdir().unwrap();
     let run = |threads: &str, name: &str| {
         let out = dir.path().join(name);
-        let o = voltrace(&["--threads", threads, "render", "scenes/paper/fig1.toml", "-o", out.to_str().unwrap(), "--width", "48", "--height", "48", "--spp", "4", "-q", "--no-png"]);
+        let o = voltrace(&[
+            "--threads",
+            threads,
+            "render",
+            "scenes/paper/fig1.toml",
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "48",
+            "--spp",
+            "4",
+            "-q",
+            "--no-png",
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
-        voltrace_image::read_exr_rgba(&out.with_extension("exr")).unwrap().2
+        voltrace_image::read_exr_rgba(&out.with_extension("exr"))
+            .unwrap()
+            .2
     };
     assert!(run("1", "a.exr") == run("2", "b.exr"));
 }
@@ -57,13 +103,25 @@ fn thread_count_does_not_change_the_image() {
 fn bad_scene_fails_cleanly_and_keeps_the_old_image() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("bad.toml");
-    std::fs::write(&scene, "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\nzoom = 2\n").unwrap();
+    std::fs::write(
+        &scene,
+        "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\nzoom = 2\n",
+    )
+    .unwrap();
     let out = dir.path().join("keep.png");
     std::fs::write(&out, b"the previous good image").unwrap();
-    let o = voltrace(&["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let o = voltrace(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("bad.toml:4: camera.zoom: unknown field `zoom`"), "{e}");
+    assert!(
+        e.contains("bad.toml:4: camera.zoom: unknown field `zoom`"),
+        "{e}"
+    );
     assert!(!e.contains("panicked"), "{e}");
     assert_eq!(std::fs::read(&out).unwrap(), b"the previous good image");
     assert!(!out.with_extension("exr").exists());
@@ -75,14 +133,35 @@ fn bad_scene_fails_cleanly_and_keeps_the_old_image() {
 fn bad_overrides_and_missing_files_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.png");
-    let o = voltrace(&["render", "scenes/demo.toml", "-o", out.to_str().unwrap(), "--width", "0"]);
+    let o = voltrace(&[
+        "render",
+        "scenes/demo.toml",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "0",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("render.width: 0 pixels"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("render.width: 0 pixels"),
+        "{}",
+        stderr(&o)
+    );
     let o = voltrace(&["render", "no/such/scene.toml", "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("no/such/scene.toml: cannot read scene file"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no/such/scene.toml: cannot read scene file"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.exists());
-    let o = voltrace(&["noise", "--dims", "100000,100000,100000", "-o", dir.path().join("n.npy").to_str().unwrap()]);
+    let o = voltrace(&[
+        "noise",
+        "--dims",
+        "100000,100000,100000",
+        "-o",
+        dir.path().join("n.npy").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("exceed the limit"), "{}", stderr(&o));
 }
@@ -92,7 +171,17 @@ fn noise_command_writes_a_reproducible_npy() {
     let dir = tempfile::tempdir().unwrap();
     let gen = |name: &str, seed: &str| {
         let p = dir.path().join(name);
-        let o = voltrace(&["noise", "--dims", "16,12,8", "--beta", "2.5", "--seed", seed, "-o", p.to_str().unwrap()]);
+        let o = voltrace(&[
+            "noise",
+            "--dims",
+            "16,12,8",
+            "--beta",
+            "2.5",
+            "--seed",
+            seed,
+            "-o",
+            p.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         std::fs::read(p).unwrap()
     };

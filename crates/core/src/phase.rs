@@ -48,7 +48,9 @@ impl PhaseFunction {
         if g.is_finite() && g > -1.0 && g < 1.0 {
             Ok(PhaseFunction::HenyeyGreenstein { g })
         } else {
-            Err(format!("g = {g}: the asymmetry parameter must lie in (-1, 1)"))
+            Err(format!(
+                "g = {g}: the asymmetry parameter must lie in (-1, 1)"
+            ))
         }
     }
 
@@ -157,7 +159,10 @@ mod tests {
     fn mean_cosine_equals_g() {
         for p in all() {
             let mean = integrate(|mu| (mu * p.eval_cos(mu)) as f64);
-            assert!((mean - p.mean_cosine() as f64).abs() < 1e-4, "{p:?}: mean cosine {mean}");
+            assert!(
+                (mean - p.mean_cosine() as f64).abs() < 1e-4,
+                "{p:?}: mean cosine {mean}"
+            );
         }
     }
 

@@ -56,7 +56,8 @@ pub fn chi_square_sphere(
                     let z = -1.0 + 2.0 * (t as f64 + (i as f64 + 0.5) / SUB as f64) / NT as f64;
                     let phi = 2.0 * PI * (p as f64 + (j as f64 + 0.5) / SUB as f64) / NP as f64;
                     let r = (1.0 - z * z).max(0.0).sqrt();
-                    let w = glam::Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
+                    let w =
+                        glam::Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
                     sum += pdf(w);
                 }
             }
@@ -88,20 +89,30 @@ pub fn chi_square_sphere(
     // Wilson-Hilferty: (X/k)^(1/3) is approximately normal.
     let z = ((statistic / k).cbrt() - (1.0 - 2.0 / (9.0 * k))) / (2.0 / (9.0 * k)).sqrt();
     let p_value = 0.5 * erfc(z / std::f64::consts::SQRT_2);
-    ChiSquare { statistic, dof: k as usize, p_value }
+    ChiSquare {
+        statistic,
+        dof: k as usize,
+        p_value,
+    }
 }
 
 /// Complementary error function (Numerical Recipes' erfcc, relative error < 1.2e-7).
 fn erfc(x: f64) -> f64 {
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t * (-z * z - 1.26551223
-        + t * (1.00002368
-            + t * (0.37409196
-                + t * (0.09678418
-                    + t * (-0.18628806
-                        + t * (0.27886807
-                            + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-        .exp();
-    if x >= 0.0 { r } else { 2.0 - r }
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398
+                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
 }

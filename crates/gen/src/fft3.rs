@@ -35,7 +35,8 @@ pub fn fft3(data: &mut [Complex32], dims: [usize; 3], direction: FftDirection) {
             let data = &*data;
             let fz = &fz;
             (0..nx).map(move |x| {
-                let mut line: Vec<Complex32> = (0..nz).map(|z| data[z * slab + y * nx + x]).collect();
+                let mut line: Vec<Complex32> =
+                    (0..nz).map(|z| data[z * slab + y * nx + x]).collect();
                 fz.process(&mut line);
                 (y * nx + x, line)
             })
@@ -56,7 +57,9 @@ mod tests {
     fn forward_then_inverse_is_identity_times_n() {
         let dims = [6, 5, 4];
         let n = 120;
-        let orig: Vec<Complex32> = (0..n).map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32).cos())).collect();
+        let orig: Vec<Complex32> = (0..n)
+            .map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32).cos()))
+            .collect();
         let mut d = orig.clone();
         fft3(&mut d, dims, FftDirection::Forward);
         fft3(&mut d, dims, FftDirection::Inverse);
@@ -79,6 +82,10 @@ mod tests {
         fft3(&mut d, dims, FftDirection::Forward);
         let peak = (kz * 8 + ky) * 8 + kx;
         assert!((d[peak].norm() - 512.0).abs() < 1e-2);
-        assert!(d.iter().enumerate().filter(|(i, _)| *i != peak).all(|(_, v)| v.norm() < 1e-2));
+        assert!(d
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != peak)
+            .all(|(_, v)| v.norm() < 1e-2));
     }
 }

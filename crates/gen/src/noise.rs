@@ -104,28 +104,40 @@ impl Default for CloudParams {
 pub fn fractal_noise(dims: [usize; 3], beta: f32, seed: u64) -> Result<Vec<f32>, GenError> {
     let n = check_dims(dims)?;
     if !(beta.is_finite() && (0.0..=8.0).contains(&beta)) {
-        return Err(GenError::Param { key: "beta", message: format!("{beta}: must lie in [0, 8]") });
+        return Err(GenError::Param {
+            key: "beta",
+            message: format!("{beta}: must lie in [0, 8]"),
+        });
     }
     let mut buf = Vec::new();
     buf.try_reserve_exact(n)
-        .map_err(|_| voltrace_core::GridError::OutOfMemory { bytes: n as u64 * 8 })?;
+        .map_err(|_| voltrace_core::GridError::OutOfMemory {
+            bytes: n as u64 * 8,
+        })?;
     // White noise, one stream per z slab so generation is parallel and deterministic.
     let [nx, ny, nz] = dims;
     buf.resize(n, Complex32::default());
-    buf.par_chunks_mut(nx * ny).enumerate().for_each(|(z, slab)| {
-        let mut rng = voltrace_core::rng::Rng::seed_from_u64(
-            seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (z as u64).wrapping_mul(0xd1b5_4a32_d192_ed03),
-        );
-        for v in slab {
-            *v = Complex32::new(StandardNormal.sample(&mut rng), 0.0);
-        }
-    });
+    buf.par_chunks_mut(nx * ny)
+        .enumerate()
+        .for_each(|(z, slab)| {
+            let mut rng = voltrace_core::rng::Rng::seed_from_u64(
+                seed.wrapping_mul(0x9e37_79b9_7f4a_7c15)
+                    ^ (z as u64).wrapping_mul(0xd1b5_4a32_d192_ed03),
+            );
+            for v in slab {
+                *v = Complex32::new(StandardNormal.sample(&mut rng), 0.0);
+            }
+        });
     fft3(&mut buf, dims, FftDirection::Forward);
     // Filter by |k|^(-beta/2); remove the mean.
     let freq = |i: usize, n: usize| {
         let i = i as f32;
         let n_f = n as f32;
-        if i <= n_f / 2.0 { i / n_f } else { (i - n_f) / n_f }
+        if i <= n_f / 2.0 {
+            i / n_f
+        } else {
+            (i - n_f) / n_f
+        }
     };
     buf.par_chunks_mut(nx).enumerate().for_each(|(row, line)| {
         let (y, z) = (row % ny, row / ny);
@@ -154,25 +166,49 @@ pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
         ("noise_weight", p.noise_weight),
         ("threshold", p.threshold),
         ("gain", p.gain),
-        ("envelope_radii", p.envelope_radii.iter().copied().fold(f32::INFINITY, f32::min)),
+        (
+            "envelope_radii",
+            p.envelope_radii
+                .iter()
+                .copied()
+                .fold(f32::INFINITY, f32::min),
+        ),
     ];
     for (key, v) in checks {
         if !v.is_finite() {
-            return Err(GenError::Param { key, message: format!("{v}: must be finite") });
+            return Err(GenError::Param {
+                key,
+                message: format!("{v}: must be finite"),
+            });
         }
     }
     if !(0.0..=1.0).contains(&p.edge_fade) {
-        return Err(GenError::Param { key: "edge_fade", message: format!("{}: must lie in [0, 1]", p.edge_fade) });
+        return Err(GenError::Param {
+            key: "edge_fade",
+            message: format!("{}: must lie in [0, 1]", p.edge_fade),
+        });
     }
     if p.gain < 0.0 {
-        return Err(GenError::Param { key: "gain", message: format!("{}: must be >= 0", p.gain) });
+        return Err(GenError::Param {
+            key: "gain",
+            message: format!("{}: must be >= 0", p.gain),
+        });
     }
     if p.envelope_radii.iter().any(|&r| r <= 0.0) {
-        return Err(GenError::Param { key: "envelope_radii", message: format!("{:?}: must be > 0", p.envelope_radii) });
+        return Err(GenError::Param {
+            key: "envelope_radii",
+            message: format!("{:?}: must be > 0", p.envelope_radii),
+        });
     }
     let noise = fractal_noise(p.dims, p.beta, p.seed)?;
     let [nx, ny, nz] = p.dims;
-    let coord = |i: usize, n: usize| if n > 1 { -1.0 + 2.0 * i as f32 / (n - 1) as f32 } else { 0.0 };
+    let coord = |i: usize, n: usize| {
+        if n > 1 {
+            -1.0 + 2.0 * i as f32 / (n - 1) as f32
+        } else {
+            0.0
+        }
+    };
     let r = p.envelope_radii;
     let mut out = noise;
     out.par_chunks_mut(nx).enumerate().for_each(|(row, line)| {
@@ -181,7 +217,11 @@ pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
             let env = match p.envelope {
                 Envelope::None => 0.0,
                 Envelope::Ellipsoid => {
-                    let q = [coord(x, nx) / r[0], coord(y, ny) / r[1], coord(z, nz) / r[2]];
+                    let q = [
+                        coord(x, nx) / r[0],
+                        coord(y, ny) / r[1],
+                        coord(z, nz) / r[2],
+                    ];
                     (1.0 - (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).max(0.0)
                 }
             };
@@ -196,7 +236,11 @@ pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
         }
     });
     let max = out.iter().copied().fold(0.0f32, f32::max);
-    let scale = if p.normalize && max > 0.0 { p.gain / max } else { p.gain };
+    let scale = if p.normalize && max > 0.0 {
+        p.gain / max
+    } else {
+        p.gain
+    };
     out.par_iter_mut().for_each(|v| *v *= scale);
     Ok(out)
 }
@@ -209,9 +253,16 @@ pub fn radial_power_spectrum(data: &[f32], dims: [usize; 3], bins: usize) -> Vec
     let [nx, ny, nz] = dims;
     let freq = |i: usize, n: usize| {
         let (i, n) = (i as f64, n as f64);
-        if i <= n / 2.0 { i / n } else { (i - n) / n }
+        if i <= n / 2.0 {
+            i / n
+        } else {
+            (i - n) / n
+        }
     };
-    let (lo, hi) = ((1.0f64 / nx.max(ny).max(nz) as f64).ln(), (0.5f64 * 3f64.sqrt()).ln());
+    let (lo, hi) = (
+        (1.0f64 / nx.max(ny).max(nz) as f64).ln(),
+        (0.5f64 * 3f64.sqrt()).ln(),
+    );
     let mut acc = vec![(0.0f64, 0.0f64, 0usize); bins];
     for z in 0..nz {
         for y in 0..ny {
@@ -220,7 +271,9 @@ pub fn radial_power_spectrum(data: &[f32], dims: [usize; 3], bins: usize) -> Vec
                 if k == 0.0 {
                     continue;
                 }
-                let b = (((k.ln() - lo) / (hi - lo)) * bins as f64).floor().clamp(0.0, bins as f64 - 1.0) as usize;
+                let b = (((k.ln() - lo) / (hi - lo)) * bins as f64)
+                    .floor()
+                    .clamp(0.0, bins as f64 - 1.0) as usize;
                 let p = c[(z * ny + y) * nx + x].norm_sqr() as f64;
                 acc[b].0 += k;
                 acc[b].1 += p;
@@ -228,7 +281,10 @@ pub fn radial_power_spectrum(data: &[f32], dims: [usize; 3], bins: usize) -> Vec
             }
         }
     }
-    acc.into_iter().filter(|a| a.2 > 0).map(|(k, p, n)| (k / n as f64, p / n as f64)).collect()
+    acc.into_iter()
+        .filter(|a| a.2 > 0)
+        .map(|(k, p, n)| (k / n as f64, p / n as f64))
+        .collect()
 }
 
 #[cfg(test)]
@@ -243,7 +299,10 @@ mod tests {
             .map(|(k, p)| (k.ln(), p.ln()))
             .collect();
         let n = pts.len() as f64;
-        let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+        let (mx, my) = (
+            pts.iter().map(|p| p.0).sum::<f64>() / n,
+            pts.iter().map(|p| p.1).sum::<f64>() / n,
+        );
         let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
         let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
         sxy / sxx
@@ -256,7 +315,10 @@ mod tests {
             let n = fractal_noise(dims, beta, 7).unwrap();
             // Fit inside the sphere |k| <= 1/2 where every direction is sampled.
             let s = slope(&n, dims, 2.0 / 64.0, 0.45);
-            assert!((s + beta as f64).abs() < 0.1, "beta {beta}: measured slope {s}");
+            assert!(
+                (s + beta as f64).abs() < 0.1,
+                "beta {beta}: measured slope {s}"
+            );
         }
     }
 
@@ -269,12 +331,19 @@ mod tests {
         assert_ne!(a, c);
         let mean = a.iter().sum::<f32>() / a.len() as f32;
         let var = a.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / a.len() as f32;
-        assert!(mean.abs() < 1e-5 && (var - 1.0).abs() < 1e-4, "{mean} {var}");
+        assert!(
+            mean.abs() < 1e-5 && (var - 1.0).abs() < 1e-4,
+            "{mean} {var}"
+        );
     }
 
     #[test]
     fn cloud_is_shaped_and_bounded() {
-        let p = CloudParams { dims: [32, 32, 16], seed: 3, ..CloudParams::default() };
+        let p = CloudParams {
+            dims: [32, 32, 16],
+            seed: 3,
+            ..CloudParams::default()
+        };
         let d = cloud(&p).unwrap();
         let max = d.iter().copied().fold(0.0f32, f32::max);
         assert!((max - 1.0).abs() < 1e-6);
@@ -288,12 +357,22 @@ mod tests {
 
     #[test]
     fn edge_fade_empties_the_faces() {
-        let p = CloudParams { dims: [24, 24, 24], seed: 5, envelope_weight: 0.0, threshold: 0.0, edge_fade: 0.2, ..CloudParams::default() };
+        let p = CloudParams {
+            dims: [24, 24, 24],
+            seed: 5,
+            envelope_weight: 0.0,
+            threshold: 0.0,
+            edge_fade: 0.2,
+            ..CloudParams::default()
+        };
         let d = cloud(&p).unwrap();
         let face = |x: usize, y: usize, z: usize| d[(z * 24 + y) * 24 + x];
         for a in 0..24 {
             for b in 0..24 {
-                assert_eq!(face(0, a, b) + face(23, a, b) + face(a, 0, b) + face(a, b, 23), 0.0);
+                assert_eq!(
+                    face(0, a, b) + face(23, a, b) + face(a, 0, b) + face(a, b, 23),
+                    0.0
+                );
             }
         }
         assert!(d.iter().any(|&v| v > 0.0));
@@ -303,7 +382,14 @@ mod tests {
     fn bad_parameters_are_errors() {
         assert!(fractal_noise([0, 4, 4], 3.0, 0).is_err());
         assert!(fractal_noise([4, 4, 4], f32::NAN, 0).is_err());
-        let p = CloudParams { gain: -1.0, dims: [4, 4, 4], ..CloudParams::default() };
-        assert!(matches!(cloud(&p), Err(GenError::Param { key: "gain", .. })));
+        let p = CloudParams {
+            gain: -1.0,
+            dims: [4, 4, 4],
+            ..CloudParams::default()
+        };
+        assert!(matches!(
+            cloud(&p),
+            Err(GenError::Param { key: "gain", .. })
+        ));
     }
 }

@@ -5,7 +5,12 @@ use exr::prelude::*;
 use std::path::Path;
 
 /// Writes interleaved RGBA (`width * height * 4` floats, row-major) as an OpenEXR file.
-pub fn write_exr(path: &Path, width: usize, height: usize, rgba: &[f32]) -> std::result::Result<(), ImageError> {
+pub fn write_exr(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgba: &[f32],
+) -> std::result::Result<(), ImageError> {
     assert_eq!(rgba.len(), width * height * 4, "write_exr: value count");
     let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
         let i = (y * width + x) * 4;
@@ -15,22 +20,37 @@ pub fn write_exr(path: &Path, width: usize, height: usize, rgba: &[f32]) -> std:
     voltrace_core::atomic::write_atomic(path, |w| {
         image.write().to_buffered(w).map_err(std::io::Error::other)
     })
-    .map_err(|e| ImageError::File { path: path.to_owned(), message: e.to_string() })
+    .map_err(|e| ImageError::File {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
 }
 
 /// Reads the RGBA channels of an OpenEXR file: (width, height, interleaved RGBA).
 pub fn read_exr_rgba(path: &Path) -> std::result::Result<(usize, usize, Vec<f32>), ImageError> {
     let image = read_first_rgba_layer_from_file(
         path,
-        |resolution, _| (resolution.width(), vec![0f32; resolution.width() * resolution.height() * 4]),
+        |resolution, _| {
+            (
+                resolution.width(),
+                vec![0f32; resolution.width() * resolution.height() * 4],
+            )
+        },
         |(width, data), Vec2(x, y), (r, g, b, a): (f32, f32, f32, f32)| {
             let i = (y * *width + x) * 4;
             data[i..i + 4].copy_from_slice(&[r, g, b, a]);
         },
     )
-    .map_err(|e| ImageError::File { path: path.to_owned(), message: e.to_string() })?;
+    .map_err(|e| ImageError::File {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })?;
     let size = image.layer_data.size;
-    Ok((size.width(), size.height(), image.layer_data.channel_data.pixels.1))
+    Ok((
+        size.width(),
+        size.height(),
+        image.layer_data.channel_data.pixels.1,
+    ))
 }
 
 #[cfg(test)]

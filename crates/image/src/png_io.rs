@@ -13,11 +13,18 @@ pub fn write_png(
     curve: ToneMap,
 ) -> Result<(), ImageError> {
     assert_eq!(rgb.len(), width * height, "write_png: pixel count");
-    let bytes: Vec<u8> = rgb.iter().flat_map(|&c| tonemap(c, exposure, curve)).collect();
+    let bytes: Vec<u8> = rgb
+        .iter()
+        .flat_map(|&c| tonemap(c, exposure, curve))
+        .collect();
     let img = image::RgbImage::from_raw(width as u32, height as u32, bytes)
         .expect("buffer size matches the dimensions");
     voltrace_core::atomic::write_atomic(path, |w| {
-        img.write_to(w, image::ImageFormat::Png).map_err(std::io::Error::other)
+        img.write_to(w, image::ImageFormat::Png)
+            .map_err(std::io::Error::other)
     })
-    .map_err(|e| ImageError::File { path: path.to_owned(), message: e.to_string() })
+    .map_err(|e| ImageError::File {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
 }

@@ -95,7 +95,15 @@ impl Camera {
                 0.5 * height
             }
         };
-        Ok(Self { position, forward, right, up, projection, half_h, aspect })
+        Ok(Self {
+            position,
+            forward,
+            right,
+            up,
+            projection,
+            half_h,
+            aspect,
+        })
     }
 
     /// The ray through film point `(u, v)` in [0, 1]^2, u to the right, v downward.
@@ -131,7 +139,9 @@ mod tests {
             Vec3::ZERO,
             Vec3::Y,
             Vec3::Z,
-            Projection::Perspective { fov_y: 90f32.to_radians() },
+            Projection::Perspective {
+                fov_y: 90f32.to_radians(),
+            },
             1.0,
         )
         .unwrap();
@@ -140,7 +150,13 @@ mod tests {
         let top = cam.ray(0.5, 0.0).d;
         assert!((top.z - top.y).abs() < 1e-6 && top.z > 0.0);
         assert!(cam.ray(1.0, 0.5).d.x > 0.0);
-        let e = Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Z, Projection::Orthographic { height: 1.0 }, 1.0);
+        let e = Camera::new(
+            Vec3::ZERO,
+            Vec3::Z,
+            Vec3::Z,
+            Projection::Orthographic { height: 1.0 },
+            1.0,
+        );
         assert_eq!(e.unwrap_err(), CameraError::UpParallel);
     }
 }

@@ -63,14 +63,20 @@ impl Light {
     #[inline]
     pub fn sample(&self, p: Vec3) -> LightSample {
         match self {
-            Light::Directional(l) => {
-                LightSample { wi: l.direction, distance: f32::INFINITY, irradiance: l.irradiance }
-            }
+            Light::Directional(l) => LightSample {
+                wi: l.direction,
+                distance: f32::INFINITY,
+                irradiance: l.irradiance,
+            },
             Light::Point(l) => {
                 let to = l.position - p;
                 let r2 = to.length_squared().max(MIN_DISTANCE * MIN_DISTANCE);
                 let r = r2.sqrt();
-                LightSample { wi: to / r, distance: r, irradiance: l.intensity / r2 }
+                LightSample {
+                    wi: to / r,
+                    distance: r,
+                    irradiance: l.intensity / r2,
+                }
             }
         }
     }
@@ -82,7 +88,10 @@ mod tests {
 
     #[test]
     fn point_light_falls_off_as_inverse_square() {
-        let l = Light::Point(PointLight { position: Vec3::ZERO, intensity: Vec3::ONE });
+        let l = Light::Point(PointLight {
+            position: Vec3::ZERO,
+            intensity: Vec3::ONE,
+        });
         let a = l.sample(Vec3::new(2.0, 0.0, 0.0));
         assert!((a.irradiance.x - 0.25).abs() < 1e-6);
         assert!((a.wi - Vec3::NEG_X).length() < 1e-6 && (a.distance - 2.0).abs() < 1e-6);

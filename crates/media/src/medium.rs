@@ -150,7 +150,9 @@ impl GridMedium {
     /// Where a world ray is inside the grid's box, clipped to `[t_min, t_max]`.
     #[inline]
     pub fn interval(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32)> {
-        self.density.bounds().intersect(&self.to_medium_ray(ray), t_min, t_max)
+        self.density
+            .bounds()
+            .intersect(&self.to_medium_ray(ray), t_min, t_max)
     }
 
     /// The world length of the grid's shortest voxel edge, axes of fewer than
@@ -164,6 +166,9 @@ impl GridMedium {
             ext.z / dims[2].max(min_cells) as f32,
         );
         let m = &self.world_from_medium.matrix3;
-        (m.x_axis * v.x).length().min((m.y_axis * v.y).length()).min((m.z_axis * v.z).length())
+        (m.x_axis * v.x)
+            .length()
+            .min((m.y_axis * v.y).length())
+            .min((m.z_axis * v.z).length())
     }
 }

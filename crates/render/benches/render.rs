@@ -8,18 +8,40 @@ use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{cloud, CloudParams};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
-use voltrace_render::{step_length, Integrator, LightGridMethod, LightGridSettings, LightPass, RenderSettings, Scene, SingleScatter};
+use voltrace_render::{
+    step_length, Integrator, LightGridMethod, LightGridSettings, LightPass, RenderSettings, Scene,
+    SingleScatter,
+};
 
 fn bench_scene() -> Scene {
     let dims = [128, 128, 64];
-    let data = cloud(&CloudParams { dims, seed: 1984, ..CloudParams::default() }).unwrap();
-    let grid = DenseGrid::new(dims, data, Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.5))).unwrap();
-    let m = GridMedium::new(grid.into(), 64.0, Vec3::splat(0.9), PhaseFunction::Isotropic, None).unwrap();
+    let data = cloud(&CloudParams {
+        dims,
+        seed: 1984,
+        ..CloudParams::default()
+    })
+    .unwrap();
+    let grid = DenseGrid::new(
+        dims,
+        data,
+        Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.5)),
+    )
+    .unwrap();
+    let m = GridMedium::new(
+        grid.into(),
+        64.0,
+        Vec3::splat(0.9),
+        PhaseFunction::Isotropic,
+        None,
+    )
+    .unwrap();
     let camera = Camera::new(
         Vec3::new(0.5, -1.6, 0.25),
         Vec3::new(0.5, 0.5, 0.25),
         Vec3::Z,
-        Projection::Perspective { fov_y: 40f32.to_radians() },
+        Projection::Perspective {
+            fov_y: 40f32.to_radians(),
+        },
         1.0,
     )
     .unwrap();
@@ -27,7 +49,12 @@ fn bench_scene() -> Scene {
         direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
         irradiance: Vec3::splat(3.0),
     });
-    Scene { media: vec![Medium::Grid(m)], lights: vec![sun], camera, background: Vec3::ZERO }
+    Scene {
+        media: vec![Medium::Grid(m)],
+        lights: vec![sun],
+        camera,
+        background: Vec3::ZERO,
+    }
 }
 
 fn passes(c: &mut Criterion) {
@@ -38,13 +65,31 @@ fn passes(c: &mut Criterion) {
     g.bench_function("light_pass_columns_128x128x64", |b| {
         b.iter(|| LightPass::build(&scene, &LightGridSettings::default(), h).unwrap())
     });
-    let coarse = LightGridSettings { method: LightGridMethod::March, resolution: Some([32, 32, 16]), ..Default::default() };
-    g.bench_function("light_pass_march_32x32x16", |b| b.iter(|| LightPass::build(&scene, &coarse, h).unwrap()));
-    let settings = RenderSettings { width: 128, height: 128, spp: 1, ..RenderSettings::default() };
-    let pass = LightPass::build(&scene, &settings.light_grid, step_length(&scene, &settings)).unwrap();
-    g.bench_function("eye_pass_128x128", |b| b.iter(|| SingleScatter.eye_pass(&scene, &settings, &pass, &|_| {})));
+    let coarse = LightGridSettings {
+        method: LightGridMethod::March,
+        resolution: Some([32, 32, 16]),
+        ..Default::default()
+    };
+    g.bench_function("light_pass_march_32x32x16", |b| {
+        b.iter(|| LightPass::build(&scene, &coarse, h).unwrap())
+    });
+    let settings = RenderSettings {
+        width: 128,
+        height: 128,
+        spp: 1,
+        ..RenderSettings::default()
+    };
+    let pass =
+        LightPass::build(&scene, &settings.light_grid, step_length(&scene, &settings)).unwrap();
+    g.bench_function("eye_pass_128x128", |b| {
+        b.iter(|| SingleScatter.eye_pass(&scene, &settings, &pass, &|_| {}))
+    });
     g.bench_function("render_128x128_both_passes", |b| {
-        b.iter(|| Integrator::SingleScatter(SingleScatter).render(&scene, &settings, &|_| {}).unwrap())
+        b.iter(|| {
+            Integrator::SingleScatter(SingleScatter)
+                .render(&scene, &settings, &|_| {})
+                .unwrap()
+        })
     });
     g.finish();
 }

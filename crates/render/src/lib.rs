@@ -40,7 +40,9 @@ pub use film::Film;
 pub use integrator::{step_length, Integrator, RenderStats, SingleScatter};
 pub use light_grid::{LightGrid, LightPass, NodeGrid};
 pub use scene::Scene;
-pub use settings::{LightGridMethod, LightGridSettings, RenderSettings, MAX_IMAGE_SIDE, MAX_SPP, MIN_STEP_CELLS};
+pub use settings::{
+    LightGridMethod, LightGridSettings, RenderSettings, MAX_IMAGE_SIDE, MAX_SPP, MIN_STEP_CELLS,
+};
 pub use tracking::{nonempty_runs, optical_depth};
 
 /// Errors from rendering.

@@ -51,10 +51,19 @@ impl NodeGrid {
         let len = voltrace_core::grid::check_dims(dims)?;
         let mut data = Vec::new();
         data.try_reserve_exact(len)
-            .map_err(|_| voltrace_core::GridError::OutOfMemory { bytes: len as u64 * 4 })?;
+            .map_err(|_| voltrace_core::GridError::OutOfMemory {
+                bytes: len as u64 * 4,
+            })?;
         data.resize(len, 0.0);
-        let spacing = bounds.extent() / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
-        Ok(Self { dims, min: bounds.min, spacing, inv_spacing: spacing.recip(), data })
+        let spacing =
+            bounds.extent() / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
+        Ok(Self {
+            dims,
+            min: bounds.min,
+            spacing,
+            inv_spacing: spacing.recip(),
+            data,
+        })
     }
 
     /// Node counts `[nx, ny, nz]`.
@@ -77,9 +86,15 @@ impl NodeGrid {
     /// Trilinear value at `p`, clamped to the box.
     #[inline]
     pub fn sample(&self, p: Vec3) -> f32 {
-        let last = Vec3::new((self.dims[0] - 1) as f32, (self.dims[1] - 1) as f32, (self.dims[2] - 1) as f32);
+        let last = Vec3::new(
+            (self.dims[0] - 1) as f32,
+            (self.dims[1] - 1) as f32,
+            (self.dims[2] - 1) as f32,
+        );
         // NaN maps to the corner (max/min drop NaN), never out of bounds.
-        let u = ((p - self.min) * self.inv_spacing).max(Vec3::ZERO).min(last);
+        let u = ((p - self.min) * self.inv_spacing)
+            .max(Vec3::ZERO)
+            .min(last);
         let i = (u.x as usize).min(self.dims[0] - 2);
         let j = (u.y as usize).min(self.dims[1] - 2);
         let k = (u.z as usize).min(self.dims[2] - 2);
@@ -148,14 +163,21 @@ impl LightPass {
             }
             grids.push(per_light);
         }
-        Ok(Self { grids, density_lookups: lookups })
+        Ok(Self {
+            grids,
+            density_lookups: lookups,
+        })
     }
 }
 
 /// Cell counts of a medium's light grid over its box.
 fn light_cells(m: &GridMedium, s: &LightGridSettings) -> [usize; 3] {
     s.resolution.unwrap_or_else(|| {
-        m.density.dims().map(|n| ((n as f32 * s.scale).round() as usize).max(s.min_cells).max(1))
+        m.density.dims().map(|n| {
+            ((n as f32 * s.scale).round() as usize)
+                .max(s.min_cells)
+                .max(1)
+        })
     })
 }
 
@@ -176,7 +198,13 @@ fn build_one(
         _ => {
             let mut tau = NodeGrid::new(bounds, cells)?;
             let n = march_nodes(scene, m, light, h, &mut tau);
-            Ok((LightGrid { tau, grid_from_medium: None }, n))
+            Ok((
+                LightGrid {
+                    tau,
+                    grid_from_medium: None,
+                },
+                n,
+            ))
         }
     }
 }
@@ -245,7 +273,10 @@ fn columns(
     }
     let mut tau = NodeGrid::new(box_in_grid, cells)?;
     // World length of one medium-space unit along the light: sigma_t is per world unit.
-    let world_per_unit = m.world_from_medium().transform_vector3(along_light).length();
+    let world_per_unit = m
+        .world_from_medium()
+        .transform_vector3(along_light)
+        .length();
     let medium_from_grid = grid_from_medium.inverse();
     let nx = tau.dims[0];
     let dx = tau.spacing.x;
@@ -261,7 +292,9 @@ fn columns(
             let (j, k) = (row % ny, row / ny);
             let start = min + spacing_grid * Vec3::new(0.0, j as f32, k as f32);
             let top = medium_from_grid.transform_point3(start);
-            let Some((s_in, s_out)) = bounds.intersect(&Ray::new(top, along_light), 0.0, f32::INFINITY) else {
+            let Some((s_in, s_out)) =
+                bounds.intersect(&Ray::new(top, along_light), 0.0, f32::INFINITY)
+            else {
                 return 0;
             };
             let sigma = |s: f32| kappa * m.density.sample(top + along_light * s);
@@ -288,7 +321,13 @@ fn columns(
             count
         })
         .sum();
-    Ok((LightGrid { tau, grid_from_medium: Some(grid_from_medium) }, lookups))
+    Ok((
+        LightGrid {
+            tau,
+            grid_from_medium: Some(grid_from_medium),
+        },
+        lookups,
+    ))
 }
 
 #[cfg(test)]
@@ -299,20 +338,36 @@ mod tests {
     use voltrace_media::{Camera, DirectionalLight, PointLight, Projection};
 
     fn scene_with(medium: GridMedium, light: Light) -> Scene {
-        let camera = Camera::new(Vec3::new(0.5, -2.0, 0.5), Vec3::splat(0.5), Vec3::Z,
-            Projection::Perspective { fov_y: 0.6 }, 1.0).unwrap();
-        Scene { media: vec![Medium::Grid(medium)], lights: vec![light], camera, background: Vec3::ZERO }
+        let camera = Camera::new(
+            Vec3::new(0.5, -2.0, 0.5),
+            Vec3::splat(0.5),
+            Vec3::Z,
+            Projection::Perspective { fov_y: 0.6 },
+            1.0,
+        )
+        .unwrap();
+        Scene {
+            media: vec![Medium::Grid(medium)],
+            lights: vec![light],
+            camera,
+            background: Vec3::ZERO,
+        }
     }
 
     fn homogeneous_box(sigma: f32) -> GridMedium {
-        let g = DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.5))).unwrap();
+        let g =
+            DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.5))).unwrap();
         GridMedium::new(g.into(), sigma, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap()
     }
 
     /// Exact tau from `p` (medium = world here) to the light through the box.
     fn exact_tau(m: &GridMedium, light: &Light, p: Vec3) -> f32 {
         let ls = light.sample(p);
-        let (_, exit) = m.density.bounds().intersect(&Ray::new(p, ls.wi), 0.0, f32::INFINITY).unwrap();
+        let (_, exit) = m
+            .density
+            .bounds()
+            .intersect(&Ray::new(p, ls.wi), 0.0, f32::INFINITY)
+            .unwrap();
         m.kappa * exit.min(ls.distance)
     }
 
@@ -320,12 +375,19 @@ mod tests {
     /// (b) looked up at the nodes of a [cells, cells, cells/2] lattice of the box.
     fn node_errors(method: LightGridMethod, light: Light, cells: usize) -> (f32, f32) {
         let scene = scene_with(homogeneous_box(2.0), light);
-        let settings = LightGridSettings { method, resolution: Some([cells, cells, cells / 2]), ..Default::default() };
+        let settings = LightGridSettings {
+            method,
+            resolution: Some([cells, cells, cells / 2]),
+            ..Default::default()
+        };
         let pass = LightPass::build(&scene, &settings, 0.01).unwrap();
         let grid = &pass.grids[0][0];
         let Medium::Grid(m) = &scene.media[0];
         let inside = m.density.bounds();
-        let medium_from_grid = grid.grid_from_medium.map(|t| t.inverse()).unwrap_or(Affine3A::IDENTITY);
+        let medium_from_grid = grid
+            .grid_from_medium
+            .map(|t| t.inverse())
+            .unwrap_or(Affine3A::IDENTITY);
         let nodes = |g: &NodeGrid| {
             let [nx, ny, nz] = g.dims();
             (0..nz).flat_map(move |k| (0..ny).flat_map(move |j| (0..nx).map(move |i| (i, j, k))))
@@ -350,20 +412,32 @@ mod tests {
 
     #[test]
     fn march_light_grid_matches_exp_minus_tau_per_node() {
-        let sun = Light::Directional(DirectionalLight { direction: Vec3::new(1.0, -0.5, 1.0).normalize(), irradiance: Vec3::ONE });
+        let sun = Light::Directional(DirectionalLight {
+            direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
+            irradiance: Vec3::ONE,
+        });
         assert!(node_errors(LightGridMethod::March, sun, 16).0 < 1e-4);
-        let lamp = Light::Point(PointLight { position: Vec3::new(0.3, 0.6, 0.2), intensity: Vec3::ONE });
+        let lamp = Light::Point(PointLight {
+            position: Vec3::new(0.3, 0.6, 0.2),
+            intensity: Vec3::ONE,
+        });
         assert!(node_errors(LightGridMethod::March, lamp, 16).0 < 1e-4);
     }
 
     #[test]
     fn columns_light_grid_matches_exp_minus_tau_and_converges() {
-        let sun = Light::Directional(DirectionalLight { direction: Vec3::new(1.0, -0.5, 1.0).normalize(), irradiance: Vec3::ONE });
+        let sun = Light::Directional(DirectionalLight {
+            direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
+            irradiance: Vec3::ONE,
+        });
         // At its own nodes the columns grid is exact to the Simpson sum.
         let (at_nodes, coarse) = node_errors(LightGridMethod::Columns, sun, 16);
         assert!(at_nodes < 1e-4, "at nodes {at_nodes}");
         // Axis-aligned sun: columns follow the lattice, lookups are exact too.
-        let overhead = Light::Directional(DirectionalLight { direction: Vec3::Z, irradiance: Vec3::ONE });
+        let overhead = Light::Directional(DirectionalLight {
+            direction: Vec3::Z,
+            irradiance: Vec3::ONE,
+        });
         let (_, e) = node_errors(LightGridMethod::Columns, overhead, 16);
         assert!(e < 1e-4, "overhead {e}");
         // Oblique sun: lookups between nodes err only across the kinks of tau at the

@@ -19,6 +19,9 @@ pub struct Scene {
 impl Scene {
     /// World box around every medium (`None` without media).
     pub fn media_bounds(&self) -> Option<Bounds3> {
-        self.media.iter().map(Medium::world_bounds).reduce(|a, b| a.union(&b))
+        self.media
+            .iter()
+            .map(Medium::world_bounds)
+            .reduce(|a, b| a.union(&b))
     }
 }

@@ -30,7 +30,12 @@ pub struct LightGridSettings {
 
 impl Default for LightGridSettings {
     fn default() -> Self {
-        Self { method: LightGridMethod::Columns, scale: 1.0, resolution: None, min_cells: 16 }
+        Self {
+            method: LightGridMethod::Columns,
+            scale: 1.0,
+            resolution: None,
+            min_cells: 16,
+        }
     }
 }
 
@@ -90,10 +95,16 @@ impl RenderSettings {
             }
         }
         if self.spp == 0 || self.spp > MAX_SPP {
-            return bad("render.spp", format!("{}: must lie in 1..={MAX_SPP}", self.spp));
+            return bad(
+                "render.spp",
+                format!("{}: must lie in 1..={MAX_SPP}", self.spp),
+            );
         }
         if !(self.step.is_finite() && self.step >= 1e-3 && self.step <= 16.0) {
-            return bad("render.step", format!("{}: must lie in [0.001, 16] voxels", self.step));
+            return bad(
+                "render.step",
+                format!("{}: must lie in [0.001, 16] voxels", self.step),
+            );
         }
         if let Some(h) = self.step_length {
             if !(h.is_finite() && h > 0.0) {
@@ -101,15 +112,24 @@ impl RenderSettings {
             }
         }
         if !(self.min_transmittance >= 0.0 && self.min_transmittance < 1.0) {
-            return bad("render.min_transmittance", format!("{}: must lie in [0, 1)", self.min_transmittance));
+            return bad(
+                "render.min_transmittance",
+                format!("{}: must lie in [0, 1)", self.min_transmittance),
+            );
         }
         let lg = &self.light_grid;
         if !(lg.scale.is_finite() && lg.scale > 0.0 && lg.scale <= 8.0) {
-            return bad("render.light_grid_scale", format!("{}: must lie in (0, 8]", lg.scale));
+            return bad(
+                "render.light_grid_scale",
+                format!("{}: must lie in (0, 8]", lg.scale),
+            );
         }
         if let Some(r) = lg.resolution {
             if r.iter().any(|&n| n == 0 || n > 4096) {
-                return bad("render.light_grid_resolution", format!("{r:?}: each must lie in 1..=4096"));
+                return bad(
+                    "render.light_grid_resolution",
+                    format!("{r:?}: each must lie in 1..=4096"),
+                );
             }
         }
         Ok(())

@@ -11,7 +11,9 @@ pub fn nonempty_runs(media: &[Medium], ray: &Ray, t0: f32, t1: f32, out: &mut Ve
     out.clear();
     for medium in media {
         let Medium::Grid(m) = medium;
-        let Some((a, b)) = m.interval(ray, t0, t1) else { continue };
+        let Some((a, b)) = m.interval(ray, t0, t1) else {
+            continue;
+        };
         if m.kappa == 0.0 {
             continue;
         }
@@ -91,7 +93,9 @@ mod tests {
 
     fn boxed(sigma: f32, min: Vec3, max: Vec3) -> Medium {
         let g = DenseGrid::constant(1.0, Bounds3::new(min, max)).unwrap();
-        Medium::Grid(GridMedium::new(g.into(), sigma, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap())
+        Medium::Grid(
+            GridMedium::new(g.into(), sigma, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap(),
+        )
     }
 
     #[test]
@@ -99,11 +103,17 @@ mod tests {
         let media = [boxed(3.0, Vec3::ZERO, Vec3::ONE)];
         let dir = Vec3::new(0.3, 0.2, 1.0).normalize();
         let ray = Ray::new(Vec3::new(0.2, 0.3, -1.0), dir);
-        let (a, b) = media[0].world_bounds().intersect(&ray, 0.0, f32::INFINITY).unwrap();
+        let (a, b) = media[0]
+            .world_bounds()
+            .intersect(&ray, 0.0, f32::INFINITY)
+            .unwrap();
         let tau = optical_depth(&media, &ray, 0.0, 10.0, 0.01);
         let want = (-3.0 * (b - a)).exp();
         let got = (-tau).exp();
-        assert!(((got - want) / want).abs() < 1e-4, "T = {got}, exp(-sigma d) = {want}");
+        assert!(
+            ((got - want) / want).abs() < 1e-4,
+            "T = {got}, exp(-sigma d) = {want}"
+        );
     }
 
     #[test]

@@ -10,7 +10,8 @@ use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{CloudParams, Envelope};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, PointLight, Projection};
 use voltrace_render::{
-    Integrator, LightGridMethod, LightGridSettings, RenderError, RenderSettings, Scene, SingleScatter,
+    Integrator, LightGridMethod, LightGridSettings, RenderError, RenderSettings, Scene,
+    SingleScatter,
 };
 
 /// The PNG display curve.
@@ -77,14 +78,20 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
             "filmic" => ToneCurve::Filmic,
             "clamp" => ToneCurve::Clamp,
             other => {
-                return Err(src.error("output.tonemap", format!("\"{other}\": expected \"filmic\" or \"clamp\"")))
+                return Err(src.error(
+                    "output.tonemap",
+                    format!("\"{other}\": expected \"filmic\" or \"clamp\""),
+                ))
             }
         },
     };
     let camera = camera(desc, src, settings.width as f32 / settings.height as f32)?;
     let background = vec3(desc.background.color);
     if !(background.is_finite() && background.cmpge(Vec3::ZERO).all()) {
-        return Err(src.error("background.color", format!("{background:?}: must be finite and >= 0")));
+        return Err(src.error(
+            "background.color",
+            format!("{background:?}: must be finite and >= 0"),
+        ));
     }
     let lights = desc
         .lights
@@ -98,7 +105,17 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
         .enumerate()
         .map(|(i, m)| medium(m, src, &format!("medium[{i}]"), base).map(Medium::Grid))
         .collect::<Result<_, _>>()?;
-    Ok(LoadedScene { scene: Scene { media, lights, camera, background }, settings, integrator, output })
+    Ok(LoadedScene {
+        scene: Scene {
+            media,
+            lights,
+            camera,
+            background,
+        },
+        settings,
+        integrator,
+        output,
+    })
 }
 
 fn render_settings(desc: &SceneDesc, src: &Source) -> Result<RenderSettings, SceneError> {
@@ -143,24 +160,45 @@ fn camera(desc: &SceneDesc, src: &Source, aspect: f32) -> Result<Camera, SceneEr
     let projection = match c.kind.as_str() {
         "perspective" => {
             if c.height.is_some() {
-                return Err(src.error("camera.height", "applies to orthographic cameras only; use fov"));
+                return Err(src.error(
+                    "camera.height",
+                    "applies to orthographic cameras only; use fov",
+                ));
             }
-            Projection::Perspective { fov_y: c.fov.unwrap_or(40.0).to_radians() }
+            Projection::Perspective {
+                fov_y: c.fov.unwrap_or(40.0).to_radians(),
+            }
         }
         "orthographic" => {
             if c.fov.is_some() {
-                return Err(src.error("camera.fov", "applies to perspective cameras only; use height"));
+                return Err(src.error(
+                    "camera.fov",
+                    "applies to perspective cameras only; use height",
+                ));
             }
             let Some(height) = c.height else {
-                return Err(src.error("camera", "an orthographic camera needs height (scene units)"));
+                return Err(src.error(
+                    "camera",
+                    "an orthographic camera needs height (scene units)",
+                ));
             };
             Projection::Orthographic { height }
         }
         other => {
-            return Err(src.error("camera.type", format!("\"{other}\": expected \"perspective\" or \"orthographic\"")))
+            return Err(src.error(
+                "camera.type",
+                format!("\"{other}\": expected \"perspective\" or \"orthographic\""),
+            ))
         }
     };
-    Camera::new(vec3(c.position), vec3(c.look_at), vec3(c.up), projection, aspect).map_err(|e| {
+    Camera::new(
+        vec3(c.position),
+        vec3(c.look_at),
+        vec3(c.up),
+        projection,
+        aspect,
+    )
+    .map_err(|e| {
         let key = match e {
             voltrace_media::CameraError::Fov(_) => "camera.fov",
             voltrace_media::CameraError::Height(_) => "camera.height",
@@ -192,7 +230,10 @@ fn light(l: &LightDesc, src: &Source, at: &str) -> Result<Light, SceneError> {
     let color = colour(src, &format!("{at}.color"), l.color)?;
     let only = |present: bool, key: &str, kind: &str| {
         if present {
-            Err(src.error(&format!("{at}.{key}"), format!("does not apply to a {kind} light")))
+            Err(src.error(
+                &format!("{at}.{key}"),
+                format!("does not apply to a {kind} light"),
+            ))
         } else {
             Ok(())
         }
@@ -200,7 +241,11 @@ fn light(l: &LightDesc, src: &Source, at: &str) -> Result<Light, SceneError> {
     match l.kind.as_str() {
         "directional" => {
             only(l.position.is_some(), "position", "directional")?;
-            only(l.intensity.is_some(), "intensity", "directional (use irradiance)")?;
+            only(
+                l.intensity.is_some(),
+                "intensity",
+                "directional (use irradiance)",
+            )?;
             let Some(d) = l.direction else {
                 return Err(src.error(at, "a directional light needs direction (toward the light)"));
             };
@@ -209,20 +254,37 @@ fn light(l: &LightDesc, src: &Source, at: &str) -> Result<Light, SceneError> {
             if direction == Vec3::ZERO {
                 return Err(src.error(&format!("{at}.direction"), "must not be zero"));
             }
-            let e = non_negative(src, &format!("{at}.irradiance"), l.irradiance.unwrap_or(1.0))?;
-            Ok(Light::Directional(DirectionalLight { direction, irradiance: color * e }))
+            let e = non_negative(
+                src,
+                &format!("{at}.irradiance"),
+                l.irradiance.unwrap_or(1.0),
+            )?;
+            Ok(Light::Directional(DirectionalLight {
+                direction,
+                irradiance: color * e,
+            }))
         }
         "point" => {
             only(l.direction.is_some(), "direction", "point")?;
-            only(l.irradiance.is_some(), "irradiance", "point (use intensity)")?;
+            only(
+                l.irradiance.is_some(),
+                "irradiance",
+                "point (use intensity)",
+            )?;
             let Some(p) = l.position else {
                 return Err(src.error(at, "a point light needs position"));
             };
             finite(src, &format!("{at}.position"), &p)?;
             let i = non_negative(src, &format!("{at}.intensity"), l.intensity.unwrap_or(1.0))?;
-            Ok(Light::Point(PointLight { position: vec3(p), intensity: color * i }))
+            Ok(Light::Point(PointLight {
+                position: vec3(p),
+                intensity: color * i,
+            }))
         }
-        other => Err(src.error(&format!("{at}.type"), format!("\"{other}\": expected \"directional\" or \"point\""))),
+        other => Err(src.error(
+            &format!("{at}.type"),
+            format!("\"{other}\": expected \"directional\" or \"point\""),
+        )),
     }
 }
 
@@ -230,12 +292,16 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
     let kappa = non_negative(src, &format!("{at}.kappa"), m.kappa)?;
     let albedo = vec3(m.albedo.rgb());
     if !(albedo.cmpge(Vec3::ZERO).all() && albedo.cmple(Vec3::ONE).all()) {
-        return Err(src.error(&format!("{at}.albedo"), format!("{:?}: each channel must lie in [0, 1]", m.albedo.rgb())));
+        return Err(src.error(
+            &format!("{at}.albedo"),
+            format!("{:?}: each channel must lie in [0, 1]", m.albedo.rgb()),
+        ));
     }
     let phase = match (m.phase.kind.as_str(), m.phase.g) {
         ("isotropic", None) => PhaseFunction::Isotropic,
         ("rayleigh", None) => PhaseFunction::Rayleigh,
-        ("hg", g) => PhaseFunction::henyey_greenstein(g.unwrap_or(0.8)).map_err(|e| src.error(&format!("{at}.phase.g"), e))?,
+        ("hg", g) => PhaseFunction::henyey_greenstein(g.unwrap_or(0.8))
+            .map_err(|e| src.error(&format!("{at}.phase.g"), e))?,
         ("isotropic" | "rayleigh", Some(_)) => {
             return Err(src.error(&format!("{at}.phase.g"), "applies to type = \"hg\" only"))
         }
@@ -246,32 +312,51 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
             ))
         }
     };
-    let grid = density(&m.density, m.bounds.as_ref(), src, &format!("{at}.density"), &format!("{at}.bounds"), base)?;
-    let transform = m.transform.as_ref().map(|t| -> Result<Affine3A, SceneError> {
-        let key = format!("{at}.transform");
-        let scale = match t.scale {
-            None => Vec3::ONE,
-            Some(s) => vec3(s.rgb()),
-        };
-        if !(scale.is_finite() && scale.abs().cmpgt(Vec3::splat(1e-12)).all()) {
-            return Err(src.error(&format!("{key}.scale"), format!("{scale:?}: must be finite and non-zero")));
-        }
-        let rotation = match t.rotate {
-            None => Quat::IDENTITY,
-            Some(r) => {
-                let axis = vec3(r.axis).normalize_or_zero();
-                if axis == Vec3::ZERO || !r.degrees.is_finite() {
-                    return Err(src.error(&format!("{key}.rotate"), "axis must be non-zero and degrees finite"));
-                }
-                Quat::from_axis_angle(axis, r.degrees.to_radians())
+    let grid = density(
+        &m.density,
+        m.bounds.as_ref(),
+        src,
+        &format!("{at}.density"),
+        &format!("{at}.bounds"),
+        base,
+    )?;
+    let transform = m
+        .transform
+        .as_ref()
+        .map(|t| -> Result<Affine3A, SceneError> {
+            let key = format!("{at}.transform");
+            let scale = match t.scale {
+                None => Vec3::ONE,
+                Some(s) => vec3(s.rgb()),
+            };
+            if !(scale.is_finite() && scale.abs().cmpgt(Vec3::splat(1e-12)).all()) {
+                return Err(src.error(
+                    &format!("{key}.scale"),
+                    format!("{scale:?}: must be finite and non-zero"),
+                ));
             }
-        };
-        let translate = vec3(t.translate.unwrap_or([0.0; 3]));
-        finite(src, &format!("{key}.translate"), &translate.to_array())?;
-        Ok(Affine3A::from_scale_rotation_translation(scale, rotation, translate))
-    });
+            let rotation = match t.rotate {
+                None => Quat::IDENTITY,
+                Some(r) => {
+                    let axis = vec3(r.axis).normalize_or_zero();
+                    if axis == Vec3::ZERO || !r.degrees.is_finite() {
+                        return Err(src.error(
+                            &format!("{key}.rotate"),
+                            "axis must be non-zero and degrees finite",
+                        ));
+                    }
+                    Quat::from_axis_angle(axis, r.degrees.to_radians())
+                }
+            };
+            let translate = vec3(t.translate.unwrap_or([0.0; 3]));
+            finite(src, &format!("{key}.translate"), &translate.to_array())?;
+            Ok(Affine3A::from_scale_rotation_translation(
+                scale, rotation, translate,
+            ))
+        });
     let transform = transform.transpose()?;
-    GridMedium::new(grid.into(), kappa, albedo, phase, transform).map_err(|e| src.error(at, e.to_string()))
+    GridMedium::new(grid.into(), kappa, albedo, phase, transform)
+        .map_err(|e| src.error(at, e.to_string()))
 }
 
 fn density(
@@ -287,8 +372,17 @@ fn density(
         "npy" | "vol" => &["file"],
         "constant" => &["value"],
         "noise" => &[
-            "dims", "beta", "seed", "envelope", "envelope_radii", "envelope_weight", "noise_weight",
-            "threshold", "gain", "normalize", "edge_fade",
+            "dims",
+            "beta",
+            "seed",
+            "envelope",
+            "envelope_radii",
+            "envelope_weight",
+            "noise_weight",
+            "threshold",
+            "gain",
+            "normalize",
+            "edge_fade",
         ],
         other => {
             return Err(src.error(
@@ -313,7 +407,10 @@ fn density(
         ("edge_fade", d.edge_fade.is_some()),
     ];
     if let Some((key, _)) = present.iter().find(|(k, p)| *p && !used.contains(k)) {
-        return Err(src.error(&format!("{at}.{key}"), format!("does not apply to density type \"{}\"", d.kind)));
+        return Err(src.error(
+            &format!("{at}.{key}"),
+            format!("does not apply to density type \"{}\"", d.kind),
+        ));
     }
     let explicit = bounds
         .map(|b| {
@@ -321,7 +418,13 @@ fn density(
             if min.is_finite() && max.is_finite() && max.cmpgt(min).all() {
                 Ok(Bounds3::new(min, max))
             } else {
-                Err(src.error(bounds_key, format!("min {:?} max {:?}: need max > min on every axis", b.min, b.max)))
+                Err(src.error(
+                    bounds_key,
+                    format!(
+                        "min {:?} max {:?}: need max > min on every axis",
+                        b.min, b.max
+                    ),
+                ))
             }
         })
         .transpose()?;
@@ -346,7 +449,8 @@ fn density(
         }
         "vol" => {
             let g = vol::read(&path(&d.file)?).map_err(|e| grid_err(&file_key, e))?;
-            DenseGrid::new(g.dims, g.data, explicit.unwrap_or(g.bounds)).map_err(|e| grid_err(&file_key, e))
+            DenseGrid::new(g.dims, g.data, explicit.unwrap_or(g.bounds))
+                .map_err(|e| grid_err(&file_key, e))
         }
         "constant" => {
             let v = non_negative(src, &format!("{at}.value"), d.value.unwrap_or(1.0))?;
@@ -359,7 +463,10 @@ fn density(
                 None | Some("ellipsoid") => Envelope::Ellipsoid,
                 Some("none") => Envelope::None,
                 Some(other) => {
-                    return Err(src.error(&format!("{at}.envelope"), format!("\"{other}\": expected \"ellipsoid\" or \"none\"")))
+                    return Err(src.error(
+                        &format!("{at}.envelope"),
+                        format!("\"{other}\": expected \"ellipsoid\" or \"none\""),
+                    ))
                 }
             };
             let params = CloudParams {
@@ -376,7 +483,9 @@ fn density(
                 edge_fade: d.edge_fade.unwrap_or(defaults.edge_fade),
             };
             let data = voltrace_gen::cloud(&params).map_err(|e| match e {
-                voltrace_gen::GenError::Param { key, message } => src.error(&format!("{at}.{key}"), message),
+                voltrace_gen::GenError::Param { key, message } => {
+                    src.error(&format!("{at}.{key}"), message)
+                }
                 voltrace_gen::GenError::Grid(g) => src.error(&format!("{at}.dims"), g.to_string()),
                 other => src.error(at, other.to_string()),
             })?;

@@ -85,7 +85,10 @@ pub struct OutputDesc {
 
 impl Default for OutputDesc {
     fn default() -> Self {
-        Self { exposure: 0.0, tonemap: "filmic".into() }
+        Self {
+            exposure: 0.0,
+            tonemap: "filmic".into(),
+        }
     }
 }
 
@@ -209,7 +212,10 @@ pub struct PhaseDesc {
 
 impl Default for PhaseDesc {
     fn default() -> Self {
-        Self { kind: "isotropic".into(), g: None }
+        Self {
+            kind: "isotropic".into(),
+            g: None,
+        }
     }
 }
 

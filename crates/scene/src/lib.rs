@@ -62,7 +62,12 @@ pub fn parse(text: &str, file: &Path) -> Result<SceneDesc, SceneError> {
             .span()
             .map(|s| error::line_of(text, s.start))
             .or_else(|| key.as_deref().and_then(|k| error::locate(text, k)));
-        SceneError { file: file.to_owned(), line, key, message }
+        SceneError {
+            file: file.to_owned(),
+            line,
+            key,
+            message,
+        }
     })
 }
 
@@ -74,7 +79,10 @@ pub fn load(path: &Path) -> Result<LoadedScene, SceneError> {
 
 /// As [`load`], letting the caller change the description before it is built
 /// (command-line overrides).
-pub fn load_with(path: &Path, tweak: impl FnOnce(&mut SceneDesc)) -> Result<LoadedScene, SceneError> {
+pub fn load_with(
+    path: &Path,
+    tweak: impl FnOnce(&mut SceneDesc),
+) -> Result<LoadedScene, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|e| SceneError {
         file: path.to_owned(),
         line: None,
@@ -83,8 +91,18 @@ pub fn load_with(path: &Path, tweak: impl FnOnce(&mut SceneDesc)) -> Result<Load
     })?;
     let mut desc = parse(&text, path)?;
     tweak(&mut desc);
-    let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    build(&desc, &Source { file: path, text: &text }, base)
+    let base = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    build(
+        &desc,
+        &Source {
+            file: path,
+            text: &text,
+        },
+        base,
+    )
 }
 
 /// Parses and builds scene text; relative paths are taken from `base`.

@@ -33,13 +33,19 @@ fn err(text: &str) -> String {
 }
 
 fn assert_starts(got: &str, want: &str) {
-    assert!(got.starts_with(want), "error\n  {got}\nshould start with\n  {want}");
+    assert!(
+        got.starts_with(want),
+        "error\n  {got}\nshould start with\n  {want}"
+    );
 }
 
 #[test]
 fn good_scene_builds() {
     let s = load_str(GOOD, Path::new("s.toml"), Path::new(".")).unwrap();
-    assert_eq!((s.settings.width, s.scene.media.len(), s.scene.lights.len()), (8, 1, 1));
+    assert_eq!(
+        (s.settings.width, s.scene.media.len(), s.scene.lights.len()),
+        (8, 1, 1)
+    );
 }
 
 #[test]
@@ -50,10 +56,22 @@ fn malformed_toml_names_the_line() {
 
 #[test]
 fn unknown_keys_are_rejected_with_line_and_key() {
-    assert_starts(&err(&GOOD.replace("fov = 40.0", "fovv = 40.0")), "s.toml:9: camera.fovv: unknown field `fovv`");
-    assert_starts(&err(&GOOD.replace("irradiance = 2.0", "irradiance = 2.0\ncolour = 1.0")), "s.toml:15: light[0].colour: unknown field");
-    assert_starts(&err(&GOOD.replace("g = 0.5 }", "g = 0.5, k = 1 }")), "s.toml:19: medium[0].phase.k: unknown field");
-    assert_starts(&err(&format!("{GOOD}\n[extra]\na = 1\n")), "s.toml:22: extra: unknown field");
+    assert_starts(
+        &err(&GOOD.replace("fov = 40.0", "fovv = 40.0")),
+        "s.toml:9: camera.fovv: unknown field `fovv`",
+    );
+    assert_starts(
+        &err(&GOOD.replace("irradiance = 2.0", "irradiance = 2.0\ncolour = 1.0")),
+        "s.toml:15: light[0].colour: unknown field",
+    );
+    assert_starts(
+        &err(&GOOD.replace("g = 0.5 }", "g = 0.5, k = 1 }")),
+        "s.toml:19: medium[0].phase.k: unknown field",
+    );
+    assert_starts(
+        &err(&format!("{GOOD}\n[extra]\na = 1\n")),
+        "s.toml:22: extra: unknown field",
+    );
 }
 
 #[test]
@@ -64,23 +82,62 @@ fn wrong_types_name_key_and_line() {
 
 #[test]
 fn bad_values_name_key_and_line() {
-    assert_starts(&err(&GOOD.replace("albedo = [0.9, 0.8, 0.7]", "albedo = [0.9, 1.8, 0.7]")), "s.toml:18: medium[0].albedo:");
-    assert_starts(&err(&GOOD.replace("g = 0.5", "g = 1.5")), "s.toml:19: medium[0].phase.g: g = 1.5");
-    assert_starts(&err(&GOOD.replace("width = 8", "width = 0")), "s.toml:3: render.width: 0 pixels");
-    assert_starts(&err(&GOOD.replace("width = 8", "width = 1000000")), "s.toml:3: render.width: 1000000 pixels");
-    assert_starts(&err(&GOOD.replace("fov = 40.0", "fov = 190.0")), "s.toml:9: camera.fov:");
-    assert_starts(&err(&GOOD.replace("kappa = 4.0", "kappa = -1.0")), "s.toml:17: medium[0].kappa:");
-    assert_starts(&err(&GOOD.replace("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 0.0]")), "s.toml:13: light[0].direction: must not be zero");
-    assert_starts(&err(&GOOD.replace("type = \"constant\", value = 1.0", "type = \"constant\", value = 1.0, beta = 2")), "s.toml:20: medium[0].density.beta: does not apply");
-    assert_starts(&err(&GOOD.replace("\"directional\"", "\"spot\"")), "s.toml:12: light[0].type: \"spot\"");
+    assert_starts(
+        &err(&GOOD.replace("albedo = [0.9, 0.8, 0.7]", "albedo = [0.9, 1.8, 0.7]")),
+        "s.toml:18: medium[0].albedo:",
+    );
+    assert_starts(
+        &err(&GOOD.replace("g = 0.5", "g = 1.5")),
+        "s.toml:19: medium[0].phase.g: g = 1.5",
+    );
+    assert_starts(
+        &err(&GOOD.replace("width = 8", "width = 0")),
+        "s.toml:3: render.width: 0 pixels",
+    );
+    assert_starts(
+        &err(&GOOD.replace("width = 8", "width = 1000000")),
+        "s.toml:3: render.width: 1000000 pixels",
+    );
+    assert_starts(
+        &err(&GOOD.replace("fov = 40.0", "fov = 190.0")),
+        "s.toml:9: camera.fov:",
+    );
+    assert_starts(
+        &err(&GOOD.replace("kappa = 4.0", "kappa = -1.0")),
+        "s.toml:17: medium[0].kappa:",
+    );
+    assert_starts(
+        &err(&GOOD.replace("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 0.0]")),
+        "s.toml:13: light[0].direction: must not be zero",
+    );
+    assert_starts(
+        &err(&GOOD.replace(
+            "type = \"constant\", value = 1.0",
+            "type = \"constant\", value = 1.0, beta = 2",
+        )),
+        "s.toml:20: medium[0].density.beta: does not apply",
+    );
+    assert_starts(
+        &err(&GOOD.replace("\"directional\"", "\"spot\"")),
+        "s.toml:12: light[0].type: \"spot\"",
+    );
 }
 
 #[test]
 fn absurd_grid_sizes_are_refused_before_allocating() {
-    let e = err(&GOOD.replace("type = \"constant\", value = 1.0", "type = \"noise\", dims = [100000, 100000, 100000]"));
+    let e = err(&GOOD.replace(
+        "type = \"constant\", value = 1.0",
+        "type = \"noise\", dims = [100000, 100000, 100000]",
+    ));
     assert_starts(&e, "s.toml:20: medium[0].density.dims:");
-    assert!(e.contains("exceed the limit") && e.contains("VOLTRACE_MAX_VOXELS"), "{e}");
-    let e = err(&GOOD.replace("type = \"constant\", value = 1.0", "type = \"noise\", dims = [0, 4, 4]"));
+    assert!(
+        e.contains("exceed the limit") && e.contains("VOLTRACE_MAX_VOXELS"),
+        "{e}"
+    );
+    let e = err(&GOOD.replace(
+        "type = \"constant\", value = 1.0",
+        "type = \"noise\", dims = [0, 4, 4]",
+    ));
     assert!(e.contains("zero side"), "{e}");
 }
 
@@ -141,6 +198,43 @@ fn density_file_problems_name_the_scene_line_and_the_file() {
 
 #[test]
 fn missing_scene_file_is_an_error() {
-    let e = load(Path::new("/no/such/scene.toml")).unwrap_err().to_string();
+    let e = load(Path::new("/no/such/scene.toml"))
+        .unwrap_err()
+        .to_string();
     assert_starts(&e, "/no/such/scene.toml: cannot read scene file");
+}
+
+#[test]
+fn vol_density_takes_the_files_box_and_transforms_place_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let vol = dir.path().join("g.vol");
+    let b = voltrace_core::Bounds3::new(
+        voltrace_core::Vec3::new(-1.0, 0.0, 2.0),
+        voltrace_core::Vec3::new(1.0, 3.0, 2.5),
+    );
+    voltrace_core::grid::vol::write(&vol, [2, 3, 1], &[1.0; 6], b).unwrap();
+    let text = GOOD.replace(
+        "density = { type = \"constant\", value = 1.0 }",
+        "density = { type = \"vol\", file = \"g.vol\" }\ntransform = { scale = 2.0, rotate = { axis = [0, 0, 1], degrees = 90 }, translate = [10, 0, 0] }",
+    );
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, text).unwrap();
+    let loaded = load(&scene).unwrap();
+    let voltrace_media::Medium::Grid(m) = &loaded.scene.media[0];
+    assert_eq!(m.density.bounds(), b);
+    // Scale 2, then 90 degrees about z, then +10 in x: (x, y, z) -> (10 - 2y, 2x, 2z).
+    let w = m.world_bounds();
+    let want_min = voltrace_core::Vec3::new(4.0, -2.0, 4.0);
+    let want_max = voltrace_core::Vec3::new(10.0, 2.0, 5.0);
+    assert!(
+        (w.min - want_min).length() < 1e-5 && (w.max - want_max).length() < 1e-5,
+        "{w:?}"
+    );
+    // Extinction per world unit: a world ray across the 6-unit-long side sees 6 * kappa.
+    let ray = voltrace_core::Ray::new(
+        voltrace_core::Vec3::new(0.0, 0.5, 4.5),
+        voltrace_core::Vec3::X,
+    );
+    let tau = voltrace_render::optical_depth(&loaded.scene.media, &ray, 0.0, 100.0, 0.01);
+    assert!((tau - 6.0 * 4.0).abs() < 1e-3, "tau {tau}");
 }

@@ -51,16 +51,27 @@ impl DenseGrid {
     pub fn new(dims: [usize; 3], data: Vec<f32>, bounds: Bounds3) -> Result<Self, GridError> {
         let expected = check_dims(dims)?;
         if data.len() != expected {
-            return Err(GridError::LengthMismatch { dims, expected, got: data.len() });
+            return Err(GridError::LengthMismatch {
+                dims,
+                expected,
+                got: data.len(),
+            });
         }
         let size = bounds.extent();
         if !(size.cmpgt(Vec3::ZERO).all() && size.is_finite() && bounds.min.is_finite()) {
-            return Err(GridError::BadBounds { min: bounds.min, max: bounds.max });
+            return Err(GridError::BadBounds {
+                min: bounds.min,
+                max: bounds.max,
+            });
         }
         let mut max_value = 0.0f32;
         for (i, &value) in data.iter().enumerate() {
-            if !(value >= 0.0) || !value.is_finite() {
-                let (x, y, z) = (i % dims[0], (i / dims[0]) % dims[1], i / (dims[0] * dims[1]));
+            if !value.is_finite() || value < 0.0 {
+                let (x, y, z) = (
+                    i % dims[0],
+                    (i / dims[0]) % dims[1],
+                    i / (dims[0] * dims[1]),
+                );
                 return Err(if value.is_finite() {
                     GridError::Negative { x, y, z, value }
                 } else {
@@ -84,7 +95,16 @@ impl DenseGrid {
                 if dims[2] > 1 { dims[0] * dims[1] } else { 0 },
             ],
         };
-        Ok(Self { dims, data, bounds, voxel, inv_voxel, max_value, majorant, lookup })
+        Ok(Self {
+            dims,
+            data,
+            bounds,
+            voxel,
+            inv_voxel,
+            max_value,
+            majorant,
+            lookup,
+        })
     }
 
     /// A grid whose voxel values are `f` at the cell centres.
@@ -198,15 +218,19 @@ mod tests {
     #[test]
     fn trilinear_reproduces_linear_field_exactly() {
         let f = |p: Vec3| 0.3 + 2.0 * p.x - 0.5 * p.y + 1.25 * p.z;
-        let g = DenseGrid::from_fn([7, 5, 9], Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 2.0, 0.5)), |p| {
-            f(p) + 2.0
-        })
+        let g = DenseGrid::from_fn(
+            [7, 5, 9],
+            Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 2.0, 0.5)),
+            |p| f(p) + 2.0,
+        )
         .unwrap();
         // Anywhere between the outermost cell centres the sample equals the field.
         let mut rng = 12345u64;
         for _ in 0..1000 {
             let mut r = || {
-                rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 (rng >> 40) as f32 / (1u64 << 24) as f32
             };
             let v = g.voxel_size();
@@ -215,7 +239,10 @@ mod tests {
             let p = lo + (hi - lo) * Vec3::new(r(), r(), r());
             let got = g.sample(p);
             let want = f(p) + 2.0;
-            assert!((got - want).abs() < 2e-6 * want.abs().max(1.0), "{got} vs {want} at {p}");
+            assert!(
+                (got - want).abs() < 2e-6 * want.abs().max(1.0),
+                "{got} vs {want} at {p}"
+            );
         }
     }
 
@@ -242,7 +269,14 @@ mod tests {
         let e = DenseGrid::new([1, 2, 1], vec![1.0, -0.5], unit()).unwrap_err();
         assert!(matches!(e, GridError::Negative { y: 1, .. }), "{e}");
         let e = DenseGrid::new([2, 2, 2], vec![1.0; 7], unit()).unwrap_err();
-        assert!(matches!(e, GridError::LengthMismatch { expected: 8, got: 7, .. }));
+        assert!(matches!(
+            e,
+            GridError::LengthMismatch {
+                expected: 8,
+                got: 7,
+                ..
+            }
+        ));
         let e = DenseGrid::new([0, 2, 2], vec![], unit()).unwrap_err();
         assert!(matches!(e, GridError::ZeroSize { .. }));
         let e = DenseGrid::from_fn([1 << 20, 1 << 20, 1 << 20], unit(), |_| 0.0).unwrap_err();

@@ -54,7 +54,12 @@ impl MajorantGrid {
             }
         }
         let voxel = bounds.extent() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
-        Self { dims: bdims, max, bounds, cell: voxel * block as f32 }
+        Self {
+            dims: bdims,
+            max,
+            bounds,
+            cell: voxel * block as f32,
+        }
     }
 
     /// Block counts `[bx, by, bz]`.
@@ -89,7 +94,15 @@ impl MajorantGrid {
                 t_next[a] = t0 + (cell[a] as f32 - q[a]) / dq[a];
             }
         }
-        MajorantIter { grid: self, cell, step, t_next, t_delta, t: t0, t_end: t1 }
+        MajorantIter {
+            grid: self,
+            cell,
+            step,
+            t_next,
+            t_delta,
+            t: t0,
+            t_end: t1,
+        }
     }
 }
 
@@ -118,15 +131,27 @@ impl Iterator for MajorantIter<'_> {
         }
         // Leave the block across the nearest face.
         let axis = if self.t_next[0] < self.t_next[1] {
-            if self.t_next[0] < self.t_next[2] { 0 } else { 2 }
+            if self.t_next[0] < self.t_next[2] {
+                0
+            } else {
+                2
+            }
         } else if self.t_next[1] < self.t_next[2] {
             1
         } else {
             2
         };
         let t1 = self.t_next[axis].min(self.t_end);
-        let max = self.grid.block_max(self.cell[0] as usize, self.cell[1] as usize, self.cell[2] as usize);
-        let seg = MajorantSegment { t0: self.t, t1, max };
+        let max = self.grid.block_max(
+            self.cell[0] as usize,
+            self.cell[1] as usize,
+            self.cell[2] as usize,
+        );
+        let seg = MajorantSegment {
+            t0: self.t,
+            t1,
+            max,
+        };
         self.t = t1;
         self.cell[axis] += self.step[axis];
         self.t_next[axis] += self.t_delta[axis];
@@ -145,7 +170,10 @@ mod tests {
             (1.0 - 4.0 * (p - Vec3::splat(0.5)).length()).max(0.0)
         })
         .unwrap();
-        let ray = Ray::new(Vec3::new(-0.2, 0.1, 0.3), Vec3::new(1.0, 0.7, 0.2).normalize());
+        let ray = Ray::new(
+            Vec3::new(-0.2, 0.1, 0.3),
+            Vec3::new(1.0, 0.7, 0.2).normalize(),
+        );
         let (t0, t1) = bounds.intersect(&ray, 0.0, f32::INFINITY).unwrap();
         let segs: Vec<_> = grid.majorant().segments(&ray, t0, t1).collect();
         assert!((segs[0].t0 - t0).abs() < 1e-6);
@@ -160,6 +188,9 @@ mod tests {
                 assert!(grid.sample(ray.at(t)) <= s.max + 1e-6);
             }
         }
-        assert!(segs.iter().any(|s| s.max == 0.0), "empty blocks exist to skip");
+        assert!(
+            segs.iter().any(|s| s.max == 0.0),
+            "empty blocks exist to skip"
+        );
     }
 }

@@ -32,7 +32,7 @@ pub fn max_voxels() -> u64 {
 
 /// Checks `dims` against the voxel limit before anything is allocated.
 pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
-    if dims.iter().any(|&n| n == 0) {
+    if dims.contains(&0) {
         return Err(GridError::ZeroSize { dims });
     }
     let voxels = dims
@@ -41,7 +41,11 @@ pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
         .unwrap_or(u64::MAX);
     let limit = max_voxels();
     if voxels > limit {
-        return Err(GridError::TooLarge { dims, voxels, limit });
+        return Err(GridError::TooLarge {
+            dims,
+            voxels,
+            limit,
+        });
     }
     Ok(voxels as usize)
 }
@@ -50,7 +54,9 @@ pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
 pub(crate) fn try_zeroed(len: usize) -> Result<Vec<f32>, GridError> {
     let mut v = Vec::new();
     v.try_reserve_exact(len)
-        .map_err(|_| GridError::OutOfMemory { bytes: len as u64 * 4 })?;
+        .map_err(|_| GridError::OutOfMemory {
+            bytes: len as u64 * 4,
+        })?;
     v.resize(len, 0.0);
     Ok(v)
 }

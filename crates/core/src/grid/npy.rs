@@ -18,27 +18,38 @@ const MAGIC: &[u8] = b"\x93NUMPY";
 
 /// Reads a 3D float array. Every failure names the file and what is wrong.
 pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
-    let io = |source| GridError::Io { path: path.to_owned(), source };
-    let bad = |message: String| GridError::Format { path: path.to_owned(), message };
+    let io = |source| GridError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let bad = |message: String| GridError::Format {
+        path: path.to_owned(),
+        message,
+    };
     let file = std::fs::File::open(path).map_err(io)?;
     let file_len = file.metadata().map_err(io)?.len();
     let mut r = std::io::BufReader::new(file);
 
     let mut pre = [0u8; 8];
-    r.read_exact(&mut pre).map_err(|_| bad("not a .npy file (shorter than its magic string)".into()))?;
+    r.read_exact(&mut pre)
+        .map_err(|_| bad("not a .npy file (shorter than its magic string)".into()))?;
     if &pre[..6] != MAGIC {
-        return Err(bad("not a .npy file (missing the \\x93NUMPY magic string)".into()));
+        return Err(bad(
+            "not a .npy file (missing the \\x93NUMPY magic string)".into()
+        ));
     }
     let major = pre[6];
     let header_len = match major {
         1 => {
             let mut b = [0u8; 2];
-            r.read_exact(&mut b).map_err(|_| bad("truncated header".into()))?;
+            r.read_exact(&mut b)
+                .map_err(|_| bad("truncated header".into()))?;
             u16::from_le_bytes(b) as u64
         }
         2 | 3 => {
             let mut b = [0u8; 4];
-            r.read_exact(&mut b).map_err(|_| bad("truncated header".into()))?;
+            r.read_exact(&mut b)
+                .map_err(|_| bad("truncated header".into()))?;
             u32::from_le_bytes(b) as u64
         }
         v => return Err(bad(format!("unsupported .npy version {v}.{}", pre[7]))),
@@ -48,7 +59,8 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
         return Err(bad("truncated header".into()));
     }
     let mut header = vec![0u8; header_len as usize];
-    r.read_exact(&mut header).map_err(|_| bad("truncated header".into()))?;
+    r.read_exact(&mut header)
+        .map_err(|_| bad("truncated header".into()))?;
     let header = String::from_utf8_lossy(&header);
 
     let descr = dict_value(&header, "descr").ok_or_else(|| bad("header has no 'descr'".into()))?;
@@ -65,7 +77,8 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
             )))
         }
     };
-    let fortran = dict_value(&header, "fortran_order").ok_or_else(|| bad("header has no 'fortran_order'".into()))?;
+    let fortran = dict_value(&header, "fortran_order")
+        .ok_or_else(|| bad("header has no 'fortran_order'".into()))?;
     if fortran.trim().starts_with("True") {
         return Err(bad(
             "array is in Fortran order; save it in C order (numpy.ascontiguousarray) with index [z][y][x]".into(),
@@ -128,7 +141,9 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
 
 /// The text after `'key':` in a numpy header dict, up to the next top-level comma.
 fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
-    let start = header.find(&format!("'{key}'")).or_else(|| header.find(&format!("\"{key}\"")))?;
+    let start = header
+        .find(&format!("'{key}'"))
+        .or_else(|| header.find(&format!("\"{key}\"")))?;
     let rest = &header[start + key.len() + 2..];
     let rest = rest.trim_start().strip_prefix(':')?;
     let mut depth = 0i32;
@@ -145,7 +160,11 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
 
 /// Writes a float32 `.npy` of numpy shape `(nz, ny, nx)`, atomically.
 pub fn write(path: &Path, dims: [usize; 3], data: &[f32]) -> Result<(), GridError> {
-    assert_eq!(data.len(), dims[0] * dims[1] * dims[2], "npy::write: data length");
+    assert_eq!(
+        data.len(),
+        dims[0] * dims[1] * dims[2],
+        "npy::write: data length"
+    );
     let mut header = format!(
         "{{'descr': '<f4', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
         dims[2], dims[1], dims[0]
@@ -165,7 +184,10 @@ pub fn write(path: &Path, dims: [usize; 3], data: &[f32]) -> Result<(), GridErro
         }
         Ok(())
     })
-    .map_err(|source| GridError::Io { path: path.to_owned(), source })
+    .map_err(|source| GridError::Io {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 #[cfg(test)]
@@ -201,8 +223,13 @@ mod tests {
         // Not npy at all, and missing.
         let x = dir.path().join("x.npy");
         std::fs::write(&x, b"hello world").unwrap();
-        assert!(read(&x).unwrap_err().to_string().contains("not a .npy file"));
-        let e = read(&dir.path().join("missing.npy")).unwrap_err().to_string();
+        assert!(read(&x)
+            .unwrap_err()
+            .to_string()
+            .contains("not a .npy file"));
+        let e = read(&dir.path().join("missing.npy"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("missing.npy"), "{e}");
     }
 
@@ -211,7 +238,8 @@ mod tests {
         // A hand-made v1.0 file of two big-endian doubles, shape (1, 1, 2).
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("d.npy");
-        let mut header = "{'descr': '>f8', 'fortran_order': False, 'shape': (1, 1, 2), }".to_string();
+        let mut header =
+            "{'descr': '>f8', 'fortran_order': False, 'shape': (1, 1, 2), }".to_string();
         let total = 10 + header.len() + 1;
         header.push_str(&" ".repeat((64 - total % 64) % 64));
         header.push('\n');

@@ -21,25 +21,39 @@ pub struct VolGrid {
 
 /// Reads a one-channel float32 `.vol` file.
 pub fn read(path: &Path) -> Result<VolGrid, GridError> {
-    let io = |source| GridError::Io { path: path.to_owned(), source };
-    let bad = |message: String| GridError::Format { path: path.to_owned(), message };
+    let io = |source| GridError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let bad = |message: String| GridError::Format {
+        path: path.to_owned(),
+        message,
+    };
     let file = std::fs::File::open(path).map_err(io)?;
     let file_len = file.metadata().map_err(io)?.len();
     let mut r = std::io::BufReader::new(file);
     let mut head = [0u8; 48];
-    r.read_exact(&mut head)
-        .map_err(|_| bad(format!("truncated: a .vol header is 48 bytes, the file has {file_len}")))?;
+    r.read_exact(&mut head).map_err(|_| {
+        bad(format!(
+            "truncated: a .vol header is 48 bytes, the file has {file_len}"
+        ))
+    })?;
     if &head[..3] != b"VOL" {
         return Err(bad("not a .vol file (missing the VOL magic string)".into()));
     }
     if head[3] != 3 {
-        return Err(bad(format!("unsupported .vol version {} (expected 3)", head[3])));
+        return Err(bad(format!(
+            "unsupported .vol version {} (expected 3)",
+            head[3]
+        )));
     }
     let int = |i: usize| i32::from_le_bytes(head[i..i + 4].try_into().unwrap());
     let float = |i: usize| f32::from_le_bytes(head[i..i + 4].try_into().unwrap());
     let encoding = int(4);
     if encoding != 1 {
-        return Err(bad(format!("encoding {encoding} is not supported (only 1, float32)")));
+        return Err(bad(format!(
+            "encoding {encoding} is not supported (only 1, float32)"
+        )));
     }
     let res = [int(8), int(12), int(16)];
     if res.iter().any(|&n| n <= 0) {
@@ -47,7 +61,9 @@ pub fn read(path: &Path) -> Result<VolGrid, GridError> {
     }
     let channels = int(20);
     if channels != 1 {
-        return Err(bad(format!("{channels} channels: a density grid needs exactly 1")));
+        return Err(bad(format!(
+            "{channels} channels: a density grid needs exactly 1"
+        )));
     }
     let bounds = Bounds3::new(
         Vec3::new(float(24), float(28), float(32)),
@@ -59,7 +75,11 @@ pub fn read(path: &Path) -> Result<VolGrid, GridError> {
     if file_len != expected {
         return Err(bad(format!(
             "{}: resolution {dims:?} needs {expected} bytes, the file has {file_len}",
-            if file_len < expected { "truncated" } else { "wrong size" }
+            if file_len < expected {
+                "truncated"
+            } else {
+                "wrong size"
+            }
         )));
     }
     let mut data = try_zeroed(n)?;
@@ -77,8 +97,17 @@ pub fn read(path: &Path) -> Result<VolGrid, GridError> {
 }
 
 /// Writes a one-channel float32 `.vol` file, atomically.
-pub fn write(path: &Path, dims: [usize; 3], data: &[f32], bounds: Bounds3) -> Result<(), GridError> {
-    assert_eq!(data.len(), dims[0] * dims[1] * dims[2], "vol::write: data length");
+pub fn write(
+    path: &Path,
+    dims: [usize; 3],
+    data: &[f32],
+    bounds: Bounds3,
+) -> Result<(), GridError> {
+    assert_eq!(
+        data.len(),
+        dims[0] * dims[1] * dims[2],
+        "vol::write: data length"
+    );
     crate::atomic::write_atomic(path, |w| {
         w.write_all(b"VOL\x03")?;
         w.write_all(&1i32.to_le_bytes())?;
@@ -86,7 +115,12 @@ pub fn write(path: &Path, dims: [usize; 3], data: &[f32], bounds: Bounds3) -> Re
             w.write_all(&(n as i32).to_le_bytes())?;
         }
         w.write_all(&1i32.to_le_bytes())?;
-        for v in bounds.min.to_array().into_iter().chain(bounds.max.to_array()) {
+        for v in bounds
+            .min
+            .to_array()
+            .into_iter()
+            .chain(bounds.max.to_array())
+        {
             w.write_all(&v.to_le_bytes())?;
         }
         for chunk in data.chunks(1 << 14) {
@@ -95,7 +129,10 @@ pub fn write(path: &Path, dims: [usize; 3], data: &[f32], bounds: Bounds3) -> Re
         }
         Ok(())
     })
-    .map_err(|source| GridError::Io { path: path.to_owned(), source })
+    .map_err(|source| GridError::Io {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 #[cfg(test)]

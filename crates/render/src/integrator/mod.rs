@@ -53,7 +53,8 @@ impl Integrator {
         settings: &RenderSettings,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<Film, RenderError> {
-        self.render_with_stats(scene, settings, progress).map(|(film, _)| film)
+        self.render_with_stats(scene, settings, progress)
+            .map(|(film, _)| film)
     }
 
     /// As [`render`](Self::render), also returning counters and timings.

@@ -52,7 +52,13 @@ impl SingleScatter {
         let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
         let light_pass_seconds = start.elapsed().as_secs_f64();
         let (film, stats) = self.eye_pass(scene, settings, &pass, progress);
-        Ok((film, RenderStats { light_pass_seconds, ..stats }))
+        Ok((
+            film,
+            RenderStats {
+                light_pass_seconds,
+                ..stats
+            },
+        ))
     }
 
     /// Pass 2 alone, with light grids from [`LightPass::build`] (step
@@ -86,7 +92,16 @@ impl SingleScatter {
                         let u = (x as f32 + du) / w as f32;
                         let v = (y as f32 + dv) / h as f32;
                         let ray = scene.camera.ray(u, v);
-                        let (l, t) = self.radiance(scene, pass, settings, &ray, f32::INFINITY, &mut runs, &mut phase, &mut c);
+                        let (l, t) = self.radiance(
+                            scene,
+                            pass,
+                            settings,
+                            &ray,
+                            f32::INFINITY,
+                            &mut runs,
+                            &mut phase,
+                            &mut c,
+                        );
                         sum += l;
                         sum_a += 1.0 - t;
                     }
@@ -96,7 +111,10 @@ impl SingleScatter {
                 progress(rows_done.fetch_add(1, Ordering::Relaxed) + 1);
                 c
             })
-            .reduce(Counts::default, |a, b| Counts { density: a.density + b.density, light: a.light + b.light });
+            .reduce(Counts::default, |a, b| Counts {
+                density: a.density + b.density,
+                light: a.light + b.light,
+            });
         let stats = RenderStats {
             rays: (w * h * settings.spp) as u64,
             density_lookups: counts.density + pass.density_lookups,
@@ -104,7 +122,15 @@ impl SingleScatter {
             light_pass_seconds: 0.0,
             eye_pass_seconds: start.elapsed().as_secs_f64(),
         };
-        (Film { width: w, height: h, rgb, alpha }, stats)
+        (
+            Film {
+                width: w,
+                height: h,
+                rgb,
+                alpha,
+            },
+            stats,
+        )
     }
 
     /// Radiance arriving along `ray` from the media in `[0, t_max]` and the background
@@ -140,9 +166,11 @@ impl SingleScatter {
             'runs: for &(a, b) in runs.iter() {
                 let n = ((b - a) / h).ceil().max(1.0) as usize;
                 let dt = (b - a) / n as f32;
-                let (mut s0, mut j0) = source(scene, pass, ray.at(sample_t(a, b, n, 0)), wo, phase, counts);
+                let (mut s0, mut j0) =
+                    source(scene, pass, ray.at(sample_t(a, b, n, 0)), wo, phase, counts);
                 for k in 1..=n {
-                    let (s1, j1) = source(scene, pass, ray.at(sample_t(a, b, n, k)), wo, phase, counts);
+                    let (s1, j1) =
+                        source(scene, pass, ray.at(sample_t(a, b, n, k)), wo, phase, counts);
                     let dtau = 0.5 * (s0 + s1) * dt;
                     if dtau > 0.0 {
                         // Where one end has no medium, J is taken from the other end.
@@ -188,7 +216,14 @@ pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
 /// the single-scattered light `sum_i p(theta_i) E_i exp(-tau_i)`; `wo` points to the eye.
 /// `phase[medium * lights + light]` holds the phase value of each directional light.
 #[inline]
-fn source(scene: &Scene, pass: &LightPass, p: Vec3, wo: Vec3, phase: &[f32], counts: &mut Counts) -> (f32, Rgb) {
+fn source(
+    scene: &Scene,
+    pass: &LightPass,
+    p: Vec3,
+    wo: Vec3,
+    phase: &[f32],
+    counts: &mut Counts,
+) -> (f32, Rgb) {
     let n_lights = scene.lights.len();
     let mut sigma_t = 0.0f32;
     let mut eta = Vec3::ZERO;
