@@ -61,6 +61,37 @@ pub(crate) fn try_zeroed(len: usize) -> Result<Vec<f32>, GridError> {
     Ok(v)
 }
 
+/// Reads `n` values of `item` bytes each from `r`, decoding each with `decode`, into a
+/// buffer allocated without aborting. Shared by the file readers.
+pub(crate) fn read_values(
+    r: &mut impl std::io::Read,
+    n: usize,
+    item: usize,
+    decode: impl Fn(&[u8]) -> f32,
+) -> Result<Vec<f32>, std::io::Error> {
+    let mut data = try_zeroed(n).map_err(std::io::Error::other)?;
+    let mut buf = vec![0u8; (1 << 16) / item * item];
+    let mut filled = 0usize;
+    while filled < n {
+        let count = ((n - filled) * item).min(buf.len());
+        r.read_exact(&mut buf[..count])?;
+        for (chunk, out) in buf[..count].chunks_exact(item).zip(&mut data[filled..]) {
+            *out = decode(chunk);
+        }
+        filled += count / item;
+    }
+    Ok(data)
+}
+
+/// Writes values as little-endian f32. Shared by the file writers.
+pub(crate) fn write_f32_le(w: &mut impl std::io::Write, data: &[f32]) -> std::io::Result<()> {
+    for chunk in data.chunks(1 << 14) {
+        let bytes: Vec<u8> = chunk.iter().flat_map(|v| v.to_le_bytes()).collect();
+        w.write_all(&bytes)?;
+    }
+    Ok(())
+}
+
 /// What can go wrong building or reading a grid.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

@@ -1,7 +1,7 @@
 //! numpy `.npy` arrays: read float32/float64 (either byte order) 3D arrays in C order,
 //! index `[z][y][x]`; write float32. Format: numpy's `NEP 1` (versions 1.0, 2.0, 3.0).
 
-use super::{check_dims, try_zeroed, GridError};
+use super::{check_dims, read_values, write_f32_le, GridError};
 use std::io::{Read, Write};
 use std::path::Path;
 
@@ -120,22 +120,13 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
     }
 
     // Stream the values in, converting to f32.
-    let mut data = try_zeroed(n)?;
-    let mut buf = vec![0u8; 1 << 16];
-    let mut filled = 0usize;
-    while filled < n {
-        let count = ((n - filled) * item).min(buf.len());
-        r.read_exact(&mut buf[..count]).map_err(io)?;
-        for (chunk, out) in buf[..count].chunks_exact(item).zip(&mut data[filled..]) {
-            *out = match (item, big_endian) {
-                (4, false) => f32::from_le_bytes(chunk.try_into().unwrap()),
-                (4, true) => f32::from_be_bytes(chunk.try_into().unwrap()),
-                (_, false) => f64::from_le_bytes(chunk.try_into().unwrap()) as f32,
-                (_, true) => f64::from_be_bytes(chunk.try_into().unwrap()) as f32,
-            };
-        }
-        filled += count / item;
-    }
+    let data = read_values(&mut r, n, item, |c| match (item, big_endian) {
+        (4, false) => f32::from_le_bytes(c.try_into().unwrap()),
+        (4, true) => f32::from_be_bytes(c.try_into().unwrap()),
+        (_, false) => f64::from_le_bytes(c.try_into().unwrap()) as f32,
+        (_, true) => f64::from_be_bytes(c.try_into().unwrap()) as f32,
+    })
+    .map_err(io)?;
     Ok(NpyGrid { dims, data })
 }
 
@@ -178,11 +169,7 @@ pub fn write(path: &Path, dims: [usize; 3], data: &[f32]) -> Result<(), GridErro
         w.write_all(&[1, 0])?;
         w.write_all(&(header.len() as u16).to_le_bytes())?;
         w.write_all(header.as_bytes())?;
-        for chunk in data.chunks(1 << 14) {
-            let bytes: Vec<u8> = chunk.iter().flat_map(|v| v.to_le_bytes()).collect();
-            w.write_all(&bytes)?;
-        }
-        Ok(())
+        write_f32_le(w, data)
     })
     .map_err(|source| GridError::Io {
         path: path.to_owned(),

@@ -2,7 +2,7 @@
 //! 1 (float32), resolution x, y, z, channel count, bounding box (6 float32), then the
 //! values little-endian with x fastest and channels interleaved.
 
-use super::{check_dims, try_zeroed, GridError};
+use super::{check_dims, read_values, write_f32_le, GridError};
 use crate::math::Bounds3;
 use glam::Vec3;
 use std::io::{Read, Write};
@@ -82,17 +82,8 @@ pub fn read(path: &Path) -> Result<VolGrid, GridError> {
             }
         )));
     }
-    let mut data = try_zeroed(n)?;
-    let mut buf = vec![0u8; 1 << 16];
-    let mut filled = 0;
-    while filled < n {
-        let count = ((n - filled) * 4).min(buf.len());
-        r.read_exact(&mut buf[..count]).map_err(io)?;
-        for (c, out) in buf[..count].chunks_exact(4).zip(&mut data[filled..]) {
-            *out = f32::from_le_bytes(c.try_into().unwrap());
-        }
-        filled += count / 4;
-    }
+    let data =
+        read_values(&mut r, n, 4, |c| f32::from_le_bytes(c.try_into().unwrap())).map_err(io)?;
     Ok(VolGrid { dims, data, bounds })
 }
 
@@ -123,11 +114,7 @@ pub fn write(
         {
             w.write_all(&v.to_le_bytes())?;
         }
-        for chunk in data.chunks(1 << 14) {
-            let bytes: Vec<u8> = chunk.iter().flat_map(|v| v.to_le_bytes()).collect();
-            w.write_all(&bytes)?;
-        }
-        Ok(())
+        write_f32_le(w, data)
     })
     .map_err(|source| GridError::Io {
         path: path.to_owned(),
