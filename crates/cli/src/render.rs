@@ -31,6 +31,12 @@ pub struct RenderArgs {
     /// Override render.step (voxels).
     #[arg(long)]
     pub step: Option<f32>,
+    /// Override render.integrator: single_scatter or path.
+    #[arg(long)]
+    pub integrator: Option<String>,
+    /// Override render.max_depth (path: scattering events, -1 unlimited).
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_depth: Option<i64>,
     /// Skip the PNG.
     #[arg(long)]
     pub no_png: bool,
@@ -61,13 +67,19 @@ pub fn run(a: RenderArgs) -> Result<()> {
         if let Some(v) = a.step {
             d.render.step = v;
         }
+        if let Some(v) = &a.integrator {
+            d.render.integrator = v.clone();
+        }
+        if let Some(v) = a.max_depth {
+            d.render.max_depth = v;
+        }
     })?;
     let (film, stats, seconds) = render(&loaded, a.quiet)?;
     if !a.no_png {
         write_png(&png, &film, &loaded)?;
     }
     if !a.no_exr {
-        voltrace_image::write_exr(&exr, film.width, film.height, &film.to_rgba())?;
+        write_exr(&exr, &film)?;
     }
     if !a.quiet {
         let outputs: Vec<String> = [
@@ -124,6 +136,24 @@ pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f
     bar.finish_and_clear();
     let (film, stats) = result?;
     Ok((film, stats, start.elapsed().as_secs_f64()))
+}
+
+/// The linear EXR: RGBA, plus the variance layer when the integrator estimated one.
+pub fn write_exr(path: &Path, film: &Film) -> Result<()> {
+    match &film.variance {
+        Some(v) => {
+            let var: Vec<f32> = v.iter().flat_map(|c| c.to_array()).collect();
+            voltrace_image::write_exr_with_variance(
+                path,
+                film.width,
+                film.height,
+                &film.to_rgba(),
+                &var,
+            )?
+        }
+        None => voltrace_image::write_exr(path, film.width, film.height, &film.to_rgba())?,
+    }
+    Ok(())
 }
 
 fn write_png(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<()> {

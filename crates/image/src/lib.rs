@@ -21,7 +21,7 @@ mod exr_io;
 mod png_io;
 mod tonemap;
 
-pub use exr_io::{read_exr_rgba, write_exr};
+pub use exr_io::{read_exr_channel, read_exr_rgba, write_exr, write_exr_with_variance};
 pub use png_io::write_png;
 pub use tonemap::{tonemap, ToneMap};
 

@@ -13,6 +13,9 @@ pub struct Film {
     pub rgb: Vec<Rgb>,
     /// 1 - transmittance of the media along the pixel's rays (pixel mean).
     pub alpha: Vec<f32>,
+    /// Variance of each pixel's mean radiance (Monte Carlo integrators), so that
+    /// `sqrt(variance)` is the pixel's standard error.
+    pub variance: Option<Vec<Rgb>>,
 }
 
 impl Film {

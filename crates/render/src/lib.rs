@@ -32,18 +32,20 @@
 mod film;
 pub mod integrator;
 mod light_grid;
+mod pixels;
+pub mod reference;
 mod scene;
 mod settings;
 mod tracking;
 
 pub use film::Film;
-pub use integrator::{step_length, Integrator, RenderStats, SingleScatter};
+pub use integrator::{step_length, Integrator, PathTracer, RenderStats, SingleScatter};
 pub use light_grid::{LightGrid, LightPass, NodeGrid};
 pub use scene::Scene;
 pub use settings::{
     LightGridMethod, LightGridSettings, RenderSettings, MAX_IMAGE_SIDE, MAX_SPP, MIN_STEP_CELLS,
 };
-pub use tracking::{nonempty_runs, optical_depth};
+pub use tracking::{majorant_segments, nonempty_runs, optical_depth};
 
 /// Errors from rendering.
 #[derive(Debug, thiserror::Error)]

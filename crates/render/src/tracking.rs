@@ -59,6 +59,51 @@ pub(crate) fn sample_t(a: f32, b: f32, n: usize, k: usize) -> f32 {
     }
 }
 
+/// Collects into `out` the majorant along `ray` over `[t0, t1]` as pieces
+/// `(t_start, t_end, sigma_maj)`: each medium's block maxima times kappa, summed where
+/// media overlap. Pieces where it is zero are left out.
+pub fn majorant_segments(
+    media: &[Medium],
+    ray: &Ray,
+    t0: f32,
+    t1: f32,
+    out: &mut Vec<(f32, f32, f32)>,
+) {
+    out.clear();
+    for medium in media {
+        let Medium::Grid(m) = medium;
+        let Some((a, b)) = m.interval(ray, t0, t1) else {
+            continue;
+        };
+        let mray = m.to_medium_ray(ray);
+        out.extend(
+            m.density
+                .majorant()
+                .segments(&mray, a, b)
+                .filter(|s| s.max > 0.0 && m.kappa > 0.0 && s.t1 > s.t0)
+                .map(|s| (s.t0, s.t1, s.max * m.kappa)),
+        );
+    }
+    if media.len() > 1 && out.len() > 1 {
+        // Split at every piece end and sum the pieces covering each part.
+        let mut cuts: Vec<f32> = out.iter().flat_map(|&(a, b, _)| [a, b]).collect();
+        cuts.sort_by(f32::total_cmp);
+        cuts.dedup();
+        let pieces = std::mem::take(out);
+        for w in cuts.windows(2) {
+            let mid = 0.5 * (w[0] + w[1]);
+            let sum: f32 = pieces
+                .iter()
+                .filter(|&&(a, b, _)| a <= mid && mid <= b)
+                .map(|p| p.2)
+                .sum();
+            if sum > 0.0 && w[1] > w[0] {
+                out.push((w[0], w[1], sum));
+            }
+        }
+    }
+}
+
 /// Total extinction of every medium at a world point.
 #[inline]
 pub(crate) fn sigma_t_total(media: &[Medium], p: glam::Vec3) -> f32 {

@@ -10,7 +10,7 @@ use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{CloudParams, Envelope};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, PointLight, Projection};
 use voltrace_render::{
-    Integrator, LightGridMethod, LightGridSettings, RenderError, RenderSettings, Scene,
+    Integrator, LightGridMethod, LightGridSettings, PathTracer, RenderError, RenderSettings, Scene,
     SingleScatter,
 };
 
@@ -60,12 +60,27 @@ fn finite(src: &Source, key: &str, v: &[f32]) -> Result<(), SceneError> {
 /// Validates `desc` and builds the scene; relative paths are taken from `base`.
 pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene, SceneError> {
     let settings = render_settings(desc, src)?;
-    let integrator = match desc.render.integrator.as_str() {
+    let r = &desc.render;
+    let max_depth = match r.max_depth {
+        -1 => None,
+        d if (1..=100_000).contains(&d) => Some(d as u32),
+        d => {
+            return Err(src.error(
+                "render.max_depth",
+                format!("{d}: must be -1 (unlimited) or 1..=100000"),
+            ))
+        }
+    };
+    let integrator = match r.integrator.as_str() {
         "single_scatter" => Integrator::SingleScatter(SingleScatter),
+        "path" => Integrator::Path(PathTracer {
+            max_depth,
+            rr_depth: r.rr_depth,
+        }),
         other => {
             return Err(src.error(
                 "render.integrator",
-                format!("unknown integrator \"{other}\"; available: \"single_scatter\""),
+                format!("unknown integrator \"{other}\"; available: \"single_scatter\", \"path\""),
             ))
         }
     };

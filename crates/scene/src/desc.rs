@@ -52,6 +52,10 @@ pub struct RenderDesc {
     pub light_grid_scale: f32,
     /// Explicit light grid cells.
     pub light_grid_resolution: Option<[usize; 3]>,
+    /// Path tracer: most scattering events (-1 unlimited).
+    pub max_depth: i64,
+    /// Path tracer: Russian roulette starts after this many scattering events.
+    pub rr_depth: u32,
 }
 
 impl Default for RenderDesc {
@@ -69,6 +73,8 @@ impl Default for RenderDesc {
             light_grid_method: "columns".into(),
             light_grid_scale: s.light_grid.scale,
             light_grid_resolution: None,
+            max_depth: -1,
+            rr_depth: 5,
         }
     }
 }

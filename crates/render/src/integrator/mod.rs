@@ -2,8 +2,10 @@
 //! forwards with `match`. They share [`Scene`](crate::Scene) and
 //! [`RenderSettings`](crate::RenderSettings) and return a [`Film`](crate::Film).
 
+mod path;
 mod single_scatter;
 
+pub use path::PathTracer;
 pub use single_scatter::{step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};
@@ -42,6 +44,8 @@ impl std::ops::Add for RenderStats {
 pub enum Integrator {
     /// The paper's low-albedo two-pass method (§3.2).
     SingleScatter(SingleScatter),
+    /// Unbiased volumetric path tracing of all scattering orders: the reference.
+    Path(PathTracer),
 }
 
 impl Integrator {
@@ -67,6 +71,7 @@ impl Integrator {
         settings.validate()?;
         match self {
             Integrator::SingleScatter(i) => i.render(scene, settings, progress),
+            Integrator::Path(i) => Ok(i.render(scene, settings, progress)),
         }
     }
 
@@ -74,6 +79,7 @@ impl Integrator {
     pub fn name(&self) -> &'static str {
         match self {
             Integrator::SingleScatter(_) => "single_scatter",
+            Integrator::Path(_) => "path",
         }
     }
 }

@@ -20,25 +20,37 @@
 
 use super::RenderStats;
 use crate::light_grid::LightPass;
+use crate::pixels::render_pixels;
 use crate::tracking::{nonempty_runs, sample_t};
 use crate::{Film, RenderError, RenderSettings, Scene, MIN_STEP_CELLS};
 use glam::Vec3;
-use rand::Rng as _;
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-use voltrace_core::{rng, Ray, Rgb};
+use voltrace_core::{Ray, Rgb};
 use voltrace_media::{Light, Medium};
 
 /// The two-pass single-scattering integrator.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SingleScatter;
 
-/// Per-ray counters.
+/// Per-row counters.
 #[derive(Default)]
 struct Counts {
     density: u64,
     light: u64,
+}
+
+impl std::ops::AddAssign for Counts {
+    fn add_assign(&mut self, o: Self) {
+        self.density += o.density;
+        self.light += o.light;
+    }
+}
+
+/// Per-row scratch buffers.
+#[derive(Default)]
+struct Scratch {
+    runs: Vec<(f32, f32)>,
+    phase: Vec<f32>,
 }
 
 impl SingleScatter {
@@ -71,66 +83,32 @@ impl SingleScatter {
         progress: &(dyn Fn(usize) + Sync),
     ) -> (Film, RenderStats) {
         let start = Instant::now();
-        let (w, h) = (settings.width, settings.height);
-        let mut rgb = vec![Vec3::ZERO; w * h];
-        let mut alpha = vec![0.0f32; w * h];
-        let rows_done = AtomicUsize::new(0);
-        let counts = rgb
-            .par_chunks_mut(w)
-            .zip(alpha.par_chunks_mut(w))
-            .enumerate()
-            .map(|(y, (row_rgb, row_alpha))| {
-                let mut c = Counts::default();
-                let mut runs = Vec::new();
-                let mut perm = Vec::new();
-                let mut phase = Vec::new();
-                for x in 0..w {
-                    let mut rng = rng::stream(settings.seed, &[x as u64, y as u64]);
-                    let (mut sum, mut sum_a) = (Vec3::ZERO, 0.0f32);
-                    film_samples(settings.spp, &mut rng, &mut perm);
-                    for &(du, dv) in &perm {
-                        let u = (x as f32 + du) / w as f32;
-                        let v = (y as f32 + dv) / h as f32;
-                        let ray = scene.camera.ray(u, v);
-                        let (l, t) = self.radiance(
-                            scene,
-                            pass,
-                            settings,
-                            &ray,
-                            f32::INFINITY,
-                            &mut runs,
-                            &mut phase,
-                            &mut c,
-                        );
-                        sum += l;
-                        sum_a += 1.0 - t;
-                    }
-                    row_rgb[x] = sum / settings.spp as f32;
-                    row_alpha[x] = sum_a / settings.spp as f32;
-                }
-                progress(rows_done.fetch_add(1, Ordering::Relaxed) + 1);
-                c
-            })
-            .reduce(Counts::default, |a, b| Counts {
-                density: a.density + b.density,
-                light: a.light + b.light,
-            });
+        let (film, counts) = render_pixels(
+            &scene.camera,
+            settings,
+            false,
+            progress,
+            |ray, _rng, scratch: &mut Scratch, c: &mut Counts| {
+                self.radiance(
+                    scene,
+                    pass,
+                    settings,
+                    ray,
+                    f32::INFINITY,
+                    &mut scratch.runs,
+                    &mut scratch.phase,
+                    c,
+                )
+            },
+        );
         let stats = RenderStats {
-            rays: (w * h * settings.spp) as u64,
+            rays: (settings.width * settings.height * settings.spp) as u64,
             density_lookups: counts.density + pass.density_lookups,
             light_lookups: counts.light,
             light_pass_seconds: 0.0,
             eye_pass_seconds: start.elapsed().as_secs_f64(),
         };
-        (
-            Film {
-                width: w,
-                height: h,
-                rgb,
-                alpha,
-            },
-            stats,
-        )
+        (film, stats)
     }
 
     /// Radiance arriving along `ray` from the media in `[0, t_max]` and the background
@@ -256,27 +234,5 @@ fn source(
         (sigma_t, eta / sigma_t)
     } else {
         (0.0, Vec3::ZERO)
-    }
-}
-
-/// Sub-pixel offsets for one pixel: the centre for one sample, otherwise N-rooks
-/// stratified (each of spp rows and columns holds one jittered sample).
-fn film_samples(spp: usize, rng: &mut rng::Rng, out: &mut Vec<(f32, f32)>) {
-    out.clear();
-    if spp == 1 {
-        out.push((0.5, 0.5));
-        return;
-    }
-    let n = spp as f32;
-    out.extend((0..spp).map(|k| ((k as f32 + rng.gen::<f32>()) / n, k as f32)));
-    // Shuffle the row strata (Fisher-Yates), then jitter inside them.
-    for i in (1..spp).rev() {
-        let j = rng.gen_range(0..=i);
-        let (a, b) = (out[i].1, out[j].1);
-        out[i].1 = b;
-        out[j].1 = a;
-    }
-    for s in out.iter_mut() {
-        s.1 = (s.1 + rng.gen::<f32>()) / n;
     }
 }

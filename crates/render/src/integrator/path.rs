@@ -1,0 +1,321 @@
+//! Volumetric path tracing: an unbiased Monte Carlo solution of the transfer equation
+//! (METHOD.md §2) with all orders of scattering, the reference that measures the paper's
+//! approximations (§3.2 single scattering, §4 high albedo).
+//!
+//! - Free flights by delta tracking (Woodcock et al. 1965) against the piecewise-constant
+//!   majorant of the media's block maxima, walked by 3D DDA as in pbrt-v4.
+//! - At every scattering event, next-event estimation to every light, with the
+//!   transmittance of the shadow ray by ratio tracking (Novák et al. 2014), Russian
+//!   roulette on small transmittance.
+//! - New directions by sampling the phase function (weight p / pdf = 1); absorption is a
+//!   weight (throughput *= albedo, RGB), so grey extinction needs no spectral tracking.
+//! - Russian roulette on the throughput after `rr_depth` scattering events.
+//! - Rays that escape add the background; directional and point lights are deltas and
+//!   are reached by next-event estimation only.
+//!
+//! Parameters (`[render]`): `integrator = "path"`, `spp`, `max_depth` (scattering events;
+//! 1 = single scattering, -1 = unlimited, default -1), `rr_depth` (default 5). The film
+//! carries the variance of every pixel's mean, written as EXR layers.
+
+use super::RenderStats;
+use crate::pixels::render_pixels;
+use crate::tracking::majorant_segments;
+use crate::{Film, RenderSettings, Scene};
+use glam::Vec3;
+use rand::Rng as _;
+use std::time::Instant;
+use voltrace_core::{rng::Rng, Ray, Rgb};
+use voltrace_media::Medium;
+
+/// The path tracer's parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PathTracer {
+    /// Most scattering events per path (`None`: unlimited).
+    pub max_depth: Option<u32>,
+    /// Russian roulette on the throughput starts after this many scattering events.
+    pub rr_depth: u32,
+}
+
+impl Default for PathTracer {
+    fn default() -> Self {
+        Self {
+            max_depth: None,
+            rr_depth: 5,
+        }
+    }
+}
+
+/// Per-row scratch.
+#[derive(Default)]
+struct Scratch {
+    segments: Vec<(f32, f32, f32)>,
+}
+
+/// Per-row counters.
+#[derive(Default)]
+struct Counts {
+    density: u64,
+}
+
+impl std::ops::AddAssign for Counts {
+    fn add_assign(&mut self, o: Self) {
+        self.density += o.density;
+    }
+}
+
+/// A real collision: where, and in which medium.
+struct Collision {
+    t: f32,
+    medium: usize,
+}
+
+impl PathTracer {
+    pub(crate) fn render(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> (Film, RenderStats) {
+        let start = Instant::now();
+        let (film, counts) = render_pixels(
+            &scene.camera,
+            settings,
+            true,
+            progress,
+            |ray, rng, s: &mut Scratch, c| self.li(scene, ray, rng, s, c),
+        );
+        let stats = RenderStats {
+            rays: (settings.width * settings.height * settings.spp) as u64,
+            density_lookups: counts.density,
+            eye_pass_seconds: start.elapsed().as_secs_f64(),
+            ..RenderStats::default()
+        };
+        (film, stats)
+    }
+
+    /// One path's radiance estimate along `ray`, and whether the camera ray escaped the
+    /// media unscattered (1) or not (0): an unbiased estimate of its transmittance.
+    fn li(
+        &self,
+        scene: &Scene,
+        camera_ray: &Ray,
+        rng: &mut Rng,
+        s: &mut Scratch,
+        c: &mut Counts,
+    ) -> (Rgb, f32) {
+        let mut ray = *camera_ray;
+        let mut beta = Vec3::ONE;
+        let mut l = Vec3::ZERO;
+        let mut depth = 0u32;
+        let mut escaped_first = 0.0;
+        loop {
+            let Some(hit) = delta_track(scene, &ray, f32::INFINITY, rng, s, c) else {
+                if depth == 0 {
+                    escaped_first = 1.0;
+                }
+                l += beta * scene.background;
+                break;
+            };
+            let p = ray.at(hit.t);
+            let Medium::Grid(m) = &scene.media[hit.medium];
+            beta *= m.albedo;
+            depth += 1;
+            let wo = -ray.d;
+            // Next-event estimation to every light.
+            for light in &scene.lights {
+                let ls = light.sample(p);
+                let phase = m.phase.eval(wo, ls.wi);
+                if phase <= 0.0 {
+                    continue;
+                }
+                let tr = ratio_track(scene, &Ray::new(p, ls.wi), ls.distance, rng, s, c);
+                l += beta * ls.irradiance * (phase * tr);
+            }
+            if self.max_depth.is_some_and(|d| depth >= d) {
+                break;
+            }
+            // Russian roulette on the throughput.
+            if depth >= self.rr_depth {
+                let q = beta.max_element().min(0.95);
+                if q <= 0.0 || rng.gen::<f32>() >= q {
+                    break;
+                }
+                beta /= q;
+            }
+            let Some(ps) = m.phase.sample(wo, [rng.gen(), rng.gen()]) else {
+                break;
+            };
+            ray = Ray::new(p, ps.wi);
+        }
+        (l, escaped_first)
+    }
+}
+
+/// Delta tracking: samples the distance to the next real collision along `ray` before
+/// `t_max`, and the medium it happens in (chosen in proportion to its sigma_t).
+fn delta_track(
+    scene: &Scene,
+    ray: &Ray,
+    t_max: f32,
+    rng: &mut Rng,
+    s: &mut Scratch,
+    c: &mut Counts,
+) -> Option<Collision> {
+    majorant_segments(&scene.media, ray, 0.0, t_max, &mut s.segments);
+    for &(a, b, sigma_maj) in &s.segments {
+        let mut t = a;
+        loop {
+            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            if t >= b {
+                break;
+            }
+            let p = ray.at(t);
+            let u = rng.gen::<f32>() * sigma_maj;
+            // Real collision if u falls under the cumulative extinction of the media.
+            let mut acc = 0.0;
+            for (i, medium) in scene.media.iter().enumerate() {
+                acc += medium.sigma_t(p);
+                c.density += 1;
+                if u < acc {
+                    return Some(Collision { t, medium: i });
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Ratio tracking: an unbiased transmittance estimate along `ray` over `[0, t_max]`,
+/// with Russian roulette once it falls below 0.05.
+fn ratio_track(
+    scene: &Scene,
+    ray: &Ray,
+    t_max: f32,
+    rng: &mut Rng,
+    s: &mut Scratch,
+    c: &mut Counts,
+) -> f32 {
+    let mut segments = std::mem::take(&mut s.segments);
+    majorant_segments(&scene.media, ray, 0.0, t_max, &mut segments);
+    let mut tr = 1.0f32;
+    'segments: for &(a, b, sigma_maj) in &segments {
+        let mut t = a;
+        loop {
+            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            if t >= b {
+                break;
+            }
+            let p = ray.at(t);
+            let sigma_t: f32 = scene.media.iter().map(|m| m.sigma_t(p)).sum();
+            c.density += scene.media.len() as u64;
+            tr *= (1.0 - sigma_t / sigma_maj).max(0.0);
+            if tr < 0.05 {
+                if rng.gen::<f32>() < 0.75 {
+                    tr = 0.0;
+                    break 'segments;
+                }
+                tr /= 0.25;
+            }
+        }
+    }
+    s.segments = segments;
+    tr
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
+    use voltrace_media::{Camera, GridMedium, Projection};
+
+    fn slab_scene(tau: f32, albedo: f32, half_width: f32) -> Scene {
+        let g = DenseGrid::constant(
+            1.0,
+            Bounds3::new(
+                Vec3::new(-half_width, -half_width, -tau),
+                Vec3::new(half_width, half_width, 0.0),
+            ),
+        )
+        .unwrap();
+        let m = GridMedium::new(
+            g.into(),
+            1.0,
+            Vec3::splat(albedo),
+            PhaseFunction::Isotropic,
+            None,
+        )
+        .unwrap();
+        let camera = Camera::new(
+            Vec3::Z,
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Orthographic { height: 1.0 },
+            1.0,
+        )
+        .unwrap();
+        Scene {
+            media: vec![Medium::Grid(m)],
+            lights: vec![],
+            camera,
+            background: Vec3::ZERO,
+        }
+    }
+
+    /// Analog photon transport with the integrator's own free-flight and phase
+    /// sampling: launch `n` photons into the slab's top face at incidence `mu0` and
+    /// count the fractions leaving through the top (R) and the bottom (T).
+    fn reflect_transmit(scene: &Scene, mu0: f32, n: usize) -> (f64, f64) {
+        let Medium::Grid(m) = &scene.media[0];
+        let w = m.albedo.x;
+        let d0 = Vec3::new((1.0 - mu0 * mu0).sqrt(), 0.0, -mu0);
+        let mut rng = voltrace_core::rng::stream(5, &[]);
+        let (mut s, mut c) = (Scratch::default(), Counts::default());
+        let (mut up, mut down) = (0usize, 0usize);
+        for _ in 0..n {
+            let mut ray = Ray::new(Vec3::new(0.0, 0.0, 1e-4), d0);
+            loop {
+                let Some(hit) = delta_track(scene, &ray, f32::INFINITY, &mut rng, &mut s, &mut c)
+                else {
+                    if ray.d.z > 0.0 {
+                        up += 1
+                    } else {
+                        down += 1
+                    }
+                    break;
+                };
+                if rng.gen::<f32>() >= w {
+                    break; // absorbed
+                }
+                let p = ray.at(hit.t);
+                let ps = m.phase.sample(-ray.d, [rng.gen(), rng.gen()]).unwrap();
+                ray = Ray::new(p, ps.wi);
+            }
+        }
+        (up as f64 / n as f64, down as f64 / n as f64)
+    }
+
+    #[test]
+    fn conservative_slab_reflects_plus_transmits_everything() {
+        let n = 40_000;
+        let (r, t) = reflect_transmit(&slab_scene(1.0, 1.0, 1e4), 0.6, n);
+        // Every photon leaves through one face: R + T = 1 up to photons lost sideways.
+        assert!((r + t - 1.0).abs() < 1e-9, "R {r} + T {t}");
+        // And the split is not trivial: unscattered transmission alone is exp(-1/0.6).
+        assert!(t > (-1.0f64 / 0.6).exp() + 0.1 && r > 0.1, "R {r} T {t}");
+    }
+
+    #[test]
+    fn semi_infinite_plane_albedo_matches_h_function() {
+        // A slab 60 mean free paths deep is semi-infinite for albedo 0.9.
+        let (w, mu0, n) = (0.9f32, 0.6f32, 200_000);
+        let (r, t) = reflect_transmit(&slab_scene(60.0, w, 1e4), mu0, n);
+        let want = crate::reference::HFunction::new(w as f64).plane_albedo(mu0 as f64);
+        // Binomial standard error of the reflected fraction.
+        let se = (want * (1.0 - want) / n as f64).sqrt();
+        assert!(
+            (r - want).abs() < 4.0 * se,
+            "R {r}, 1 - sqrt(1-w) H(mu0) = {want}, se {se}"
+        );
+        assert!(t < 1e-6);
+    }
+}
