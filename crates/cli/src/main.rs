@@ -4,9 +4,11 @@
 //! voltrace render scenes/demo.toml -o cloud.png     # cloud.png (tone-mapped) + cloud.exr (linear RGBA)
 //! voltrace noise --dims 128,128,64 --beta 3 --seed 7 -o cloud.npy
 //! voltrace bench                                    # the benchmark scene: time, rays/s, lookups/s
+//! voltrace compare test.exr reference.exr -o err.png # error metrics and a false-colour error image
 //! ```
 
 mod bench;
+mod compare;
 mod noise;
 mod render;
 
@@ -32,6 +34,8 @@ enum Command {
     Noise(noise::NoiseArgs),
     /// Render the benchmark scene and report time, rays/s and density lookups/s.
     Bench(bench::BenchArgs),
+    /// Compare a render with a reference: RMSE, relative RMSE, mean relative error.
+    Compare(compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -53,6 +57,7 @@ fn main() -> ExitCode {
         Command::Render(a) => render::run(a),
         Command::Noise(a) => noise::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Compare(a) => compare::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

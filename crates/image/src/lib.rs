@@ -8,6 +8,7 @@
 //! - [`ToneMap`] and [`tonemap`]: exposure, then a filmic curve or a clamp, then the sRGB
 //!   transfer function.
 //! - [`write_png`], [`write_exr`], [`read_exr_rgba`].
+//! - [`image_errors`] and [`write_error_png`]: comparing a render with a reference.
 //!
 //! # Example
 //! ```
@@ -17,10 +18,12 @@
 //! ```
 #![deny(missing_docs)]
 
+mod compare;
 mod exr_io;
 mod png_io;
 mod tonemap;
 
+pub use compare::{image_errors, write_error_png, ImageErrors};
 pub use exr_io::{read_exr_channel, read_exr_rgba, write_exr, write_exr_with_variance};
 pub use png_io::write_png;
 pub use tonemap::{tonemap, ToneMap};
