@@ -31,7 +31,7 @@ pub struct RenderArgs {
     /// Override render.step (voxels).
     #[arg(long)]
     pub step: Option<f32>,
-    /// Override render.integrator: single_scatter or path.
+    /// Override render.integrator: single_scatter, path or p1.
     #[arg(long)]
     pub integrator: Option<String>,
     /// Override render.max_depth (path: scattering events, -1 unlimited).
@@ -100,6 +100,12 @@ pub fn run(a: RenderArgs) -> Result<()> {
             stats.eye_pass_seconds,
             outputs.join(", ")
         );
+        if let Some((iterations, residual)) = stats.solver {
+            eprintln!(
+                "p1 solve {:.2} s: {iterations} iterations, relative residual {residual:.2e}",
+                stats.solve_seconds
+            );
+        }
     }
     Ok(())
 }

@@ -196,12 +196,37 @@ fn noise_command_writes_a_reproducible_npy() {
 fn path_integrator_writes_a_variance_layer() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("p.exr");
-    let o = voltrace(&["render", "scenes/paper/fig1.toml", "-o", out.to_str().unwrap(), "--integrator", "path", "--width", "16", "--height", "16", "--spp", "16", "-q"]);
+    let o = voltrace(&[
+        "render",
+        "scenes/paper/fig1.toml",
+        "-o",
+        out.to_str().unwrap(),
+        "--integrator",
+        "path",
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--spp",
+        "16",
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (w, h, var) = voltrace_image::read_exr_channel(&out, "variance.R").unwrap();
     assert_eq!((w, h), (16, 16));
     assert!(var.iter().all(|v| v.is_finite() && *v >= 0.0) && var.iter().any(|v| *v > 0.0));
-    let o = voltrace(&["render", "scenes/paper/fig1.toml", "-o", out.to_str().unwrap(), "--integrator", "p2"]);
+    let o = voltrace(&[
+        "render",
+        "scenes/paper/fig1.toml",
+        "-o",
+        out.to_str().unwrap(),
+        "--integrator",
+        "p2",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("render.integrator: unknown integrator \"p2\""), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("render.integrator: unknown integrator \"p2\""),
+        "{}",
+        stderr(&o)
+    );
 }

@@ -22,12 +22,22 @@ pub struct ImageErrors {
 /// Compares interleaved RGB(A) buffers with `channels` values per pixel (RGB used).
 pub fn image_errors(test: &[f32], reference: &[f32], channels: usize) -> ImageErrors {
     assert_eq!(test.len(), reference.len(), "image_errors: sizes");
-    let pix = |b: &[f32]| -> Vec<f64> { b.chunks(channels).flat_map(|p| p[..3].iter().map(|&v| v as f64)).collect() };
+    let pix = |b: &[f32]| -> Vec<f64> {
+        b.chunks(channels)
+            .flat_map(|p| p[..3].iter().map(|&v| v as f64))
+            .collect()
+    };
     let (t, r) = (pix(test), pix(reference));
     let n = t.len() as f64;
     let mean_reference = r.iter().sum::<f64>() / n;
     let mean_test = t.iter().sum::<f64>() / n;
-    let rmse = (t.iter().zip(&r).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / n).sqrt();
+    let rmse = (t
+        .iter()
+        .zip(&r)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        / n)
+        .sqrt();
     let floor = 0.01 * mean_reference;
     let (mut sum, mut count) = (0.0, 0usize);
     for (a, b) in t.iter().zip(&r) {
@@ -38,8 +48,16 @@ pub fn image_errors(test: &[f32], reference: &[f32], channels: usize) -> ImageEr
     }
     ImageErrors {
         rmse,
-        relative_rmse: if mean_reference > 0.0 { rmse / mean_reference } else { f64::NAN },
-        mean_relative_error: if count > 0 { sum / count as f64 } else { f64::NAN },
+        relative_rmse: if mean_reference > 0.0 {
+            rmse / mean_reference
+        } else {
+            f64::NAN
+        },
+        mean_relative_error: if count > 0 {
+            sum / count as f64
+        } else {
+            f64::NAN
+        },
         mean_test,
         mean_reference,
     }
@@ -57,7 +75,9 @@ pub fn write_error_png(
     channels: usize,
     scale: f64,
 ) -> Result<(), ImageError> {
-    let mean = image_errors(test, reference, channels).mean_reference.max(1e-30);
+    let mean = image_errors(test, reference, channels)
+        .mean_reference
+        .max(1e-30);
     let bytes: Vec<u8> = test
         .chunks(channels)
         .zip(reference.chunks(channels))
@@ -65,12 +85,23 @@ pub fn write_error_png(
             let lum = |p: &[f32]| (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]) as f64;
             let e = ((lum(a) - lum(b)) / (mean * scale)).clamp(-1.0, 1.0);
             let fade = |x: f64| (255.0 * (1.0 - x.abs())).round() as u8;
-            if e >= 0.0 { [255, fade(e), fade(e)] } else { [fade(e), fade(e), 255] }
+            if e >= 0.0 {
+                [255, fade(e), fade(e)]
+            } else {
+                [fade(e), fade(e), 255]
+            }
         })
         .collect();
-    let img = image::RgbImage::from_raw(width as u32, height as u32, bytes).expect("buffer size matches");
-    voltrace_core::atomic::write_atomic(path, |w| img.write_to(w, image::ImageFormat::Png).map_err(std::io::Error::other))
-        .map_err(|e| ImageError::File { path: path.to_owned(), message: e.to_string() })
+    let img =
+        image::RgbImage::from_raw(width as u32, height as u32, bytes).expect("buffer size matches");
+    voltrace_core::atomic::write_atomic(path, |w| {
+        img.write_to(w, image::ImageFormat::Png)
+            .map_err(std::io::Error::other)
+    })
+    .map_err(|e| ImageError::File {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
 }
 
 #[cfg(test)]
@@ -87,6 +118,8 @@ mod tests {
         let e = image_errors(&test, &reference, 4);
         assert!((e.mean_relative_error - 0.1).abs() < 1e-6);
         let want_rmse = ((3.0 * 0.01 + 3.0 * 0.09) / 6.0f64).sqrt();
-        assert!((e.rmse - want_rmse).abs() < 1e-6 && (e.relative_rmse - want_rmse / 2.0).abs() < 1e-6);
+        assert!(
+            (e.rmse - want_rmse).abs() < 1e-6 && (e.relative_rmse - want_rmse / 2.0).abs() < 1e-6
+        );
     }
 }

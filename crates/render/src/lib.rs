@@ -39,7 +39,9 @@ mod settings;
 mod tracking;
 
 pub use film::Film;
-pub use integrator::{step_length, Integrator, PathTracer, RenderStats, SingleScatter};
+pub use integrator::{
+    step_length, Integrator, P1Solution, P1Solver, PathTracer, RenderStats, SingleScatter, P1,
+};
 pub use light_grid::{LightGrid, LightPass, NodeGrid};
 pub use scene::Scene;
 pub use settings::{

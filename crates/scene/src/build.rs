@@ -10,8 +10,8 @@ use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{CloudParams, Envelope};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, PointLight, Projection};
 use voltrace_render::{
-    Integrator, LightGridMethod, LightGridSettings, PathTracer, RenderError, RenderSettings, Scene,
-    SingleScatter,
+    Integrator, LightGridMethod, LightGridSettings, P1Solver, PathTracer, RenderError,
+    RenderSettings, Scene, SingleScatter, P1,
 };
 
 /// The PNG display curve.
@@ -77,12 +77,13 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
             max_depth,
             rr_depth: r.rr_depth,
         }),
-        other => {
-            return Err(src.error(
-                "render.integrator",
-                format!("unknown integrator \"{other}\"; available: \"single_scatter\", \"path\""),
-            ))
-        }
+        "p1" => p1_integrator(r, src)?,
+        other => return Err(src.error(
+            "render.integrator",
+            format!(
+                "unknown integrator \"{other}\"; available: \"single_scatter\", \"path\", \"p1\""
+            ),
+        )),
     };
     let output = OutputSettings {
         exposure: {
@@ -131,6 +132,52 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
         integrator,
         output,
     })
+}
+
+fn p1_integrator(r: &crate::desc::RenderDesc, src: &Source) -> Result<Integrator, SceneError> {
+    let solver = match r.p1_solver.as_str() {
+        "cg" => P1Solver::ConjugateGradient,
+        "sor" => P1Solver::Sor,
+        other => {
+            return Err(src.error(
+                "render.p1_solver",
+                format!("\"{other}\": expected \"cg\" or \"sor\""),
+            ))
+        }
+    };
+    if !(r.p1_tolerance > 0.0 && r.p1_tolerance < 1.0) {
+        return Err(src.error(
+            "render.p1_tolerance",
+            format!("{}: must lie in (0, 1)", r.p1_tolerance),
+        ));
+    }
+    if !(1..=1_000_000).contains(&r.p1_max_iterations) {
+        return Err(src.error(
+            "render.p1_max_iterations",
+            format!("{}: must lie in 1..=1000000", r.p1_max_iterations),
+        ));
+    }
+    if !(r.p1_grid_scale > 0.0 && r.p1_grid_scale <= 4.0) {
+        return Err(src.error(
+            "render.p1_grid_scale",
+            format!("{}: must lie in (0, 4]", r.p1_grid_scale),
+        ));
+    }
+    Ok(Integrator::P1(P1 {
+        solver,
+        tolerance: r.p1_tolerance,
+        max_iterations: r.p1_max_iterations,
+        grid_scale: r.p1_grid_scale,
+        resolution: match r.p1_resolution {
+            Some(res) if res.iter().any(|n| !(2..=2048).contains(n)) => {
+                return Err(src.error(
+                    "render.p1_resolution",
+                    format!("{res:?}: each must lie in 2..=2048"),
+                ))
+            }
+            other => other,
+        },
+    }))
 }
 
 fn render_settings(desc: &SceneDesc, src: &Source) -> Result<RenderSettings, SceneError> {

@@ -56,6 +56,16 @@ pub struct RenderDesc {
     pub max_depth: i64,
     /// Path tracer: Russian roulette starts after this many scattering events.
     pub rr_depth: u32,
+    /// P1: `"cg"` or `"sor"`.
+    pub p1_solver: String,
+    /// P1: relative residual tolerance.
+    pub p1_tolerance: f64,
+    /// P1: iteration limit.
+    pub p1_max_iterations: usize,
+    /// P1: cells per density voxel.
+    pub p1_grid_scale: f32,
+    /// P1: explicit cells.
+    pub p1_resolution: Option<[usize; 3]>,
 }
 
 impl Default for RenderDesc {
@@ -75,6 +85,11 @@ impl Default for RenderDesc {
             light_grid_resolution: None,
             max_depth: -1,
             rr_depth: 5,
+            p1_solver: "cg".into(),
+            p1_tolerance: 1e-5,
+            p1_max_iterations: 5000,
+            p1_grid_scale: 0.5,
+            p1_resolution: None,
         }
     }
 }

@@ -2,9 +2,11 @@
 //! forwards with `match`. They share [`Scene`](crate::Scene) and
 //! [`RenderSettings`](crate::RenderSettings) and return a [`Film`](crate::Film).
 
+mod p1;
 mod path;
 mod single_scatter;
 
+pub use p1::{P1Solution, P1Solver, P1};
 pub use path::PathTracer;
 pub use single_scatter::{step_length, SingleScatter};
 
@@ -23,6 +25,10 @@ pub struct RenderStats {
     pub light_pass_seconds: f64,
     /// Seconds in pass 2 (eye rays).
     pub eye_pass_seconds: f64,
+    /// P1: seconds building and solving the diffusion system.
+    pub solve_seconds: f64,
+    /// P1: solver iterations and final relative residual.
+    pub solver: Option<(usize, f64)>,
 }
 
 impl std::ops::Add for RenderStats {
@@ -34,6 +40,8 @@ impl std::ops::Add for RenderStats {
             light_lookups: self.light_lookups + o.light_lookups,
             light_pass_seconds: self.light_pass_seconds + o.light_pass_seconds,
             eye_pass_seconds: self.eye_pass_seconds + o.eye_pass_seconds,
+            solve_seconds: self.solve_seconds + o.solve_seconds,
+            solver: self.solver.or(o.solver),
         }
     }
 }
@@ -46,6 +54,8 @@ pub enum Integrator {
     SingleScatter(SingleScatter),
     /// Unbiased volumetric path tracing of all scattering orders: the reference.
     Path(PathTracer),
+    /// The paper's high-albedo method (§4): pass 1, a P1 diffusion solve, pass 2.
+    P1(P1),
 }
 
 impl Integrator {
@@ -72,6 +82,7 @@ impl Integrator {
         match self {
             Integrator::SingleScatter(i) => i.render(scene, settings, progress),
             Integrator::Path(i) => Ok(i.render(scene, settings, progress)),
+            Integrator::P1(p1) => SingleScatter.render_p1(scene, settings, p1, progress),
         }
     }
 
@@ -80,6 +91,7 @@ impl Integrator {
         match self {
             Integrator::SingleScatter(_) => "single_scatter",
             Integrator::Path(_) => "path",
+            Integrator::P1(_) => "p1",
         }
     }
 }

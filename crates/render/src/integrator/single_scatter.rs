@@ -18,6 +18,7 @@
 //!
 //! Scene file: `[render] integrator = "single_scatter"` (the default).
 
+use super::p1::{multiple_scattering, P1Solution, P1};
 use super::RenderStats;
 use crate::light_grid::LightPass;
 use crate::pixels::render_pixels;
@@ -73,6 +74,33 @@ impl SingleScatter {
         ))
     }
 
+    /// Pass 1, the P1 solve for multiple scattering, then pass 2 with both terms.
+    pub(crate) fn render_p1(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        p1: &P1,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<(Film, RenderStats), RenderError> {
+        let start = Instant::now();
+        let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
+        let light_pass_seconds = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let solution = p1.solve(scene, &pass)?;
+        let solve_seconds = start.elapsed().as_secs_f64();
+        let (film, stats) = self.eye_pass_with(scene, settings, &pass, Some(&solution), progress);
+        let solver = Some((solution.iterations, solution.residual));
+        Ok((
+            film,
+            RenderStats {
+                light_pass_seconds,
+                solve_seconds,
+                solver,
+                ..stats
+            },
+        ))
+    }
+
     /// Pass 2 alone, with light grids from [`LightPass::build`] (step
     /// [`step_length`]). Settings are assumed valid.
     pub fn eye_pass(
@@ -80,6 +108,18 @@ impl SingleScatter {
         scene: &Scene,
         settings: &RenderSettings,
         pass: &LightPass,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> (Film, RenderStats) {
+        self.eye_pass_with(scene, settings, pass, None, progress)
+    }
+
+    /// Pass 2, adding the multiply-scattered light of a P1 solution when given.
+    pub fn eye_pass_with(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        pass: &LightPass,
+        p1: Option<&P1Solution>,
         progress: &(dyn Fn(usize) + Sync),
     ) -> (Film, RenderStats) {
         let start = Instant::now();
@@ -92,6 +132,7 @@ impl SingleScatter {
                 self.radiance(
                     scene,
                     pass,
+                    p1,
                     settings,
                     ray,
                     f32::INFINITY,
@@ -105,8 +146,8 @@ impl SingleScatter {
             rays: (settings.width * settings.height * settings.spp) as u64,
             density_lookups: counts.density + pass.density_lookups,
             light_lookups: counts.light,
-            light_pass_seconds: 0.0,
             eye_pass_seconds: start.elapsed().as_secs_f64(),
+            ..RenderStats::default()
         };
         (film, stats)
     }
@@ -118,6 +159,7 @@ impl SingleScatter {
         &self,
         scene: &Scene,
         pass: &LightPass,
+        p1: Option<&P1Solution>,
         settings: &RenderSettings,
         ray: &Ray,
         t_max: f32,
@@ -144,11 +186,25 @@ impl SingleScatter {
             'runs: for &(a, b) in runs.iter() {
                 let n = ((b - a) / h).ceil().max(1.0) as usize;
                 let dt = (b - a) / n as f32;
-                let (mut s0, mut j0) =
-                    source(scene, pass, ray.at(sample_t(a, b, n, 0)), wo, phase, counts);
+                let (mut s0, mut j0) = source(
+                    scene,
+                    pass,
+                    p1,
+                    ray.at(sample_t(a, b, n, 0)),
+                    wo,
+                    phase,
+                    counts,
+                );
                 for k in 1..=n {
-                    let (s1, j1) =
-                        source(scene, pass, ray.at(sample_t(a, b, n, k)), wo, phase, counts);
+                    let (s1, j1) = source(
+                        scene,
+                        pass,
+                        p1,
+                        ray.at(sample_t(a, b, n, k)),
+                        wo,
+                        phase,
+                        counts,
+                    );
                     let dtau = 0.5 * (s0 + s1) * dt;
                     if dtau > 0.0 {
                         // Where one end has no medium, J is taken from the other end.
@@ -197,6 +253,7 @@ pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
 fn source(
     scene: &Scene,
     pass: &LightPass,
+    p1: Option<&P1Solution>,
     p: Vec3,
     wo: Vec3,
     phase: &[f32],
@@ -226,6 +283,14 @@ fn source(
             };
             s += irradiance * (p_light * grids[li].transmittance(pm));
             counts.light += 1;
+        }
+        if let Some(sol) = p1 {
+            // Multiply scattered light (METHOD.md §4), grey.
+            let wo_m = m
+                .medium_from_world()
+                .transform_vector3(wo)
+                .normalize_or_zero();
+            s += Vec3::splat(multiple_scattering(sol, m, pm, wo_m));
         }
         sigma_t += st;
         eta += st * m.albedo * s;

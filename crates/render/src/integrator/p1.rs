@@ -1,0 +1,445 @@
+//! The paper's high-albedo method (Kajiya & Von Herzen 1984, §4; METHOD.md §4): multiply
+//! scattered light by first-order spherical harmonics (P1), in the equivalent
+//! fluence/flux form, solved on a grid over the medium with the unscattered light of
+//! pass 1 as its source.
+//!
+//! With sigma_a = (1 - w) sigma_t, sigma_t' = sigma_t (1 - w g), D = 1 / (3 sigma_t'),
+//!
+//! ```text
+//! -div(D grad phi) + sigma_a phi = Q0 - div(Q1 / sigma_t')
+//! Q0 = sigma_s sum_i E_i T_i(x),   Q1 = sigma_s g sum_i E_i T_i(x) omega_i
+//! E  = (Q1 - grad(phi) / 3) / sigma_t'
+//! ```
+//!
+//! phi is the fluence of light scattered at least once, E its flux, omega_i light i's
+//! travel direction, T_i the pass-1 transmittance. Boundary: Marshak's vacuum condition
+//! phi + 2 D n . grad(phi) = 0 (no diffuse light enters the box). Rendering adds
+//! sigma_s (phi + 3 g E . w_out) / (4 pi) to the single-scattering source of pass 2.
+//!
+//! Discretisation: cell-centred finite volumes (7-point), harmonic means of D on faces,
+//! the Marshak condition through a half-cell boundary conductance 2D / (h + 4D). The
+//! system is symmetric positive definite; it is solved by conjugate gradients with a
+//! Jacobi preconditioner (default) or, as the paper did, by relaxation (red-black SOR),
+//! to a relative residual tolerance.
+//!
+//! Colour: the P1 field is solved once, for the mean of the albedo's and each light's RGB
+//! channels; the single-scattered term keeps full colour.
+//!
+//! Zero density: P1 is ill-posed where sigma_t -> 0 (D -> infinity). sigma_t' is floored
+//! at `3 / L` (L the box diagonal), so empty space conducts diffuse light freely across
+//! gaps (where it re-enters the cloud, as it would) and out to the box faces, where the
+//! Marshak condition lets it leave; nothing scatters there (sigma_s = 0). Treating empty
+//! cells as vacuum with Marshak faces instead was tried and measured worse on the
+//! benchmark cloud (90% relative RMSE against 38%): its pores leak light that in truth
+//! crosses them.
+//!
+//! Parameters (`[render]`): `integrator = "p1"`, `p1_solver = "cg" | "sor"`,
+//! `p1_tolerance` (default 1e-5), `p1_max_iterations` (default 5000), `p1_grid_scale`
+//! (cells per density voxel, default 0.5).
+
+use crate::light_grid::LightPass;
+use crate::{RenderError, Scene};
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+use voltrace_core::Bounds3;
+use voltrace_media::{GridMedium, Medium};
+
+/// The linear solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum P1Solver {
+    /// Conjugate gradients, Jacobi-preconditioned.
+    ConjugateGradient,
+    /// Red-black successive over-relaxation (the paper's relaxation).
+    Sor,
+}
+
+/// P1 parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct P1 {
+    /// Linear solver.
+    pub solver: P1Solver,
+    /// Stop when the residual norm falls below this fraction of the source's.
+    pub tolerance: f64,
+    /// Give up (with an error) after this many iterations.
+    pub max_iterations: usize,
+    /// P1 grid cells per density voxel along each axis (at least 16 per axis).
+    pub grid_scale: f32,
+    /// Explicit P1 grid cells `[nx, ny, nz]`, overriding `grid_scale`.
+    pub resolution: Option<[usize; 3]>,
+}
+
+impl Default for P1 {
+    fn default() -> Self {
+        Self {
+            solver: P1Solver::ConjugateGradient,
+            tolerance: 1e-5,
+            max_iterations: 5000,
+            grid_scale: 0.5,
+            resolution: None,
+        }
+    }
+}
+
+/// The solved diffuse field over one medium's box.
+#[derive(Clone, Debug)]
+pub struct P1Solution {
+    dims: [usize; 3],
+    bounds: Bounds3,
+    inv_cell: Vec3,
+    /// Per cell: (phi, E.x, E.y, E.z), x fastest.
+    field: Vec<Vec4>,
+    /// Iterations the solver took.
+    pub iterations: usize,
+    /// Final relative residual.
+    pub residual: f64,
+}
+
+impl P1Solution {
+    /// Fluence and flux (phi, E) at a medium-space point: trilinear between cell
+    /// centres, held at the edges.
+    #[inline]
+    pub fn sample(&self, p: Vec3) -> Vec4 {
+        let [nx, ny, nz] = self.dims;
+        let last = Vec3::new((nx - 1) as f32, (ny - 1) as f32, (nz - 1) as f32);
+        let u = ((p - self.bounds.min) * self.inv_cell - Vec3::splat(0.5))
+            .max(Vec3::ZERO)
+            .min(last);
+        let i = (u.x as usize).min(nx.saturating_sub(2));
+        let j = (u.y as usize).min(ny.saturating_sub(2));
+        let k = (u.z as usize).min(nz.saturating_sub(2));
+        let f = u - Vec3::new(i as f32, j as f32, k as f32);
+        let (sx, sy, sz) = (
+            usize::from(nx > 1),
+            if ny > 1 { nx } else { 0 },
+            if nz > 1 { nx * ny } else { 0 },
+        );
+        let b = (k * ny + j) * nx + i;
+        let d = &self.field[b..=b + sx + sy + sz];
+        let c00 = d[0].lerp(d[sx], f.x);
+        let c10 = d[sy].lerp(d[sy + sx], f.x);
+        let c01 = d[sz].lerp(d[sz + sx], f.x);
+        let c11 = d[sz + sy].lerp(d[sz + sy + sx], f.x);
+        c00.lerp(c10, f.y).lerp(c01.lerp(c11, f.y), f.z)
+    }
+}
+
+/// The 7-point operator: diagonal and the conductances to the +x, +y, +z neighbours.
+struct Operator {
+    dims: [usize; 3],
+    diag: Vec<f64>,
+    cx: Vec<f64>,
+    cy: Vec<f64>,
+    cz: Vec<f64>,
+}
+
+impl Operator {
+    /// y = A x.
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let [nx, ny, _] = self.dims;
+        let slab = nx * ny;
+        y.par_chunks_mut(slab).enumerate().for_each(|(k, ys)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = k * slab + j * nx + i;
+                    let mut v = self.diag[c] * x[c];
+                    if i + 1 < nx {
+                        v -= self.cx[c] * x[c + 1];
+                    }
+                    if i > 0 {
+                        v -= self.cx[c - 1] * x[c - 1];
+                    }
+                    if j + 1 < ny {
+                        v -= self.cy[c] * x[c + nx];
+                    }
+                    if j > 0 {
+                        v -= self.cy[c - nx] * x[c - nx];
+                    }
+                    if c + slab < x.len() {
+                        v -= self.cz[c] * x[c + slab];
+                    }
+                    if k > 0 {
+                        v -= self.cz[c - slab] * x[c - slab];
+                    }
+                    ys[j * nx + i] = v;
+                }
+            }
+        });
+    }
+}
+
+/// A dot product whose summation order does not depend on the thread count.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let partial: Vec<f64> = a
+        .par_chunks(4096)
+        .zip(b.par_chunks(4096))
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum())
+        .collect();
+    partial.iter().sum()
+}
+
+impl P1 {
+    /// Builds and solves the P1 system for `scene`'s (single) medium.
+    pub fn solve(&self, scene: &Scene, pass: &LightPass) -> Result<P1Solution, RenderError> {
+        let bad = |message: String| RenderError::Settings {
+            key: "render.integrator",
+            message,
+        };
+        let [Medium::Grid(m)] = &scene.media[..] else {
+            return Err(bad("p1 renders scenes with exactly one medium".into()));
+        };
+        if (m.world_from_medium().matrix3.determinant().abs() - 1.0).abs() > 1e-4 {
+            return Err(bad(
+                "p1 does not support medium transforms that scale yet".into()
+            ));
+        }
+        let dims = self.resolution.unwrap_or_else(|| {
+            m.density
+                .dims()
+                .map(|n| ((n as f32 * self.grid_scale).round() as usize).max(16))
+        });
+        let n = voltrace_core::grid::check_dims(dims)?;
+        let bounds = m.density.bounds();
+        let cell = bounds.extent() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+        let h = [cell.x as f64, cell.y as f64, cell.z as f64];
+        let (nx, ny) = (dims[0], dims[1]);
+        let g = m.phase.mean_cosine() as f64;
+        let w = m.albedo.dot(Vec3::splat(1.0 / 3.0)) as f64;
+        let sigma_floor = 3.0 / bounds.extent().length() as f64;
+        let centre = |c: usize| {
+            let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
+            bounds.min + cell * (Vec3::new(i as f32, j as f32, k as f32) + Vec3::splat(0.5))
+        };
+
+        // Per-cell coefficients and sources.
+        struct CellData {
+            sigma_a: f64,
+            sigma_tp: f64,
+            q0: f64,
+            q1: Vec3,
+        }
+        let cells: Vec<CellData> = (0..n)
+            .into_par_iter()
+            .map(|c| {
+                let p = centre(c);
+                let sigma_t = (m.kappa * m.density.sample(p)) as f64;
+                let sigma_s = w * sigma_t;
+                let pw = m.world_from_medium().transform_point3(p);
+                let (mut q0, mut q1) = (0.0f64, Vec3::ZERO);
+                for (li, light) in scene.lights.iter().enumerate() {
+                    let ls = light.sample(pw);
+                    let e = ls.irradiance.dot(Vec3::splat(1.0 / 3.0))
+                        * pass.grids[0][li].transmittance(p);
+                    q0 += sigma_s * e as f64;
+                    // Travel direction in medium space (unit).
+                    let travel = m
+                        .medium_from_world()
+                        .transform_vector3(-ls.wi)
+                        .normalize_or_zero();
+                    q1 += travel * (sigma_s * g) as f32 * e;
+                }
+                CellData {
+                    sigma_a: (1.0 - w) * sigma_t,
+                    sigma_tp: (sigma_t * (1.0 - w * g)).max(sigma_floor),
+                    q0,
+                    q1,
+                }
+            })
+            .collect();
+        let d_coef: Vec<f64> = cells.iter().map(|c| 1.0 / (3.0 * c.sigma_tp)).collect();
+        let area = [h[1] * h[2], h[0] * h[2], h[0] * h[1]];
+        let volume = h[0] * h[1] * h[2];
+        let strides = [1, nx, nx * ny];
+        let mut diag = vec![0.0f64; n];
+        let mut conduct = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
+        let mut rhs = vec![0.0f64; n];
+        // Marshak's condition on a box face: conductance 2D / (h + 4D) per unit area.
+        let marshak = |c: usize, a: usize| area[a] * 2.0 * d_coef[c] / (h[a] + 4.0 * d_coef[c]);
+        for c in 0..n {
+            let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
+            diag[c] += cells[c].sigma_a * volume;
+            rhs[c] += cells[c].q0 * volume;
+            for a in 0..3 {
+                let q1c = cells[c].q1[a] as f64 / cells[c].sigma_tp;
+                if idx[a] + 1 < dims[a] {
+                    // Interior face to the upper neighbour: harmonic mean of D.
+                    let nb = c + strides[a];
+                    let (d0, d1) = (d_coef[c], d_coef[nb]);
+                    let k = area[a] * 2.0 * d0 * d1 / (d0 + d1) / h[a];
+                    conduct[a][c] = k;
+                    diag[c] += k;
+                    diag[nb] += k;
+                    // -div(Q1 / sigma_t'): the face value leaves c and enters nb.
+                    let q1n = cells[nb].q1[a] as f64 / cells[nb].sigma_tp;
+                    let f = area[a] * 0.5 * (q1c + q1n);
+                    rhs[c] -= f;
+                    rhs[nb] += f;
+                } else {
+                    diag[c] += marshak(c, a);
+                    rhs[c] -= area[a] * q1c;
+                }
+                if idx[a] == 0 {
+                    diag[c] += marshak(c, a);
+                    rhs[c] += area[a] * q1c;
+                }
+            }
+        }
+        let [cx, cy, cz] = conduct;
+        let op = Operator {
+            dims,
+            diag,
+            cx,
+            cy,
+            cz,
+        };
+        let (phi, iterations, residual) = match self.solver {
+            P1Solver::ConjugateGradient => self.conjugate_gradient(&op, &rhs),
+            P1Solver::Sor => self.sor(&op, &rhs),
+        };
+        if residual.is_nan() || residual > self.tolerance {
+            return Err(RenderError::Settings {
+                key: "render.p1_max_iterations",
+                message: format!(
+                    "the P1 solver stopped after {iterations} iterations at relative residual {residual:.3e} \
+                     (tolerance {:.1e}); raise p1_max_iterations or p1_tolerance",
+                    self.tolerance
+                ),
+            });
+        }
+        // Flux E = (Q1 - grad(phi) / 3) / sigma_t' by central differences.
+        let field: Vec<Vec4> = (0..n)
+            .into_par_iter()
+            .map(|c| {
+                let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
+                let mut grad = [0.0f64; 3];
+                for a in 0..3 {
+                    let lo = if idx[a] > 0 {
+                        phi[c - strides[a]]
+                    } else {
+                        phi[c]
+                    };
+                    let hi = if idx[a] + 1 < dims[a] {
+                        phi[c + strides[a]]
+                    } else {
+                        phi[c]
+                    };
+                    let span =
+                        (usize::from(idx[a] > 0) + usize::from(idx[a] + 1 < dims[a])).max(1) as f64;
+                    grad[a] = (hi - lo) / (span * h[a]);
+                }
+                let cd = &cells[c];
+                let e = |a: usize| ((cd.q1[a] as f64 - grad[a] / 3.0) / cd.sigma_tp) as f32;
+                Vec4::new(phi[c].max(0.0) as f32, e(0), e(1), e(2))
+            })
+            .collect();
+        Ok(P1Solution {
+            dims,
+            bounds,
+            inv_cell: cell.recip(),
+            field,
+            iterations,
+            residual,
+        })
+    }
+
+    fn conjugate_gradient(&self, a: &Operator, b: &[f64]) -> (Vec<f64>, usize, f64) {
+        let n = b.len();
+        let b_norm = dot(b, b).sqrt().max(1e-300);
+        let inv_diag: Vec<f64> = a.diag.iter().map(|d| 1.0 / d).collect();
+        let mut x = vec![0.0; n];
+        let mut r = b.to_vec();
+        let mut z: Vec<f64> = r.iter().zip(&inv_diag).map(|(r, d)| r * d).collect();
+        let mut p = z.clone();
+        let mut ap = vec![0.0; n];
+        let mut rz = dot(&r, &z);
+        let mut residual = 1.0;
+        for it in 1..=self.max_iterations {
+            a.apply(&p, &mut ap);
+            let alpha = rz / dot(&p, &ap);
+            x.par_iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
+            r.par_iter_mut()
+                .zip(&ap)
+                .for_each(|(r, ap)| *r -= alpha * ap);
+            residual = dot(&r, &r).sqrt() / b_norm;
+            if residual <= self.tolerance {
+                return (x, it, residual);
+            }
+            z.par_iter_mut()
+                .zip(&r)
+                .zip(&inv_diag)
+                .for_each(|((z, r), d)| *z = r * d);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p.par_iter_mut()
+                .zip(&z)
+                .for_each(|(p, z)| *p = z + beta * *p);
+        }
+        (x, self.max_iterations, residual)
+    }
+
+    fn sor(&self, a: &Operator, b: &[f64]) -> (Vec<f64>, usize, f64) {
+        let [nx, ny, nz] = a.dims;
+        let n = b.len();
+        let omega = 1.9;
+        let b_norm = dot(b, b).sqrt().max(1e-300);
+        let mut x = vec![0.0f64; n];
+        let mut ax = vec![0.0f64; n];
+        let mut residual = 1.0;
+        for it in 1..=self.max_iterations {
+            // Red then black cells: each half updates from the other's values only.
+            for colour in 0..2 {
+                for k in 0..nz {
+                    for j in 0..ny {
+                        for i in ((j + k + colour) % 2..nx).step_by(2) {
+                            let c = (k * ny + j) * nx + i;
+                            let mut s = b[c];
+                            if i + 1 < nx {
+                                s += a.cx[c] * x[c + 1];
+                            }
+                            if i > 0 {
+                                s += a.cx[c - 1] * x[c - 1];
+                            }
+                            if j + 1 < ny {
+                                s += a.cy[c] * x[c + nx];
+                            }
+                            if j > 0 {
+                                s += a.cy[c - nx] * x[c - nx];
+                            }
+                            if k + 1 < nz {
+                                s += a.cz[c] * x[c + nx * ny];
+                            }
+                            if k > 0 {
+                                s += a.cz[c - nx * ny] * x[c - nx * ny];
+                            }
+                            x[c] += omega * (s / a.diag[c] - x[c]);
+                        }
+                    }
+                }
+            }
+            if it % 10 == 0 || it == self.max_iterations {
+                a.apply(&x, &mut ax);
+                let r: f64 = ax.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum();
+                residual = r.sqrt() / b_norm;
+                if residual <= self.tolerance {
+                    return (x, it, residual);
+                }
+            }
+        }
+        (x, self.max_iterations, residual)
+    }
+}
+
+/// The multiply-scattered source term sigma_s (phi + 3 g E . wo) / (4 pi) per unit
+/// sigma_s, at a medium-space point, `wo_medium` toward the eye (unit, medium space).
+#[inline]
+pub(crate) fn multiple_scattering(
+    sol: &P1Solution,
+    m: &GridMedium,
+    p_medium: Vec3,
+    wo_medium: Vec3,
+) -> f32 {
+    let f = sol.sample(p_medium);
+    let g = m.phase.mean_cosine();
+    ((f.x + 3.0 * g * Vec3::new(f.y, f.z, f.w).dot(wo_medium)) / (4.0 * std::f32::consts::PI))
+        .max(0.0)
+}

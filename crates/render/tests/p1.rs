@@ -1,0 +1,170 @@
+//! The P1 (diffusion) integrator: solvers agree, it reports convergence, it adds light to
+//! single scattering, and in the diffusive regime (a thick slab at albedo 0.99) it lands
+//! within its known approximation error of the path-traced reference.
+
+use glam::Vec3;
+use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
+use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
+use voltrace_render::{
+    Film, Integrator, LightGridSettings, P1Solver, PathTracer, RenderError, RenderSettings, Scene,
+    SingleScatter, P1,
+};
+
+fn slab_scene(albedo: f32) -> Scene {
+    let g = DenseGrid::constant(
+        1.0,
+        Bounds3::new(Vec3::new(-40.0, -40.0, -40.0), Vec3::new(40.0, 40.0, 0.0)),
+    )
+    .unwrap();
+    let m = GridMedium::new(
+        g.into(),
+        1.0,
+        Vec3::splat(albedo),
+        PhaseFunction::Isotropic,
+        None,
+    )
+    .unwrap();
+    let d = Vec3::new(0.0, 0.6, -0.8);
+    let camera = Camera::new(
+        -d * 2.0,
+        Vec3::ZERO,
+        Vec3::Y,
+        Projection::Orthographic { height: 0.5 },
+        1.0,
+    )
+    .unwrap();
+    let sun = Light::Directional(DirectionalLight {
+        direction: Vec3::new(0.8, 0.0, 0.6),
+        irradiance: Vec3::ONE,
+    });
+    Scene {
+        media: vec![Medium::Grid(m)],
+        lights: vec![sun],
+        camera,
+        background: Vec3::ZERO,
+    }
+}
+
+fn settings() -> RenderSettings {
+    RenderSettings {
+        width: 8,
+        height: 8,
+        spp: 1,
+        light_grid: LightGridSettings {
+            resolution: Some([24, 24, 64]),
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+fn p1(solver: P1Solver) -> P1 {
+    P1 {
+        solver,
+        resolution: Some([24, 24, 64]),
+        ..P1::default()
+    }
+}
+
+fn mean(f: &Film) -> f64 {
+    f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / f.rgb.len() as f64
+}
+
+#[test]
+fn thick_slab_at_albedo_099_is_within_ten_percent_of_the_reference() {
+    let scene = slab_scene(0.99);
+    let (film, stats) = Integrator::P1(p1(P1Solver::ConjugateGradient))
+        .render_with_stats(&scene, &settings(), &|_| {})
+        .unwrap();
+    let (iterations, residual) = stats.solver.unwrap();
+    assert!(
+        residual <= 1e-5 && iterations > 1,
+        "{iterations} iterations, residual {residual}"
+    );
+    let reference = Integrator::Path(PathTracer::default())
+        .render(
+            &scene,
+            &RenderSettings {
+                spp: 2048,
+                seed: 2,
+                ..settings()
+            },
+            &|_| {},
+        )
+        .unwrap();
+    let (got, want) = (mean(&film), mean(&reference));
+    let se = (reference
+        .variance
+        .unwrap()
+        .iter()
+        .map(|v| v.x as f64)
+        .sum::<f64>())
+    .sqrt()
+        / 64.0;
+    // Diffusion theory is an approximation: measured 6% low here (docs/ACCURACY.md).
+    assert!(se < 0.01 * want, "reference resolved to 1%: {se}");
+    assert!(
+        ((got - want) / want).abs() < 0.10,
+        "p1 {got}, path {want} +- {se}"
+    );
+    // And single scattering alone misses most of it.
+    let ss = Integrator::SingleScatter(SingleScatter)
+        .render(&scene, &settings(), &|_| {})
+        .unwrap();
+    assert!(
+        mean(&ss) < 0.5 * want,
+        "single scattering {} vs {want}",
+        mean(&ss)
+    );
+}
+
+#[test]
+fn conjugate_gradient_and_sor_find_the_same_field() {
+    let scene = slab_scene(0.9);
+    let cg = Integrator::P1(P1 {
+        tolerance: 1e-8,
+        ..p1(P1Solver::ConjugateGradient)
+    })
+    .render(&scene, &settings(), &|_| {})
+    .unwrap();
+    let sor = Integrator::P1(P1 {
+        tolerance: 1e-8,
+        max_iterations: 20_000,
+        ..p1(P1Solver::Sor)
+    })
+    .render(&scene, &settings(), &|_| {})
+    .unwrap();
+    let (a, b) = (mean(&cg), mean(&sor));
+    assert!(((a - b) / a).abs() < 1e-4, "cg {a} sor {b}");
+}
+
+#[test]
+fn p1_adds_light_to_single_scattering_and_reports_non_convergence() {
+    let scene = slab_scene(0.9);
+    let ss = Integrator::SingleScatter(SingleScatter)
+        .render(&scene, &settings(), &|_| {})
+        .unwrap();
+    let ms = Integrator::P1(p1(P1Solver::ConjugateGradient))
+        .render(&scene, &settings(), &|_| {})
+        .unwrap();
+    for (a, b) in ms.rgb.iter().zip(&ss.rgb) {
+        assert!(a.x >= b.x && a.x.is_finite());
+    }
+    let e = Integrator::P1(P1 {
+        max_iterations: 3,
+        ..p1(P1Solver::ConjugateGradient)
+    })
+    .render(&scene, &settings(), &|_| {})
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            RenderError::Settings {
+                key: "render.p1_max_iterations",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("stopped after 3 iterations"), "{e}");
+}
