@@ -10,7 +10,7 @@ use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{CloudParams, Envelope};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, PointLight, Projection};
 use voltrace_render::{
-    Integrator, LightGridMethod, LightGridSettings, P1Solver, PathTracer, RenderError,
+    FluxLimiter, Integrator, LightGridMethod, LightGridSettings, P1Solver, PathTracer, RenderError,
     RenderSettings, Scene, SingleScatter, P1,
 };
 
@@ -78,12 +78,14 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
             rr_depth: r.rr_depth,
         }),
         "p1" => p1_integrator(r, src)?,
-        other => return Err(src.error(
-            "render.integrator",
-            format!(
+        other => {
+            return Err(src.error(
+                "render.integrator",
+                format!(
                 "unknown integrator \"{other}\"; available: \"single_scatter\", \"path\", \"p1\""
             ),
-        )),
+            ))
+        }
     };
     let output = OutputSettings {
         exposure: {
@@ -163,7 +165,18 @@ fn p1_integrator(r: &crate::desc::RenderDesc, src: &Source) -> Result<Integrator
             format!("{}: must lie in (0, 4]", r.p1_grid_scale),
         ));
     }
+    let flux_limiter = match r.p1_flux_limiter.as_str() {
+        "none" => FluxLimiter::None,
+        "levermore_pomraning" => FluxLimiter::LevermorePomraning,
+        other => {
+            return Err(src.error(
+                "render.p1_flux_limiter",
+                format!("\"{other}\": expected \"none\" or \"levermore_pomraning\""),
+            ))
+        }
+    };
     Ok(Integrator::P1(P1 {
+        flux_limiter,
         solver,
         tolerance: r.p1_tolerance,
         max_iterations: r.p1_max_iterations,

@@ -66,6 +66,8 @@ pub struct RenderDesc {
     pub p1_grid_scale: f32,
     /// P1: explicit cells.
     pub p1_resolution: Option<[usize; 3]>,
+    /// P1: `"none"` or `"levermore_pomraning"`.
+    pub p1_flux_limiter: String,
 }
 
 impl Default for RenderDesc {
@@ -90,6 +92,7 @@ impl Default for RenderDesc {
             p1_max_iterations: 5000,
             p1_grid_scale: 0.5,
             p1_resolution: None,
+            p1_flux_limiter: "levermore_pomraning".into(),
         }
     }
 }

@@ -6,7 +6,7 @@ mod p1;
 mod path;
 mod single_scatter;
 
-pub use p1::{P1Solution, P1Solver, P1};
+pub use p1::{FluxLimiter, P1Solution, P1Solver, P1};
 pub use path::PathTracer;
 pub use single_scatter::{step_length, SingleScatter};
 

@@ -33,7 +33,15 @@
 //! benchmark cloud (90% relative RMSE against 38%): its pores leak light that in truth
 //! crosses them.
 //!
+//! Flux limiting (default): plain P1 lets light diffuse faster than it can travel where
+//! the field changes within a mean free path (thin, porous parts of a cloud). The
+//! Levermore-Pomraning limiter (Levermore & Pomraning 1981; for clouds, Koerner et al.
+//! 2014) sets D = lambda(R) / sigma_t' from the last solution and solves again, four
+//! times. Measured on the benchmark cloud: relative RMSE 25% against plain P1's 38%
+//! (docs/ACCURACY.md).
+//!
 //! Parameters (`[render]`): `integrator = "p1"`, `p1_solver = "cg" | "sor"`,
+//! `p1_flux_limiter = "levermore_pomraning" | "none"`,
 //! `p1_tolerance` (default 1e-5), `p1_max_iterations` (default 5000), `p1_grid_scale`
 //! (cells per density voxel, default 0.5).
 
@@ -53,6 +61,25 @@ pub enum P1Solver {
     Sor,
 }
 
+/// How the diffusion coefficient is limited where the field changes fast.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FluxLimiter {
+    /// Plain P1: D = 1 / (3 sigma_t').
+    None,
+    /// Levermore & Pomraning (1981): D = lambda(R) / sigma_t', lambda(R) = (2 + R) /
+    /// (6 + 3R + R^2), R = |grad phi| / (sigma_t' phi); keeps |flux| <= phi, so thin
+    /// edges do not glow (as used for clouds by Koerner et al. 2014).
+    LevermorePomraning,
+}
+
+/// Re-solves with the limited coefficients after the plain solve.
+const LIMITER_PASSES: usize = 4;
+
+/// The Levermore-Pomraning limiter lambda(R); 1/3 at R = 0, ~1/R for large R.
+fn levermore_pomraning(r: f64) -> f64 {
+    (2.0 + r) / (6.0 + 3.0 * r + r * r)
+}
+
 /// P1 parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct P1 {
@@ -66,6 +93,8 @@ pub struct P1 {
     pub grid_scale: f32,
     /// Explicit P1 grid cells `[nx, ny, nz]`, overriding `grid_scale`.
     pub resolution: Option<[usize; 3]>,
+    /// Flux limiter.
+    pub flux_limiter: FluxLimiter,
 }
 
 impl Default for P1 {
@@ -76,6 +105,7 @@ impl Default for P1 {
             max_iterations: 5000,
             grid_scale: 0.5,
             resolution: None,
+            flux_limiter: FluxLimiter::LevermorePomraning,
         }
     }
 }
@@ -245,89 +275,126 @@ impl P1 {
                 }
             })
             .collect();
-        let d_coef: Vec<f64> = cells.iter().map(|c| 1.0 / (3.0 * c.sigma_tp)).collect();
         let area = [h[1] * h[2], h[0] * h[2], h[0] * h[1]];
         let volume = h[0] * h[1] * h[2];
         let strides = [1, nx, nx * ny];
-        let mut diag = vec![0.0f64; n];
-        let mut conduct = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
-        let mut rhs = vec![0.0f64; n];
-        // Marshak's condition on a box face: conductance 2D / (h + 4D) per unit area.
-        let marshak = |c: usize, a: usize| area[a] * 2.0 * d_coef[c] / (h[a] + 4.0 * d_coef[c]);
-        for c in 0..n {
-            let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
-            diag[c] += cells[c].sigma_a * volume;
-            rhs[c] += cells[c].q0 * volume;
-            for a in 0..3 {
-                let q1c = cells[c].q1[a] as f64 / cells[c].sigma_tp;
-                if idx[a] + 1 < dims[a] {
-                    // Interior face to the upper neighbour: harmonic mean of D.
-                    let nb = c + strides[a];
-                    let (d0, d1) = (d_coef[c], d_coef[nb]);
-                    let k = area[a] * 2.0 * d0 * d1 / (d0 + d1) / h[a];
-                    conduct[a][c] = k;
-                    diag[c] += k;
-                    diag[nb] += k;
-                    // -div(Q1 / sigma_t'): the face value leaves c and enters nb.
-                    let q1n = cells[nb].q1[a] as f64 / cells[nb].sigma_tp;
-                    let f = area[a] * 0.5 * (q1c + q1n);
-                    rhs[c] -= f;
-                    rhs[nb] += f;
-                } else {
-                    diag[c] += marshak(c, a);
-                    rhs[c] -= area[a] * q1c;
-                }
-                if idx[a] == 0 {
-                    diag[c] += marshak(c, a);
-                    rhs[c] += area[a] * q1c;
+        // The finite-volume system for given diffusion coefficients.
+        let assemble = |d_coef: &[f64]| {
+            let mut diag = vec![0.0f64; n];
+            let mut conduct = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
+            let mut rhs = vec![0.0f64; n];
+            // Marshak's condition on a box face: conductance 2D / (h + 4D) per unit area.
+            let marshak = |c: usize, a: usize| area[a] * 2.0 * d_coef[c] / (h[a] + 4.0 * d_coef[c]);
+            for c in 0..n {
+                let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
+                diag[c] += cells[c].sigma_a * volume;
+                rhs[c] += cells[c].q0 * volume;
+                for a in 0..3 {
+                    let q1c = cells[c].q1[a] as f64 / cells[c].sigma_tp;
+                    if idx[a] + 1 < dims[a] {
+                        // Interior face to the upper neighbour: harmonic mean of D.
+                        let nb = c + strides[a];
+                        let (d0, d1) = (d_coef[c], d_coef[nb]);
+                        let k = area[a] * 2.0 * d0 * d1 / (d0 + d1) / h[a];
+                        conduct[a][c] = k;
+                        diag[c] += k;
+                        diag[nb] += k;
+                        // -div(Q1 / sigma_t'): the face value leaves c and enters nb.
+                        let q1n = cells[nb].q1[a] as f64 / cells[nb].sigma_tp;
+                        let f = area[a] * 0.5 * (q1c + q1n);
+                        rhs[c] -= f;
+                        rhs[nb] += f;
+                    } else {
+                        diag[c] += marshak(c, a);
+                        rhs[c] -= area[a] * q1c;
+                    }
+                    if idx[a] == 0 {
+                        diag[c] += marshak(c, a);
+                        rhs[c] += area[a] * q1c;
+                    }
                 }
             }
-        }
-        let [cx, cy, cz] = conduct;
-        let op = Operator {
-            dims,
-            diag,
-            cx,
-            cy,
-            cz,
+            let [cx, cy, cz] = conduct;
+            (
+                Operator {
+                    dims,
+                    diag,
+                    cx,
+                    cy,
+                    cz,
+                },
+                rhs,
+            )
         };
-        let (phi, iterations, residual) = match self.solver {
-            P1Solver::ConjugateGradient => self.conjugate_gradient(&op, &rhs),
-            P1Solver::Sor => self.sor(&op, &rhs),
+        // Central-difference gradient of phi at a cell (one-sided at the box faces).
+        let gradient = |phi: &[f64], c: usize| {
+            let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
+            let mut grad = [0.0f64; 3];
+            for a in 0..3 {
+                let lo = if idx[a] > 0 {
+                    phi[c - strides[a]]
+                } else {
+                    phi[c]
+                };
+                let hi = if idx[a] + 1 < dims[a] {
+                    phi[c + strides[a]]
+                } else {
+                    phi[c]
+                };
+                let span =
+                    (usize::from(idx[a] > 0) + usize::from(idx[a] + 1 < dims[a])).max(1) as f64;
+                grad[a] = (hi - lo) / (span * h[a]);
+            }
+            grad
         };
-        if residual.is_nan() || residual > self.tolerance {
-            return Err(RenderError::Settings {
-                key: "render.p1_max_iterations",
-                message: format!(
-                    "the P1 solver stopped after {iterations} iterations at relative residual {residual:.3e} \
-                     (tolerance {:.1e}); raise p1_max_iterations or p1_tolerance",
-                    self.tolerance
-                ),
-            });
+
+        // Plain P1: D = 1 / (3 sigma_t'). With the flux limiter, D is re-evaluated from
+        // the last solution and the system solved again (lagged coefficients).
+        let mut d_coef: Vec<f64> = cells.iter().map(|c| 1.0 / (3.0 * c.sigma_tp)).collect();
+        let passes = match self.flux_limiter {
+            FluxLimiter::None => 1,
+            FluxLimiter::LevermorePomraning => 1 + LIMITER_PASSES,
+        };
+        let mut phi = Vec::new();
+        let (mut iterations, mut residual) = (0usize, 0.0f64);
+        for pass in 0..passes {
+            if pass > 0 {
+                d_coef = (0..n)
+                    .into_par_iter()
+                    .map(|c| {
+                        let g = gradient(&phi, c);
+                        let grad = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                        let r = grad / (cells[c].sigma_tp * phi[c].max(1e-30));
+                        levermore_pomraning(r) / cells[c].sigma_tp
+                    })
+                    .collect();
+            }
+            let (op, rhs) = assemble(&d_coef);
+            let (x, it, res) = match self.solver {
+                P1Solver::ConjugateGradient => self.conjugate_gradient(&op, &rhs),
+                P1Solver::Sor => self.sor(&op, &rhs),
+            };
+            iterations += it;
+            residual = res;
+            if residual.is_nan() || residual > self.tolerance {
+                return Err(RenderError::Settings {
+                    key: "render.p1_max_iterations",
+                    message: format!(
+                        "the P1 solver stopped after {it} iterations at relative residual {residual:.3e} \
+                         (tolerance {:.1e}); raise p1_max_iterations or p1_tolerance",
+                        self.tolerance
+                    ),
+                });
+            }
+            phi = x;
         }
-        // Flux E = (Q1 - grad(phi) / 3) / sigma_t' by central differences.
+        // Flux E = Q1 / sigma_t' - D grad(phi) (for plain P1, (Q1 - grad(phi) / 3) / sigma_t').
         let field: Vec<Vec4> = (0..n)
             .into_par_iter()
             .map(|c| {
-                let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
-                let mut grad = [0.0f64; 3];
-                for a in 0..3 {
-                    let lo = if idx[a] > 0 {
-                        phi[c - strides[a]]
-                    } else {
-                        phi[c]
-                    };
-                    let hi = if idx[a] + 1 < dims[a] {
-                        phi[c + strides[a]]
-                    } else {
-                        phi[c]
-                    };
-                    let span =
-                        (usize::from(idx[a] > 0) + usize::from(idx[a] + 1 < dims[a])).max(1) as f64;
-                    grad[a] = (hi - lo) / (span * h[a]);
-                }
+                let grad = gradient(&phi, c);
                 let cd = &cells[c];
-                let e = |a: usize| ((cd.q1[a] as f64 - grad[a] / 3.0) / cd.sigma_tp) as f32;
+                let e = |a: usize| (cd.q1[a] as f64 / cd.sigma_tp - d_coef[c] * grad[a]) as f32;
                 Vec4::new(phi[c].max(0.0) as f32, e(0), e(1), e(2))
             })
             .collect();
