@@ -6,8 +6,8 @@ use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
 use voltrace_render::{
-    Film, Integrator, LightGridSettings, P1Solver, PathTracer, RenderError, RenderSettings, Scene,
-    SingleScatter, P1,
+    Film, FluxLimiter, Integrator, LightGridSettings, P1Solver, PathTracer, RenderError,
+    RenderSettings, Scene, SingleScatter, P1,
 };
 
 fn slab_scene(albedo: f32) -> Scene {
@@ -167,4 +167,75 @@ fn p1_adds_light_to_single_scattering_and_reports_non_convergence() {
         "{e}"
     );
     assert!(e.to_string().contains("stopped after 3 iterations"), "{e}");
+}
+
+#[test]
+fn perturbation_series_sums_to_the_direct_solve() {
+    // A box three mean free paths across: the series in beta = 1 - w converges.
+    let g = DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::splat(3.0))).unwrap();
+    let m = GridMedium::new(
+        g.into(),
+        1.0,
+        Vec3::splat(0.9),
+        PhaseFunction::HenyeyGreenstein { g: 0.3 },
+        None,
+    )
+    .unwrap();
+    let camera = Camera::new(
+        Vec3::new(1.5, -4.0, 1.5),
+        Vec3::splat(1.5),
+        Vec3::Z,
+        Projection::Perspective { fov_y: 0.8 },
+        1.0,
+    )
+    .unwrap();
+    let sun = Light::Directional(DirectionalLight {
+        direction: Vec3::new(0.3, -0.4, 0.87).normalize(),
+        irradiance: Vec3::ONE,
+    });
+    let scene = Scene {
+        media: vec![Medium::Grid(m)],
+        lights: vec![sun],
+        camera,
+        background: Vec3::ZERO,
+    };
+    let s = RenderSettings {
+        width: 8,
+        height: 8,
+        spp: 1,
+        ..Default::default()
+    };
+    let base = P1 {
+        tolerance: 1e-9,
+        resolution: Some([16, 16, 16]),
+        flux_limiter: FluxLimiter::None,
+        ..P1::default()
+    };
+    let direct = Integrator::P1(base).render(&scene, &s, &|_| {}).unwrap();
+    let series = Integrator::P1(P1 {
+        series_order: Some(40),
+        ..base
+    })
+    .render(&scene, &s, &|_| {})
+    .unwrap();
+    let low = Integrator::P1(P1 {
+        series_order: Some(1),
+        ..base
+    })
+    .render(&scene, &s, &|_| {})
+    .unwrap();
+    let (a, b, c) = (mean(&direct), mean(&series), mean(&low));
+    assert!(((a - b) / a).abs() < 1e-4, "direct {a}, series {b}");
+    assert!(
+        ((a - c) / a).abs() > 10.0 * ((a - b) / a).abs(),
+        "order 1 ({c}) is further off than order 40 ({b})"
+    );
+    // A thick slab at albedo 0.9: the series diverges and says so.
+    let e = Integrator::P1(P1 {
+        series_order: Some(30),
+        ..p1(P1Solver::ConjugateGradient)
+    })
+    .render(&slab_scene(0.9), &settings(), &|_| {})
+    .unwrap_err();
+    assert!(e.to_string().contains("diverges"), "{e}");
 }

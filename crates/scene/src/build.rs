@@ -175,8 +175,17 @@ fn p1_integrator(r: &crate::desc::RenderDesc, src: &Source) -> Result<Integrator
             ))
         }
     };
+    if let Some(order) = r.p1_series_order {
+        if !(1..=200).contains(&order) {
+            return Err(src.error(
+                "render.p1_series_order",
+                format!("{order}: must lie in 1..=200"),
+            ));
+        }
+    }
     Ok(Integrator::P1(P1 {
         flux_limiter,
+        series_order: r.p1_series_order,
         solver,
         tolerance: r.p1_tolerance,
         max_iterations: r.p1_max_iterations,

@@ -68,6 +68,8 @@ pub struct RenderDesc {
     pub p1_resolution: Option<[usize; 3]>,
     /// P1: `"none"` or `"levermore_pomraning"`.
     pub p1_flux_limiter: String,
+    /// P1: solve by the perturbation series in 1 - albedo to this order.
+    pub p1_series_order: Option<usize>,
 }
 
 impl Default for RenderDesc {
@@ -93,6 +95,7 @@ impl Default for RenderDesc {
             p1_grid_scale: 0.5,
             p1_resolution: None,
             p1_flux_limiter: "levermore_pomraning".into(),
+            p1_series_order: None,
         }
     }
 }

@@ -40,7 +40,15 @@
 //! times. Measured on the benchmark cloud: relative RMSE 25% against plain P1's 38%
 //! (docs/ACCURACY.md).
 //!
+//! Perturbation series (option, METHOD.md §4): with beta = 1 - w the system is
+//! (K + beta B) phi = (1 - beta) S, K the conservative (w = 1) operator, B = sigma_t;
+//! phi = sum_k beta^k phi_k with K phi_0 = S, K phi_1 = -S - B phi_0, K phi_k = -B phi_(k-1).
+//! D is kept at the true albedo (it enters only through sigma_t' = sigma_t (1 - w g)).
+//! The series converges when beta times the squared optical size is small; a growing
+//! term is reported as an error.
+//!
 //! Parameters (`[render]`): `integrator = "p1"`, `p1_solver = "cg" | "sor"`,
+//! `p1_series_order` (none: solve directly),
 //! `p1_flux_limiter = "levermore_pomraning" | "none"`,
 //! `p1_tolerance` (default 1e-5), `p1_max_iterations` (default 5000), `p1_grid_scale`
 //! (cells per density voxel, default 0.5).
@@ -95,6 +103,9 @@ pub struct P1 {
     pub resolution: Option<[usize; 3]>,
     /// Flux limiter.
     pub flux_limiter: FluxLimiter,
+    /// Solve by the paper's perturbation series in beta = 1 - albedo, to this order,
+    /// instead of directly (`None`).
+    pub series_order: Option<usize>,
 }
 
 impl Default for P1 {
@@ -106,6 +117,7 @@ impl Default for P1 {
             grid_scale: 0.5,
             resolution: None,
             flux_limiter: FluxLimiter::LevermorePomraning,
+            series_order: None,
         }
     }
 }
@@ -279,7 +291,7 @@ impl P1 {
         let volume = h[0] * h[1] * h[2];
         let strides = [1, nx, nx * ny];
         // The finite-volume system for given diffusion coefficients.
-        let assemble = |d_coef: &[f64]| {
+        let assemble = |d_coef: &[f64], absorption: bool| {
             let mut diag = vec![0.0f64; n];
             let mut conduct = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
             let mut rhs = vec![0.0f64; n];
@@ -287,7 +299,9 @@ impl P1 {
             let marshak = |c: usize, a: usize| area[a] * 2.0 * d_coef[c] / (h[a] + 4.0 * d_coef[c]);
             for c in 0..n {
                 let idx = [c % nx, (c / nx) % ny, c / (nx * ny)];
-                diag[c] += cells[c].sigma_a * volume;
+                if absorption {
+                    diag[c] += cells[c].sigma_a * volume;
+                }
                 rhs[c] += cells[c].q0 * volume;
                 for a in 0..3 {
                     let q1c = cells[c].q1[a] as f64 / cells[c].sigma_tp;
@@ -369,23 +383,57 @@ impl P1 {
                     })
                     .collect();
             }
-            let (op, rhs) = assemble(&d_coef);
-            let (x, it, res) = match self.solver {
-                P1Solver::ConjugateGradient => self.conjugate_gradient(&op, &rhs),
-                P1Solver::Sor => self.sor(&op, &rhs),
+            let (x, it, res) = match self.series_order {
+                None => {
+                    let (op, rhs) = assemble(&d_coef, true);
+                    self.solve_checked(&op, &rhs)?
+                }
+                Some(order) => {
+                    // The paper's perturbation series in beta = 1 - w (§4): conservative
+                    // solves K phi_k, each forced by the order before.
+                    let (k_op, rhs) = assemble(&d_coef, false);
+                    let beta = 1.0 - w;
+                    // The source per unit albedo, S = rhs / w: then (K + beta B) phi = (1 - beta) S.
+                    let source: Vec<f64> = rhs.iter().map(|r| r / w.max(1e-12)).collect();
+                    let b_diag: Vec<f64> = cells
+                        .iter()
+                        .map(|c| c.sigma_a / beta.max(1e-300) * volume)
+                        .collect();
+                    let (mut term, mut it_sum, mut res_max) = {
+                        let (x, it, res) = self.solve_checked(&k_op, &source)?;
+                        (x, it, res)
+                    };
+                    let mut sum = term.clone();
+                    let mut last_norm = dot(&term, &term).sqrt();
+                    let mut scale = 1.0;
+                    for k in 1..=order {
+                        // K phi_k = -B phi_(k-1) (and -S at first order).
+                        let forcing: Vec<f64> = (0..n)
+                            .map(|c| -b_diag[c] * term[c] - if k == 1 { source[c] } else { 0.0 })
+                            .collect();
+                        let (x, it, res) = self.solve_checked(&k_op, &forcing)?;
+                        it_sum += it;
+                        res_max = res_max.max(res);
+                        scale *= beta;
+                        let norm = scale * dot(&x, &x).sqrt();
+                        if k >= 2 && norm > last_norm {
+                            return Err(RenderError::Settings {
+                                key: "render.p1_series_order",
+                                message: format!(
+                                    "the perturbation series in 1 - albedo diverges (order {k} grew from {last_norm:.3e} \
+                                     to {norm:.3e}): the medium is too thick for albedo {w}; solve directly"
+                                ),
+                            });
+                        }
+                        last_norm = norm;
+                        sum.iter_mut().zip(&x).for_each(|(s, x)| *s += scale * x);
+                        term = x;
+                    }
+                    (sum, it_sum, res_max)
+                }
             };
             iterations += it;
             residual = res;
-            if residual.is_nan() || residual > self.tolerance {
-                return Err(RenderError::Settings {
-                    key: "render.p1_max_iterations",
-                    message: format!(
-                        "the P1 solver stopped after {it} iterations at relative residual {residual:.3e} \
-                         (tolerance {:.1e}); raise p1_max_iterations or p1_tolerance",
-                        self.tolerance
-                    ),
-                });
-            }
             phi = x;
         }
         // Flux E = Q1 / sigma_t' - D grad(phi) (for plain P1, (Q1 - grad(phi) / 3) / sigma_t').
@@ -406,6 +454,29 @@ impl P1 {
             iterations,
             residual,
         })
+    }
+
+    /// Solves `a x = b` with the configured solver; an error if it does not converge.
+    fn solve_checked(
+        &self,
+        a: &Operator,
+        b: &[f64],
+    ) -> Result<(Vec<f64>, usize, f64), RenderError> {
+        let (x, it, residual) = match self.solver {
+            P1Solver::ConjugateGradient => self.conjugate_gradient(a, b),
+            P1Solver::Sor => self.sor(a, b),
+        };
+        if residual.is_nan() || residual > self.tolerance {
+            return Err(RenderError::Settings {
+                key: "render.p1_max_iterations",
+                message: format!(
+                    "the P1 solver stopped after {it} iterations at relative residual {residual:.3e} \
+                     (tolerance {:.1e}); raise p1_max_iterations or p1_tolerance",
+                    self.tolerance
+                ),
+            });
+        }
+        Ok((x, it, residual))
     }
 
     fn conjugate_gradient(&self, a: &Operator, b: &[f64]) -> (Vec<f64>, usize, f64) {
