@@ -1,0 +1,65 @@
+#!/usr/bin/env python3
+"""Render the benchmark scene (../shared/bench/BENCH_SCENE.md) with Mitsuba 3, for the
+side-by-side timings in docs/PERFORMANCE.md.
+
+    pip install mitsuba numpy
+    python3 bench/mitsuba_bench.py --case ss --spp 256 --size 256 -o mi_ss.exr
+    python3 bench/mitsuba_bench.py --case ms --spp 256 --size 256 -o mi_ms.exr
+
+`ss`: single scattering (volpath max_depth 2), albedo 0.9; `ms`: all orders
+(max_depth -1), albedo 0.99. Prints the render time (scene loading excluded). The EXR
+is RGB; compare it with a voltrace render of the same case and size:
+
+    voltrace compare mi_ms.exr ms_path.exr
+"""
+import argparse, time
+import numpy as np
+import mitsuba as mi
+
+p = argparse.ArgumentParser()
+p.add_argument("--case", choices=["ss", "ms"], default="ss")
+p.add_argument("--spp", type=int, default=256)
+p.add_argument("--size", type=int, default=256)
+p.add_argument("--variant", default="scalar_rgb")
+p.add_argument("--density", default="../shared/bench/bench_cloud_128x128x64.npy")
+p.add_argument("-o", "--output", default="mitsuba.exr")
+a = p.parse_args()
+
+mi.set_variant(a.variant)
+T = mi.ScalarTransform4f
+density = np.load(a.density).astype(np.float32)  # (nz, ny, nx), index [z][y][x]
+to_light = np.array([1.0, -0.5, 1.0]) / np.linalg.norm([1.0, -0.5, 1.0])
+scene = mi.load_dict({
+    "type": "scene",
+    "integrator": {"type": "volpath", "max_depth": 2 if a.case == "ss" else -1},
+    "sensor": {
+        "type": "perspective",
+        "fov": 40.0,
+        "fov_axis": "y",
+        "to_world": T().look_at(origin=[0.5, -1.6, 0.25], target=[0.5, 0.5, 0.25], up=[0, 0, 1]),
+        "film": {"type": "hdrfilm", "width": a.size, "height": a.size, "rfilter": {"type": "box"}},
+        "sampler": {"type": "independent", "sample_count": a.spp},
+    },
+    "sun": {"type": "directional", "direction": (-to_light).tolist(), "irradiance": 3.0},
+    "cloud": {
+        "type": "cube",
+        "to_world": T().translate([0.5, 0.5, 0.25]).scale([0.5, 0.5, 0.25]),
+        "bsdf": {"type": "null"},
+        "interior": {
+            "type": "heterogeneous",
+            "albedo": 0.9 if a.case == "ss" else 0.99,
+            "scale": 64.0,
+            "phase": {"type": "isotropic"},
+            "sigma_t": {
+                "type": "gridvolume",
+                "grid": mi.VolumeGrid(density[..., None]),
+                "to_world": T().scale([1.0, 1.0, 0.5]),
+            },
+        },
+    },
+})
+start = time.perf_counter()
+image = mi.render(scene)
+seconds = time.perf_counter() - start
+mi.util.write_bitmap(a.output, image)
+print(f"mitsuba {a.variant} {a.case} {a.size}x{a.size} {a.spp} spp: {seconds:.2f} s -> {a.output}")
