@@ -23,6 +23,9 @@ pub enum MediumError {
     /// An albedo channel outside [0, 1].
     #[error("albedo {0:?}: each channel must lie in [0, 1]")]
     Albedo(Rgb),
+    /// A per-voxel albedo above 1.
+    #[error("the albedo grid reaches {0}: albedo values must lie in [0, 1]")]
+    AlbedoGrid(f32),
     /// The transform cannot be inverted.
     #[error("the medium transform is singular (zero scale?)")]
     SingularTransform,
@@ -62,6 +65,8 @@ pub struct GridMedium {
     pub kappa: f32,
     /// Single-scattering albedo per RGB channel, in [0, 1].
     pub albedo: Rgb,
+    /// Optional per-voxel albedo factor in [0, 1] (same box), multiplying `albedo`.
+    pub albedo_grid: Option<DensityGrid>,
     /// The phase function.
     pub phase: PhaseFunction,
     world_from_medium: Affine3A,
@@ -98,12 +103,32 @@ impl GridMedium {
             density,
             kappa,
             albedo,
+            albedo_grid: None,
             phase,
             world_from_medium,
             medium_from_world,
             is_identity,
             world_bounds,
         })
+    }
+
+    /// Adds a per-voxel albedo factor (values in [0, 1], sampled trilinearly over the
+    /// same box as the density).
+    pub fn with_albedo_grid(mut self, grid: DensityGrid) -> Result<Self, MediumError> {
+        if grid.max_value() > 1.0 {
+            return Err(MediumError::AlbedoGrid(grid.max_value()));
+        }
+        self.albedo_grid = Some(grid);
+        Ok(self)
+    }
+
+    /// The albedo at a medium-space point.
+    #[inline]
+    pub fn albedo_at(&self, p_medium: Vec3) -> Rgb {
+        match &self.albedo_grid {
+            None => self.albedo,
+            Some(g) => self.albedo * g.sample(p_medium),
+        }
     }
 
     /// Maps world points to medium space.

@@ -212,3 +212,63 @@ fn path_images_do_not_depend_on_threads() {
     let (a, b) = (run(1), run(2));
     assert!(a == b);
 }
+
+#[test]
+fn per_voxel_albedo_is_used_by_every_integrator() {
+    // Albedo 1 times a grid of 0.5 renders exactly like albedo 0.5.
+    let base = blob_scene();
+    let Medium::Grid(m) = &base.media[0];
+    let half = DenseGrid::constant(0.5, m.density.bounds()).unwrap();
+    let mut one = m.clone();
+    one.albedo = Vec3::ONE;
+    let gridded = one.clone().with_albedo_grid(half.into()).unwrap();
+    let mut plain = m.clone();
+    plain.albedo = Vec3::splat(0.5);
+    let with = |m: &GridMedium| Scene {
+        media: vec![Medium::Grid(m.clone())],
+        ..base.clone()
+    };
+    let settings = RenderSettings {
+        width: 8,
+        height: 8,
+        spp: 4,
+        ..Default::default()
+    };
+    for integrator in [
+        path(None),
+        Integrator::SingleScatter(SingleScatter),
+        Integrator::P1(voltrace_render::P1::default()),
+    ] {
+        let a = integrator
+            .render(&with(&gridded), &settings, &|_| {})
+            .unwrap();
+        let b = integrator
+            .render(&with(&plain), &settings, &|_| {})
+            .unwrap();
+        assert!(a == b, "{}", integrator.name());
+    }
+    // A grid that is 0 on one side darkens only that side.
+    let split = DenseGrid::from_fn([8, 1, 1], m.density.bounds(), |p| {
+        if p.x < 0.5 {
+            0.0
+        } else {
+            1.0
+        }
+    })
+    .unwrap();
+    let lit = with(&one.clone().with_albedo_grid(split.into()).unwrap());
+    let f = Integrator::SingleScatter(SingleScatter)
+        .render(
+            &lit,
+            &RenderSettings {
+                width: 16,
+                height: 16,
+                spp: 1,
+                ..Default::default()
+            },
+            &|_| {},
+        )
+        .unwrap();
+    let (left, right) = (f.pixel(3, 8).x, f.pixel(12, 8).x);
+    assert!(left < 0.2 * right, "left {left} right {right}");
+}

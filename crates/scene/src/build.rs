@@ -439,8 +439,30 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
             ))
         });
     let transform = transform.transpose()?;
-    GridMedium::new(grid.into(), kappa, albedo, phase, transform)
-        .map_err(|e| src.error(at, e.to_string()))
+    // A per-voxel albedo grid fills the density's box.
+    let albedo_grid = match &m.albedo_grid {
+        None => None,
+        Some(d) => {
+            let b = grid.bounds();
+            let box_desc = crate::desc::BoundsDesc {
+                min: b.min.to_array(),
+                max: b.max.to_array(),
+            };
+            let key = format!("{at}.albedo_grid");
+            Some((
+                density(d, Some(&box_desc), src, &key, &format!("{at}.bounds"), base)?,
+                key,
+            ))
+        }
+    };
+    let medium = GridMedium::new(grid.into(), kappa, albedo, phase, transform)
+        .map_err(|e| src.error(at, e.to_string()))?;
+    match albedo_grid {
+        None => Ok(medium),
+        Some((g, key)) => medium
+            .with_albedo_grid(g.into())
+            .map_err(|e| src.error(&key, e.to_string())),
+    }
 }
 
 fn density(

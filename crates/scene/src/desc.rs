@@ -213,6 +213,8 @@ pub struct MediumDesc {
     pub phase: PhaseDesc,
     /// Where the density comes from.
     pub density: DensityDesc,
+    /// Optional per-voxel albedo factor in [0, 1], any density source, over the same box.
+    pub albedo_grid: Option<DensityDesc>,
     /// The box the grid fills (medium space). Default: the file's (.vol) or the unit cube.
     pub bounds: Option<BoundsDesc>,
     /// Placement in the world.

@@ -238,3 +238,19 @@ fn vol_density_takes_the_files_box_and_transforms_place_it() {
     let tau = voltrace_render::optical_depth(&loaded.scene.media, &ray, 0.0, 100.0, 0.01);
     assert!((tau - 6.0 * 4.0).abs() < 1e-3, "tau {tau}");
 }
+
+#[test]
+fn albedo_grid_loads_and_rejects_values_above_one() {
+    let ok = GOOD.replace(
+        "density = { type = \"constant\", value = 1.0 }",
+        "density = { type = \"constant\", value = 1.0 }\nalbedo_grid = { type = \"noise\", dims = [8, 8, 8], seed = 2 }",
+    );
+    let s = load_str(&ok, Path::new("s.toml"), Path::new(".")).unwrap();
+    let voltrace_media::Medium::Grid(m) = &s.scene.media[0];
+    assert!(m.albedo_grid.is_some());
+    let bad = ok.replace("seed = 2 }", "seed = 2, gain = 3.0 }");
+    assert_starts(
+        &err(&bad),
+        "s.toml:21: medium[0].albedo_grid: the albedo grid reaches 3",
+    );
+}

@@ -245,7 +245,16 @@ impl P1 {
         let h = [cell.x as f64, cell.y as f64, cell.z as f64];
         let (nx, ny) = (dims[0], dims[1]);
         let g = m.phase.mean_cosine() as f64;
+        // The RGB-mean albedo (per cell with an albedo grid).
         let w = m.albedo.dot(Vec3::splat(1.0 / 3.0)) as f64;
+        if m.albedo_grid.is_some() && self.series_order.is_some() {
+            return Err(RenderError::Settings {
+                key: "render.p1_series_order",
+                message:
+                    "the perturbation series needs one albedo for the whole medium (no albedo_grid)"
+                        .into(),
+            });
+        }
         let sigma_floor = 3.0 / bounds.extent().length() as f64;
         let centre = |c: usize| {
             let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
@@ -264,6 +273,7 @@ impl P1 {
             .map(|c| {
                 let p = centre(c);
                 let sigma_t = (m.kappa * m.density.sample(p)) as f64;
+                let w = m.albedo_at(p).dot(Vec3::splat(1.0 / 3.0)) as f64;
                 let sigma_s = w * sigma_t;
                 let pw = m.world_from_medium().transform_point3(p);
                 let (mut q0, mut q1) = (0.0f64, Vec3::ZERO);

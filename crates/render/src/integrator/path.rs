@@ -118,7 +118,7 @@ impl PathTracer {
             };
             let p = ray.at(hit.t);
             let Medium::Grid(m) = &scene.media[hit.medium];
-            beta *= m.albedo;
+            beta *= m.albedo_at(m.to_medium(p));
             depth += 1;
             let wo = -ray.d;
             // Next-event estimation to every light.

@@ -293,7 +293,7 @@ fn source(
             s += Vec3::splat(multiple_scattering(sol, m, pm, wo_m));
         }
         sigma_t += st;
-        eta += st * m.albedo * s;
+        eta += st * m.albedo_at(pm) * s;
     }
     if sigma_t > 0.0 {
         (sigma_t, eta / sigma_t)
