@@ -2,6 +2,8 @@
 //! homogeneous slab (sun above, eye above, below and inside), step convergence, and
 //! determinism across thread counts.
 
+mod common;
+
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
@@ -194,32 +196,10 @@ fn transmittance_through_slab_is_exp_minus_tau() {
 
 /// A smooth heterogeneous blob seen from the side, for convergence and determinism.
 fn blob_scene() -> Scene {
-    let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
-    let g = DenseGrid::from_fn([24, 24, 24], bounds, |p| {
-        let r2 = (p - Vec3::splat(0.5)).length_squared();
-        (-r2 / 0.04).exp() * (1.0 + 0.5 * (9.0 * p.x).sin() * (7.0 * p.z).cos())
-    })
-    .unwrap();
-    let m = GridMedium::new(
-        g.into(),
-        12.0,
-        Vec3::splat(0.9),
-        PhaseFunction::HenyeyGreenstein { g: 0.4 },
-        None,
-    )
-    .unwrap();
-    let camera = Camera::new(
-        Vec3::new(0.5, -1.5, 0.5),
-        Vec3::splat(0.5),
-        Vec3::Z,
-        Projection::Perspective { fov_y: 0.6 },
-        1.0,
-    )
-    .unwrap();
     Scene {
-        media: vec![Medium::Grid(m)],
+        media: vec![common::blob_medium()],
         lights: vec![sun()],
-        camera,
+        camera: common::blob_camera(),
         background: Vec3::new(0.1, 0.2, 0.3),
     }
 }

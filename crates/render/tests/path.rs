@@ -2,6 +2,8 @@
 //! standard error (4 sigma: a correct estimator fails about once in 16 000 runs; the
 //! seeds are fixed, so a run either always passes or always fails).
 
+mod common;
+
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
@@ -121,36 +123,14 @@ fn white_furnace_albedo_one_conserves_energy() {
 }
 
 fn blob_scene() -> Scene {
-    let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
-    let g = DenseGrid::from_fn([24, 24, 24], bounds, |p| {
-        let r2 = (p - Vec3::splat(0.5)).length_squared();
-        (-r2 / 0.04).exp() * (1.0 + 0.5 * (9.0 * p.x).sin() * (7.0 * p.z).cos())
-    })
-    .unwrap();
-    let m = GridMedium::new(
-        g.into(),
-        12.0,
-        Vec3::splat(0.9),
-        PhaseFunction::HenyeyGreenstein { g: 0.4 },
-        None,
-    )
-    .unwrap();
-    let camera = Camera::new(
-        Vec3::new(0.5, -1.5, 0.5),
-        Vec3::splat(0.5),
-        Vec3::Z,
-        Projection::Perspective { fov_y: 0.6 },
-        1.0,
-    )
-    .unwrap();
     let lamp = Light::Point(voltrace_media::PointLight {
         position: Vec3::new(0.9, 0.2, 0.8),
         intensity: Vec3::splat(0.3),
     });
     Scene {
-        media: vec![Medium::Grid(m)],
+        media: vec![common::blob_medium()],
         lights: vec![sun(0.7), lamp],
-        camera,
+        camera: common::blob_camera(),
         background: Vec3::ZERO,
     }
 }

@@ -151,6 +151,33 @@ impl PathTracer {
     }
 }
 
+/// Walks the tentative collisions of `ray` over `[0, t_max]` against the media's
+/// piecewise-constant majorant (exponential steps of rate sigma_maj in each piece),
+/// calling `visit(t, p, sigma_maj, rng)` at each until it returns `false`. Shared by
+/// delta and ratio tracking, as pbrt-v4's `SampleT_maj`.
+fn walk_majorant(
+    scene: &Scene,
+    ray: &Ray,
+    t_max: f32,
+    rng: &mut Rng,
+    segments: &mut Vec<(f32, f32, f32)>,
+    mut visit: impl FnMut(f32, Vec3, f32, &mut Rng) -> bool,
+) {
+    majorant_segments(&scene.media, ray, 0.0, t_max, segments);
+    for &(a, b, sigma_maj) in segments.iter() {
+        let mut t = a;
+        loop {
+            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            if t >= b {
+                break;
+            }
+            if !visit(t, ray.at(t), sigma_maj, rng) {
+                return;
+            }
+        }
+    }
+}
+
 /// Delta tracking: samples the distance to the next real collision along `ray` before
 /// `t_max`, and the medium it happens in (chosen in proportion to its sigma_t).
 fn delta_track(
@@ -161,28 +188,29 @@ fn delta_track(
     s: &mut Scratch,
     c: &mut Counts,
 ) -> Option<Collision> {
-    majorant_segments(&scene.media, ray, 0.0, t_max, &mut s.segments);
-    for &(a, b, sigma_maj) in &s.segments {
-        let mut t = a;
-        loop {
-            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
-            if t >= b {
-                break;
-            }
-            let p = ray.at(t);
-            let u = rng.gen::<f32>() * sigma_maj;
+    let mut hit = None;
+    walk_majorant(
+        scene,
+        ray,
+        t_max,
+        rng,
+        &mut s.segments,
+        |t, p, sigma_maj, rng| {
             // Real collision if u falls under the cumulative extinction of the media.
+            let u = rng.gen::<f32>() * sigma_maj;
             let mut acc = 0.0;
             for (i, medium) in scene.media.iter().enumerate() {
                 acc += medium.sigma_t(p);
                 c.density += 1;
                 if u < acc {
-                    return Some(Collision { t, medium: i });
+                    hit = Some(Collision { t, medium: i });
+                    return false;
                 }
             }
-        }
-    }
-    None
+            true
+        },
+    );
+    hit
 }
 
 /// Ratio tracking: an unbiased transmittance estimate along `ray` over `[0, t_max]`,
@@ -195,30 +223,27 @@ fn ratio_track(
     s: &mut Scratch,
     c: &mut Counts,
 ) -> f32 {
-    let mut segments = std::mem::take(&mut s.segments);
-    majorant_segments(&scene.media, ray, 0.0, t_max, &mut segments);
     let mut tr = 1.0f32;
-    'segments: for &(a, b, sigma_maj) in &segments {
-        let mut t = a;
-        loop {
-            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
-            if t >= b {
-                break;
-            }
-            let p = ray.at(t);
+    walk_majorant(
+        scene,
+        ray,
+        t_max,
+        rng,
+        &mut s.segments,
+        |_, p, sigma_maj, rng| {
             let sigma_t: f32 = scene.media.iter().map(|m| m.sigma_t(p)).sum();
             c.density += scene.media.len() as u64;
             tr *= (1.0 - sigma_t / sigma_maj).max(0.0);
             if tr < 0.05 {
                 if rng.gen::<f32>() < 0.75 {
                     tr = 0.0;
-                    break 'segments;
+                    return false;
                 }
                 tr /= 0.25;
             }
-        }
-    }
-    s.segments = segments;
+            true
+        },
+    );
     tr
 }
 
