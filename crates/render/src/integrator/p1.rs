@@ -396,7 +396,7 @@ impl P1 {
             let (x, it, res) = match self.series_order {
                 None => {
                     let (op, rhs) = assemble(&d_coef, true);
-                    self.solve_checked(&op, &rhs)?
+                    self.solve_checked(&op, &rhs, (pass > 0).then_some(&phi[..]))?
                 }
                 Some(order) => {
                     // The paper's perturbation series in beta = 1 - w (§4): conservative
@@ -410,7 +410,7 @@ impl P1 {
                         .map(|c| c.sigma_a / beta.max(1e-300) * volume)
                         .collect();
                     let (mut term, mut it_sum, mut res_max) = {
-                        let (x, it, res) = self.solve_checked(&k_op, &source)?;
+                        let (x, it, res) = self.solve_checked(&k_op, &source, None)?;
                         (x, it, res)
                     };
                     let mut sum = term.clone();
@@ -421,7 +421,7 @@ impl P1 {
                         let forcing: Vec<f64> = (0..n)
                             .map(|c| -b_diag[c] * term[c] - if k == 1 { source[c] } else { 0.0 })
                             .collect();
-                        let (x, it, res) = self.solve_checked(&k_op, &forcing)?;
+                        let (x, it, res) = self.solve_checked(&k_op, &forcing, None)?;
                         it_sum += it;
                         res_max = res_max.max(res);
                         scale *= beta;
@@ -471,10 +471,11 @@ impl P1 {
         &self,
         a: &Operator,
         b: &[f64],
+        x0: Option<&[f64]>,
     ) -> Result<(Vec<f64>, usize, f64), RenderError> {
         let (x, it, residual) = match self.solver {
-            P1Solver::ConjugateGradient => self.conjugate_gradient(a, b),
-            P1Solver::Sor => self.sor(a, b),
+            P1Solver::ConjugateGradient => self.conjugate_gradient(a, b, x0),
+            P1Solver::Sor => self.sor(a, b, x0),
         };
         if residual.is_nan() || residual > self.tolerance {
             return Err(RenderError::Settings {
@@ -489,12 +490,23 @@ impl P1 {
         Ok((x, it, residual))
     }
 
-    fn conjugate_gradient(&self, a: &Operator, b: &[f64]) -> (Vec<f64>, usize, f64) {
+    fn conjugate_gradient(&self, a: &Operator, b: &[f64], x0: Option<&[f64]>) -> (Vec<f64>, usize, f64) {
         let n = b.len();
         let b_norm = dot(b, b).sqrt().max(1e-300);
         let inv_diag: Vec<f64> = a.diag.iter().map(|d| 1.0 / d).collect();
-        let mut x = vec![0.0; n];
-        let mut r = b.to_vec();
+        // Start from x0 when given (the previous flux-limiter pass): r = b - A x0.
+        let (mut x, mut r) = match x0 {
+            Some(x0) => {
+                let mut ax = vec![0.0; n];
+                a.apply(x0, &mut ax);
+                (x0.to_vec(), b.iter().zip(&ax).map(|(b, ax)| b - ax).collect::<Vec<f64>>())
+            }
+            None => (vec![0.0; n], b.to_vec()),
+        };
+        if dot(&r, &r).sqrt() / b_norm <= self.tolerance {
+            let residual = dot(&r, &r).sqrt() / b_norm;
+            return (x, 0, residual);
+        }
         let mut z: Vec<f64> = r.iter().zip(&inv_diag).map(|(r, d)| r * d).collect();
         let mut p = z.clone();
         let mut ap = vec![0.0; n];
@@ -525,12 +537,12 @@ impl P1 {
         (x, self.max_iterations, residual)
     }
 
-    fn sor(&self, a: &Operator, b: &[f64]) -> (Vec<f64>, usize, f64) {
+    fn sor(&self, a: &Operator, b: &[f64], x0: Option<&[f64]>) -> (Vec<f64>, usize, f64) {
         let [nx, ny, nz] = a.dims;
         let n = b.len();
         let omega = 1.9;
         let b_norm = dot(b, b).sqrt().max(1e-300);
-        let mut x = vec![0.0f64; n];
+        let mut x = x0.map_or_else(|| vec![0.0f64; n], <[f64]>::to_vec);
         let mut ax = vec![0.0f64; n];
         let mut residual = 1.0;
         for it in 1..=self.max_iterations {
