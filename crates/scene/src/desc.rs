@@ -70,6 +70,8 @@ pub struct RenderDesc {
     pub p1_flux_limiter: String,
     /// P1: solve by the perturbation series in 1 - albedo to this order.
     pub p1_series_order: Option<usize>,
+    /// P1: floor of sigma_t' in units of 1 / box diagonal.
+    pub p1_sigma_floor: f32,
 }
 
 impl Default for RenderDesc {
@@ -96,6 +98,7 @@ impl Default for RenderDesc {
             p1_resolution: None,
             p1_flux_limiter: "levermore_pomraning".into(),
             p1_series_order: None,
+            p1_sigma_floor: 3.0,
         }
     }
 }

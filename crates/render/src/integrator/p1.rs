@@ -26,12 +26,15 @@
 //! channels; the single-scattered term keeps full colour.
 //!
 //! Zero density: P1 is ill-posed where sigma_t -> 0 (D -> infinity). sigma_t' is floored
-//! at `3 / L` (L the box diagonal), so empty space conducts diffuse light freely across
+//! at `p1_sigma_floor / L` (L the box diagonal, default 3 / L), so empty space conducts
+//! diffuse light freely across
 //! gaps (where it re-enters the cloud, as it would) and out to the box faces, where the
 //! Marshak condition lets it leave; nothing scatters there (sigma_s = 0). Treating empty
 //! cells as vacuum with Marshak faces instead was tried and measured worse on the
 //! benchmark cloud (90% relative RMSE against 38%): its pores leak light that in truth
-//! crosses them.
+//! crosses them. The floor is a free parameter of this treatment and matters on porous
+//! clouds: on the benchmark cloud, 0.3 / L, 3 / L, 6 / L, 10 / L give 48%, 25%, 18%, 49%
+//! relative RMSE (docs/ACCURACY.md); 3 / L is kept as the default, not tuned to one cloud.
 //!
 //! Flux limiting (default): plain P1 lets light diffuse faster than it can travel where
 //! the field changes within a mean free path (thin, porous parts of a cloud). The
@@ -106,6 +109,9 @@ pub struct P1 {
     /// Solve by the paper's perturbation series in beta = 1 - albedo, to this order,
     /// instead of directly (`None`).
     pub series_order: Option<usize>,
+    /// Floor of sigma_t', in units of 1 / (box diagonal): how freely diffuse light
+    /// crosses empty space (see the module docs). Default 3.
+    pub sigma_floor: f32,
 }
 
 impl Default for P1 {
@@ -118,6 +124,7 @@ impl Default for P1 {
             resolution: None,
             flux_limiter: FluxLimiter::LevermorePomraning,
             series_order: None,
+            sigma_floor: 3.0,
         }
     }
 }
@@ -255,7 +262,7 @@ impl P1 {
                         .into(),
             });
         }
-        let sigma_floor = 3.0 / bounds.extent().length() as f64;
+        let sigma_floor = self.sigma_floor as f64 / bounds.extent().length() as f64;
         let centre = |c: usize| {
             let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
             bounds.min + cell * (Vec3::new(i as f32, j as f32, k as f32) + Vec3::splat(0.5))
