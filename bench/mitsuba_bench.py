@@ -7,13 +7,15 @@ side-by-side timings in docs/PERFORMANCE.md.
     python3 bench/mitsuba_bench.py --case ms --spp 256 --size 256 -o mi_ms.exr
 
 `ss`: single scattering (volpath max_depth 2), albedo 0.9; `ms`: all orders
-(max_depth -1), albedo 0.99. Prints the render time (scene loading excluded). The EXR
+(max_depth -1), albedo 0.99. `--variant llvm_ad_rgb` needs a libLLVM newer than 15
+(Debian: apt-get install libllvm19; DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM-19.so). Prints the render time (scene loading excluded). The EXR
 is RGB; compare it with a voltrace render of the same case and size:
 
     voltrace compare mi_ms.exr ms_path.exr
 """
 import argparse, time
 import numpy as np
+import drjit as dr
 import mitsuba as mi
 
 p = argparse.ArgumentParser()
@@ -60,6 +62,9 @@ scene = mi.load_dict({
 })
 start = time.perf_counter()
 image = mi.render(scene)
+# JIT variants evaluate lazily: force the whole render before stopping the clock.
+dr.eval(image)
+dr.sync_thread()
 seconds = time.perf_counter() - start
 mi.util.write_bitmap(a.output, image)
 print(f"mitsuba {a.variant} {a.case} {a.size}x{a.size} {a.spp} spp: {seconds:.2f} s -> {a.output}")
