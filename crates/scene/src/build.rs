@@ -184,7 +184,10 @@ fn p1_integrator(r: &crate::desc::RenderDesc, src: &Source) -> Result<Integrator
         }
     }
     if !(r.p1_sigma_floor.is_finite() && r.p1_sigma_floor > 0.0 && r.p1_sigma_floor <= 1e4) {
-        return Err(src.error("render.p1_sigma_floor", format!("{}: must lie in (0, 10000]", r.p1_sigma_floor)));
+        return Err(src.error(
+            "render.p1_sigma_floor",
+            format!("{}: must lie in (0, 10000]", r.p1_sigma_floor),
+        ));
     }
     Ok(Integrator::P1(P1 {
         sigma_floor: r.p1_sigma_floor,

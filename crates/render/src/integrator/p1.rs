@@ -497,7 +497,12 @@ impl P1 {
         Ok((x, it, residual))
     }
 
-    fn conjugate_gradient(&self, a: &Operator, b: &[f64], x0: Option<&[f64]>) -> (Vec<f64>, usize, f64) {
+    fn conjugate_gradient(
+        &self,
+        a: &Operator,
+        b: &[f64],
+        x0: Option<&[f64]>,
+    ) -> (Vec<f64>, usize, f64) {
         let n = b.len();
         let b_norm = dot(b, b).sqrt().max(1e-300);
         let inv_diag: Vec<f64> = a.diag.iter().map(|d| 1.0 / d).collect();
@@ -506,7 +511,13 @@ impl P1 {
             Some(x0) => {
                 let mut ax = vec![0.0; n];
                 a.apply(x0, &mut ax);
-                (x0.to_vec(), b.iter().zip(&ax).map(|(b, ax)| b - ax).collect::<Vec<f64>>())
+                (
+                    x0.to_vec(),
+                    b.iter()
+                        .zip(&ax)
+                        .map(|(b, ax)| b - ax)
+                        .collect::<Vec<f64>>(),
+                )
             }
             None => (vec![0.0; n], b.to_vec()),
         };
