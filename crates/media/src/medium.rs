@@ -1,5 +1,6 @@
 //! Participating media (paper §2): extinction sigma_t = kappa * rho(x), scattering
-//! sigma_s = albedo * sigma_t, and a phase function.
+//! sigma_s = albedo * sigma_t, a phase function, and emission j_e = sigma_a Le with
+//! sigma_a = (1 - albedo) sigma_t (media that absorb and emit: flames).
 //!
 //! Scene file:
 //! ```toml
@@ -23,6 +24,9 @@ pub enum MediumError {
     /// An albedo channel outside [0, 1].
     #[error("albedo {0:?}: each channel must lie in [0, 1]")]
     Albedo(Rgb),
+    /// Emission negative or not finite.
+    #[error("emission {0:?}: must be finite and >= 0")]
+    Emission(Rgb),
     /// A per-voxel albedo above 1.
     #[error("the albedo grid reaches {0}: albedo values must lie in [0, 1]")]
     AlbedoGrid(f32),
@@ -67,6 +71,11 @@ pub struct GridMedium {
     pub albedo: Rgb,
     /// Optional per-voxel albedo factor in [0, 1] (same box), multiplying `albedo`.
     pub albedo_grid: Option<DensityGrid>,
+    /// Emitted radiance Le, RGB: the medium emits j_e = sigma_a Le per unit length
+    /// (Kirchhoff: a thick, purely absorbing medium glows at Le). Zero by default.
+    pub emission: Rgb,
+    /// Optional per-voxel factor (>= 0, same box) multiplying `emission`.
+    pub emission_grid: Option<DensityGrid>,
     /// The phase function.
     pub phase: PhaseFunction,
     world_from_medium: Affine3A,
@@ -104,6 +113,8 @@ impl GridMedium {
             kappa,
             albedo,
             albedo_grid: None,
+            emission: Vec3::ZERO,
+            emission_grid: None,
             phase,
             world_from_medium,
             medium_from_world,
@@ -128,6 +139,35 @@ impl GridMedium {
         match &self.albedo_grid {
             None => self.albedo,
             Some(g) => self.albedo * g.sample(p_medium),
+        }
+    }
+
+    /// Sets the emitted radiance Le and an optional per-voxel factor for it.
+    pub fn with_emission(
+        mut self,
+        le: Rgb,
+        grid: Option<DensityGrid>,
+    ) -> Result<Self, MediumError> {
+        if !(le.is_finite() && le.cmpge(Vec3::ZERO).all()) {
+            return Err(MediumError::Emission(le));
+        }
+        self.emission = le;
+        self.emission_grid = grid;
+        Ok(self)
+    }
+
+    /// Whether the medium emits at all.
+    #[inline]
+    pub fn emits(&self) -> bool {
+        self.emission != Vec3::ZERO
+    }
+
+    /// The emitted radiance Le at a medium-space point.
+    #[inline]
+    pub fn le_at(&self, p_medium: Vec3) -> Rgb {
+        match &self.emission_grid {
+            None => self.emission,
+            Some(g) => self.emission * g.sample(p_medium),
         }
     }
 

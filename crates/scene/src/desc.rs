@@ -218,6 +218,10 @@ pub struct MediumDesc {
     pub density: DensityDesc,
     /// Optional per-voxel albedo factor in [0, 1], any density source, over the same box.
     pub albedo_grid: Option<DensityDesc>,
+    /// Emitted radiance Le (scalar or RGB): the medium emits sigma_a Le. Default 0.
+    pub emission: Option<Spectrum>,
+    /// Optional per-voxel factor (>= 0) multiplying `emission`, any density source.
+    pub emission_grid: Option<DensityDesc>,
     /// The box the grid fills (medium space). Default: the file's (.vol) or the unit cube.
     pub bounds: Option<BoundsDesc>,
     /// Placement in the world.

@@ -254,3 +254,13 @@ fn albedo_grid_loads_and_rejects_values_above_one() {
         "s.toml:21: medium[0].albedo_grid: the albedo grid reaches 3",
     );
 }
+
+#[test]
+fn emission_keys_build_and_reject_negative_values() {
+    let ok = GOOD.replace("kappa = 4.0", "kappa = 4.0\nemission = [1.0, 0.5, 0.2]");
+    let s = load_str(&ok, Path::new("s.toml"), Path::new(".")).unwrap();
+    let voltrace_media::Medium::Grid(m) = &s.scene.media[0];
+    assert_eq!(m.emission, voltrace_core::Vec3::new(1.0, 0.5, 0.2));
+    let bad = GOOD.replace("kappa = 4.0", "kappa = 4.0\nemission = -1.0");
+    assert_starts(&err(&bad), "s.toml:18: medium[0].emission:");
+}

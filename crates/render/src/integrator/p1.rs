@@ -11,7 +11,8 @@
 //! E  = (Q1 - grad(phi) / 3) / sigma_t'
 //! ```
 //!
-//! phi is the fluence of light scattered at least once, E its flux, omega_i light i's
+//! (plus 4 pi sigma_a Le in Q0 for emitting media), phi is the fluence of light
+//! scattered at least once or emitted, E its flux, omega_i light i's
 //! travel direction, T_i the pass-1 transmittance. Boundary: Marshak's vacuum condition
 //! phi + 2 D n . grad(phi) = 0 (no diffuse light enters the box). Rendering adds
 //! sigma_s (phi + 3 g E . w_out) / (4 pi) to the single-scattering source of pass 2.
@@ -284,6 +285,11 @@ impl P1 {
                 let sigma_s = w * sigma_t;
                 let pw = m.world_from_medium().transform_point3(p);
                 let (mut q0, mut q1) = (0.0f64, Vec3::ZERO);
+                if m.emits() {
+                    // Isotropic emission j_e = sigma_a Le feeds the fluence with 4 pi j_e.
+                    let le = m.le_at(p).dot(Vec3::splat(1.0 / 3.0)) as f64;
+                    q0 += 4.0 * std::f64::consts::PI * (1.0 - w) * sigma_t * le;
+                }
                 for (li, light) in scene.lights.iter().enumerate() {
                     let ls = light.sample(pw);
                     let e = ls.irradiance.dot(Vec3::splat(1.0 / 3.0))

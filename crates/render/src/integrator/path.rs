@@ -10,6 +10,8 @@
 //! - New directions by sampling the phase function (weight p / pdf = 1); absorption is a
 //!   weight (throughput *= albedo, RGB), so grey extinction needs no spectral tracking.
 //! - Russian roulette on the throughput after `rr_depth` scattering events.
+//! - Emission (j_e = sigma_a Le) by the collision estimator: at every real collision the
+//!   path adds throughput * (1 - albedo) * Le.
 //! - Rays that escape add the background; directional and point lights are deltas and
 //!   are reached by next-event estimation only.
 //!
@@ -118,7 +120,13 @@ impl PathTracer {
             };
             let p = ray.at(hit.t);
             let Medium::Grid(m) = &scene.media[hit.medium];
-            beta *= m.albedo_at(m.to_medium(p));
+            let pm = m.to_medium(p);
+            let albedo = m.albedo_at(pm);
+            if m.emits() {
+                // Collision estimator of emission: the absorbed fraction emits Le.
+                l += beta * (Vec3::ONE - albedo) * m.le_at(pm);
+            }
+            beta *= albedo;
             depth += 1;
             let wo = -ray.d;
             // Next-event estimation to every light.

@@ -293,7 +293,12 @@ fn source(
             s += Vec3::splat(multiple_scattering(sol, m, pm, wo_m));
         }
         sigma_t += st;
-        eta += st * m.albedo_at(pm) * s;
+        let albedo = m.albedo_at(pm);
+        eta += st * albedo * s;
+        if m.emits() {
+            // Emission j_e = sigma_a Le (paper §2).
+            eta += st * (Vec3::ONE - albedo) * m.le_at(pm);
+        }
     }
     if sigma_t > 0.0 {
         (sigma_t, eta / sigma_t)
