@@ -462,14 +462,40 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
             ))
         }
     };
-    let medium = GridMedium::new(grid.into(), kappa, albedo, phase, transform)
+    let b = grid.bounds();
+    let box_desc = crate::desc::BoundsDesc {
+        min: b.min.to_array(),
+        max: b.max.to_array(),
+    };
+    let emission_grid = match &m.emission_grid {
+        None => None,
+        Some(d) => {
+            let key = format!("{at}.emission_grid");
+            Some(density(
+                d,
+                Some(&box_desc),
+                src,
+                &key,
+                &format!("{at}.bounds"),
+                base,
+            )?)
+        }
+    };
+    let mut medium = GridMedium::new(grid.into(), kappa, albedo, phase, transform)
         .map_err(|e| src.error(at, e.to_string()))?;
-    match albedo_grid {
-        None => Ok(medium),
-        Some((g, key)) => medium
+    if let Some((g, key)) = albedo_grid {
+        medium = medium
             .with_albedo_grid(g.into())
-            .map_err(|e| src.error(&key, e.to_string())),
+            .map_err(|e| src.error(&key, e.to_string()))?;
     }
+    if m.emission.is_some() || emission_grid.is_some() {
+        let key = format!("{at}.emission");
+        let le = colour(src, &key, m.emission.unwrap_or(Spectrum::Scalar(1.0)))?;
+        medium = medium
+            .with_emission(le, emission_grid.map(Into::into))
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    Ok(medium)
 }
 
 fn density(
