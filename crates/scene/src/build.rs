@@ -446,41 +446,23 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
             ))
         });
     let transform = transform.transpose()?;
-    // A per-voxel albedo grid fills the density's box.
-    let albedo_grid = match &m.albedo_grid {
-        None => None,
-        Some(d) => {
-            let b = grid.bounds();
-            let box_desc = crate::desc::BoundsDesc {
-                min: b.min.to_array(),
-                max: b.max.to_array(),
-            };
-            let key = format!("{at}.albedo_grid");
-            Some((
-                density(d, Some(&box_desc), src, &key, &format!("{at}.bounds"), base)?,
-                key,
-            ))
-        }
-    };
+    // Per-voxel albedo and emission grids fill the density's box.
     let b = grid.bounds();
     let box_desc = crate::desc::BoundsDesc {
         min: b.min.to_array(),
         max: b.max.to_array(),
     };
-    let emission_grid = match &m.emission_grid {
-        None => None,
-        Some(d) => {
-            let key = format!("{at}.emission_grid");
-            Some(density(
-                d,
-                Some(&box_desc),
-                src,
-                &key,
-                &format!("{at}.bounds"),
-                base,
-            )?)
-        }
-    };
+    let side_grid =
+        |d: &Option<DensityDesc>, name: &str| -> Result<Option<(DenseGrid, String)>, SceneError> {
+            let Some(d) = d else { return Ok(None) };
+            let key = format!("{at}.{name}");
+            Ok(Some((
+                density(d, Some(&box_desc), src, &key, &format!("{at}.bounds"), base)?,
+                key,
+            )))
+        };
+    let albedo_grid = side_grid(&m.albedo_grid, "albedo_grid")?;
+    let emission_grid = side_grid(&m.emission_grid, "emission_grid")?.map(|(g, _)| g);
     let mut medium = GridMedium::new(grid.into(), kappa, albedo, phase, transform)
         .map_err(|e| src.error(at, e.to_string()))?;
     if let Some((g, key)) = albedo_grid {
