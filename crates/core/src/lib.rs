@@ -11,6 +11,7 @@
 //!   Mitsuba `.vol` readers and writers.
 //! - [`phase`]: the closed set of phase functions ([`PhaseFunction`]) with `eval`,
 //!   `sample` and `pdf`.
+//! - [`blackbody`]: Planck's law, the CIE 1931 matching functions and linear sRGB.
 //! - [`rng`]: deterministic per-pixel random streams.
 //! - [`stats`]: a chi-square goodness-of-fit test for samplers on the sphere.
 //!
@@ -26,6 +27,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod blackbody;
 pub mod grid;
 pub mod math;
 pub mod phase;

@@ -28,4 +28,4 @@ mod medium;
 
 pub use camera::{Camera, CameraError, Projection};
 pub use light::{DirectionalLight, Light, LightSample, PointLight};
-pub use medium::{GridMedium, Medium, MediumError};
+pub use medium::{GridMedium, Medium, MediumError, Temperature};

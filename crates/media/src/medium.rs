@@ -12,6 +12,7 @@
 //! ```
 
 use glam::{Affine3A, Vec3};
+use voltrace_core::blackbody::BlackbodyTable;
 use voltrace_core::{Bounds3, DensityGrid, PhaseFunction, Ray, Rgb};
 
 /// Invalid medium parameters.
@@ -24,6 +25,9 @@ pub enum MediumError {
     /// An albedo channel outside [0, 1].
     #[error("albedo {0:?}: each channel must lie in [0, 1]")]
     Albedo(Rgb),
+    /// Blackbody scale negative or not finite.
+    #[error("blackbody_scale = {0}: must be finite and >= 0")]
+    BlackbodyScale(f32),
     /// Emission negative or not finite.
     #[error("emission {0:?}: must be finite and >= 0")]
     Emission(Rgb),
@@ -33,6 +37,17 @@ pub enum MediumError {
     /// The transform cannot be inverted.
     #[error("the medium transform is singular (zero scale?)")]
     SingularTransform,
+}
+
+/// Blackbody emission from a temperature grid.
+#[derive(Clone, Debug)]
+pub struct Temperature {
+    /// Temperature in kelvin (medium space, same box as the density).
+    pub grid: DensityGrid,
+    /// sRGB of Planck's law against the CIE matching functions, by temperature.
+    pub table: BlackbodyTable,
+    /// Radiance per W / (sr m^2) of blackbody radiance.
+    pub scale: f32,
 }
 
 /// The closed set of media. Deliberately exhaustive: a new variant is a compiler-guided
@@ -76,6 +91,8 @@ pub struct GridMedium {
     pub emission: Rgb,
     /// Optional per-voxel factor (>= 0, same box) multiplying `emission`.
     pub emission_grid: Option<DensityGrid>,
+    /// Optional blackbody emission: a temperature grid (kelvin), replacing `emission`.
+    pub temperature: Option<Temperature>,
     /// The phase function.
     pub phase: PhaseFunction,
     world_from_medium: Affine3A,
@@ -115,6 +132,7 @@ impl GridMedium {
             albedo_grid: None,
             emission: Vec3::ZERO,
             emission_grid: None,
+            temperature: None,
             phase,
             world_from_medium,
             medium_from_world,
@@ -156,15 +174,30 @@ impl GridMedium {
         Ok(self)
     }
 
+    /// Makes the medium a blackbody emitter: Le = `scale` * sRGB(Planck(T)) with T from
+    /// `grid` (kelvin, same box).
+    pub fn with_temperature(mut self, grid: DensityGrid, scale: f32) -> Result<Self, MediumError> {
+        if !(scale.is_finite() && scale >= 0.0) {
+            return Err(MediumError::BlackbodyScale(scale));
+        }
+        let t_max = grid.max_value().max(1.0) * 1.001;
+        let table = BlackbodyTable::new(t_max, 4096);
+        self.temperature = Some(Temperature { grid, table, scale });
+        Ok(self)
+    }
+
     /// Whether the medium emits at all.
     #[inline]
     pub fn emits(&self) -> bool {
-        self.emission != Vec3::ZERO
+        self.emission != Vec3::ZERO || self.temperature.is_some()
     }
 
     /// The emitted radiance Le at a medium-space point.
     #[inline]
     pub fn le_at(&self, p_medium: Vec3) -> Rgb {
+        if let Some(t) = &self.temperature {
+            return t.scale * t.table.rgb(t.grid.sample(p_medium));
+        }
         match &self.emission_grid {
             None => self.emission,
             Some(g) => self.emission * g.sample(p_medium),

@@ -140,3 +140,33 @@ fn a_scattering_emitter_glows_more_with_multiple_scattering() {
     // P1 tracks the reference here within its approximation error.
     assert!(((p1 - path) / path).abs() < 0.1, "p1 {p1} vs path {path}");
 }
+
+#[test]
+fn blackbody_slab_glows_with_plancks_colour() {
+    let (tau, mu, t, scale) = (2.0f32, 0.8f32, 2000.0f32, 1e-3f32);
+    let mut scene = slab(tau, 0.0, Vec3::ZERO, mu);
+    let Medium::Grid(m) = &mut scene.media[0];
+    let temperature = DenseGrid::constant(t, m.density.bounds()).unwrap();
+    *m = m
+        .clone()
+        .with_temperature(temperature.into(), scale)
+        .unwrap();
+    let want =
+        scale * voltrace_core::blackbody::blackbody_rgb(t as f64) * (1.0 - (-tau / mu).exp());
+    let settings = RenderSettings {
+        width: 4,
+        height: 4,
+        spp: 1,
+        ..Default::default()
+    };
+    let got = mean(
+        &Integrator::SingleScatter(SingleScatter)
+            .render(&scene, &settings, &|_| {})
+            .unwrap(),
+    );
+    assert!(
+        ((got - want).abs() - 1e-3 * want.max_element()).max_element() < 0.0,
+        "{got} vs {want}"
+    );
+    assert!(got.x > got.y && got.y > got.z, "2000 K glows orange: {got}");
+}

@@ -463,6 +463,19 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
         };
     let albedo_grid = side_grid(&m.albedo_grid, "albedo_grid")?;
     let emission_grid = side_grid(&m.emission_grid, "emission_grid")?.map(|(g, _)| g);
+    let temperature = side_grid(&m.temperature_grid, "temperature_grid")?;
+    if temperature.is_some() && (m.emission.is_some() || emission_grid.is_some()) {
+        return Err(src.error(
+            &format!("{at}.temperature_grid"),
+            "replaces emission and emission_grid: give one or the other",
+        ));
+    }
+    if m.blackbody_scale.is_some() && temperature.is_none() {
+        return Err(src.error(
+            &format!("{at}.blackbody_scale"),
+            "applies with a temperature_grid only",
+        ));
+    }
     let mut medium = GridMedium::new(grid.into(), kappa, albedo, phase, transform)
         .map_err(|e| src.error(at, e.to_string()))?;
     if let Some((g, key)) = albedo_grid {
@@ -475,6 +488,11 @@ fn medium(m: &MediumDesc, src: &Source, at: &str, base: &Path) -> Result<GridMed
         let le = colour(src, &key, m.emission.unwrap_or(Spectrum::Scalar(1.0)))?;
         medium = medium
             .with_emission(le, emission_grid.map(Into::into))
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    if let Some((t, key)) = temperature {
+        medium = medium
+            .with_temperature(t.into(), m.blackbody_scale.unwrap_or(1e-3))
             .map_err(|e| src.error(&key, e.to_string()))?;
     }
     Ok(medium)

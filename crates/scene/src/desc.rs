@@ -222,6 +222,10 @@ pub struct MediumDesc {
     pub emission: Option<Spectrum>,
     /// Optional per-voxel factor (>= 0) multiplying `emission`, any density source.
     pub emission_grid: Option<DensityDesc>,
+    /// Optional temperature grid (kelvin): blackbody emission, replacing `emission`.
+    pub temperature_grid: Option<DensityDesc>,
+    /// Radiance per W / (sr m^2) of blackbody radiance. Default 1e-3.
+    pub blackbody_scale: Option<f32>,
     /// The box the grid fills (medium space). Default: the file's (.vol) or the unit cube.
     pub bounds: Option<BoundsDesc>,
     /// Placement in the world.

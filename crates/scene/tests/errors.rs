@@ -264,3 +264,19 @@ fn emission_keys_build_and_reject_negative_values() {
     let bad = GOOD.replace("kappa = 4.0", "kappa = 4.0\nemission = -1.0");
     assert_starts(&err(&bad), "s.toml:18: medium[0].emission:");
 }
+
+#[test]
+fn temperature_grid_builds_and_conflicts_are_errors() {
+    let ok = GOOD.replace("kappa = 4.0", "kappa = 4.0\ntemperature_grid = { type = \"constant\", value = 1800.0 }\nblackbody_scale = 0.01");
+    let s = load_str(&ok, Path::new("s.toml"), Path::new(".")).unwrap();
+    let voltrace_media::Medium::Grid(m) = &s.scene.media[0];
+    assert!(m.emits() && m.le_at(voltrace_core::Vec3::splat(0.5)).x > 0.0);
+    let both = ok.replace(
+        "blackbody_scale = 0.01",
+        "blackbody_scale = 0.01\nemission = 1.0",
+    );
+    assert_starts(
+        &err(&both),
+        "s.toml:18: medium[0].temperature_grid: replaces emission",
+    );
+}
