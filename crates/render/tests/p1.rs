@@ -239,3 +239,74 @@ fn perturbation_series_sums_to_the_direct_solve() {
     .unwrap_err();
     assert!(e.to_string().contains("diverges"), "{e}");
 }
+
+#[test]
+fn flux_limiter_stays_bounded_on_a_porous_forward_scattering_cloud() {
+    // A shaped noise cloud with empty pores and g = 0.3 (the demo's medium, smaller):
+    // where phi vanishes the limiter must not decouple cells (it once gave 1e28).
+    let dims = [48, 48, 24];
+    let params = voltrace_gen::CloudParams {
+        dims,
+        beta: 3.4,
+        seed: 7,
+        envelope_radii: [0.85, 0.7, 0.75],
+        envelope_weight: 2.4,
+        noise_weight: 0.5,
+        threshold: 0.9,
+        edge_fade: 0.15,
+        ..Default::default()
+    };
+    let grid = DenseGrid::new(
+        dims,
+        voltrace_gen::cloud(&params).unwrap(),
+        Bounds3::new(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.5)),
+    )
+    .unwrap();
+    let m = GridMedium::new(
+        grid.into(),
+        48.0,
+        Vec3::splat(0.95),
+        PhaseFunction::HenyeyGreenstein { g: 0.3 },
+        None,
+    )
+    .unwrap();
+    let camera = Camera::new(
+        Vec3::new(0.5, -1.25, 0.36),
+        Vec3::new(0.5, 0.5, 0.2),
+        Vec3::Z,
+        Projection::Perspective { fov_y: 0.6 },
+        1.0,
+    )
+    .unwrap();
+    let sun = Light::Directional(DirectionalLight {
+        direction: Vec3::new(-0.6, -0.45, 0.65).normalize(),
+        irradiance: Vec3::splat(14.0),
+    });
+    let scene = Scene {
+        media: vec![Medium::Grid(m)],
+        lights: vec![sun],
+        camera,
+        background: Vec3::ZERO,
+    };
+    let s = RenderSettings {
+        width: 32,
+        height: 18,
+        spp: 1,
+        ..Default::default()
+    };
+    let p1 = Integrator::P1(P1::default())
+        .render(&scene, &s, &|_| {})
+        .unwrap();
+    let path = Integrator::Path(PathTracer::default())
+        .render(&scene, &RenderSettings { spp: 64, ..s }, &|_| {})
+        .unwrap();
+    let max = |f: &Film| f.rgb.iter().map(|c| c.max_element()).fold(0.0f32, f32::max);
+    assert!(
+        max(&p1) < 2.0 * max(&path),
+        "p1 max {} vs path max {}",
+        max(&p1),
+        max(&path)
+    );
+    let (a, b) = (mean(&p1), mean(&path));
+    assert!(((a - b) / b).abs() < 0.3, "p1 mean {a} vs path {b}");
+}

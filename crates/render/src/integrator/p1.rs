@@ -87,6 +87,9 @@ pub enum FluxLimiter {
 /// Re-solves with the limited coefficients after the plain solve.
 const LIMITER_PASSES: usize = 4;
 
+/// The largest R the limiter sees: D never falls below lambda(100) ~ 1/100 of sigma_t'^-1.
+const LIMITER_MAX_R: f64 = 100.0;
+
 /// The Levermore-Pomraning limiter lambda(R); 1/3 at R = 0, ~1/R for large R.
 fn levermore_pomraning(r: f64) -> f64 {
     (2.0 + r) / (6.0 + 3.0 * r + r * r)
@@ -396,12 +399,17 @@ impl P1 {
         let (mut iterations, mut residual) = (0usize, 0.0f64);
         for pass in 0..passes {
             if pass > 0 {
+                // R = |grad phi| / (sigma_t' phi), with phi floored at a millionth of its
+                // peak and R capped, so that cells where phi vanishes keep a finite D and
+                // never decouple from their neighbours.
+                let phi_floor = 1e-6 * phi.iter().copied().fold(0.0f64, f64::max).max(1e-300);
                 d_coef = (0..n)
                     .into_par_iter()
                     .map(|c| {
                         let g = gradient(&phi, c);
                         let grad = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-                        let r = grad / (cells[c].sigma_tp * phi[c].max(1e-30));
+                        let r =
+                            (grad / (cells[c].sigma_tp * phi[c].max(phi_floor))).min(LIMITER_MAX_R);
                         levermore_pomraning(r) / cells[c].sigma_tp
                     })
                     .collect();
