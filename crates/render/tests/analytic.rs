@@ -245,43 +245,6 @@ fn render_sized(scene: &Scene, step: f32) -> Film {
 }
 
 #[test]
-fn same_image_at_one_and_two_threads() {
-    let scene = blob_scene();
-    let settings = RenderSettings {
-        width: 32,
-        height: 24,
-        spp: 4,
-        seed: 9,
-        ..Default::default()
-    };
-    let run = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                Integrator::SingleScatter(SingleScatter)
-                    .render(&scene, &settings, &|_| {})
-                    .unwrap()
-            })
-    };
-    let (a, b) = (run(1), run(2));
-    assert!(a == b, "images differ between 1 and 2 threads");
-    // And a different seed changes the jitter, so the comparison above is not vacuous.
-    let other = Integrator::SingleScatter(SingleScatter)
-        .render(
-            &scene,
-            &RenderSettings {
-                seed: 10,
-                ..settings
-            },
-            &|_| {},
-        )
-        .unwrap();
-    assert!(other != a);
-}
-
-#[test]
 fn point_light_inside_homogeneous_medium_matches_quadrature() {
     // A point light inside a homogeneous box; rays pass 0.3 from it. Reference: the
     // exact integrand (1/r^2 and exp(-sigma r) toward the light) by a fine f64 rule.

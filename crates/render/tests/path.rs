@@ -173,27 +173,6 @@ fn one_bounce_equals_the_two_pass_renderer() {
 }
 
 #[test]
-fn path_images_do_not_depend_on_threads() {
-    let scene = blob_scene();
-    let settings = RenderSettings {
-        width: 16,
-        height: 12,
-        spp: 8,
-        seed: 11,
-        ..Default::default()
-    };
-    let run = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| path(None).render(&scene, &settings, &|_| {}).unwrap())
-    };
-    let (a, b) = (run(1), run(2));
-    assert!(a == b);
-}
-
-#[test]
 fn per_voxel_albedo_is_used_by_every_integrator() {
     // Albedo 1 times a grid of 0.5 renders exactly like albedo 0.5.
     let base = blob_scene();

@@ -171,3 +171,50 @@ fn conservative_medium_never_outshines_the_furnace() {
         assert!(mean <= 1.0 + 4.0 * se + 1e-6, "furnace mean {mean} +- {se}");
     }
 }
+
+#[test]
+fn every_integrator_gives_the_same_image_at_1_2_and_8_threads() {
+    let mut r = rng::stream(99, &[]);
+    let scene = random_scene(&mut r);
+    let settings = RenderSettings {
+        width: 12,
+        height: 10,
+        spp: 4,
+        seed: 9,
+        ..Default::default()
+    };
+    for integrator in [
+        Integrator::SingleScatter(SingleScatter),
+        Integrator::Path(PathTracer::default()),
+        Integrator::P1(P1::default()),
+    ] {
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| integrator.render(&scene, &settings, &|_| {}).unwrap())
+        };
+        let one = run(1);
+        assert!(
+            one == run(2) && one == run(8),
+            "{} differs across thread counts",
+            integrator.name()
+        );
+    }
+    // A different seed changes the sub-pixel jitter, so equality above is not vacuous.
+    let a = Integrator::Path(PathTracer::default())
+        .render(&scene, &settings, &|_| {})
+        .unwrap();
+    let b = Integrator::Path(PathTracer::default())
+        .render(
+            &scene,
+            &RenderSettings {
+                seed: 10,
+                ..settings
+            },
+            &|_| {},
+        )
+        .unwrap();
+    assert!(a != b);
+}
