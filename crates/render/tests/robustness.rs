@@ -3,6 +3,8 @@
 //! (eye inside or outside, lights inside, extreme densities, albedo 0 and 1, grazing
 //! views along box faces, empty grids).
 
+mod common;
+
 use glam::Vec3;
 use rand::Rng as _;
 use voltrace_core::{rng, Bounds3, DenseGrid, PhaseFunction};
