@@ -176,8 +176,20 @@ fn conservative_medium_never_outshines_the_furnace() {
 
 #[test]
 fn every_integrator_gives_the_same_image_at_1_2_and_8_threads() {
-    let mut r = rng::stream(99, &[]);
-    let scene = random_scene(&mut r);
+    let sun = Light::Directional(DirectionalLight {
+        direction: Vec3::new(0.3, -0.5, 0.8).normalize(),
+        irradiance: Vec3::ONE,
+    });
+    let lamp = Light::Point(PointLight {
+        position: Vec3::new(0.5, 0.5, 0.6),
+        intensity: Vec3::splat(0.2),
+    });
+    let scene = Scene {
+        media: vec![common::blob_medium()],
+        lights: vec![sun, lamp],
+        camera: common::blob_camera(),
+        background: Vec3::splat(0.1),
+    };
     let settings = RenderSettings {
         width: 12,
         height: 10,
