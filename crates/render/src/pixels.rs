@@ -23,21 +23,13 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
     let (w, h, spp) = (settings.width, settings.height, settings.spp);
     let mut rgb = vec![Vec3::ZERO; w * h];
     let mut alpha = vec![0.0f32; w * h];
-    let mut var = if variance {
-        vec![Vec3::ZERO; w * h]
-    } else {
-        Vec::new()
-    };
-    let var_rows: Vec<&mut [Rgb]> = if variance {
-        var.chunks_mut(w).collect()
-    } else {
-        (0..h).map(|_| <&mut [Rgb]>::default()).collect()
-    };
+    // The variance is always estimated (it is cheap) and kept only when asked for.
+    let mut var = vec![Vec3::ZERO; w * h];
     let rows_done = AtomicUsize::new(0);
     let counts = rgb
         .par_chunks_mut(w)
         .zip(alpha.par_chunks_mut(w))
-        .zip(var_rows.into_par_iter())
+        .zip(var.par_chunks_mut(w))
         .enumerate()
         .map(|(y, ((row_rgb, row_alpha), row_var))| {
             let mut scratch = S::default();
@@ -60,17 +52,15 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                 let mean = sum.map(|s| s / n);
                 row_rgb[x] = Vec3::new(mean[0] as f32, mean[1] as f32, mean[2] as f32);
                 row_alpha[x] = (sum_a / n) as f32;
-                if !row_var.is_empty() {
-                    // Unbiased sample variance over n, divided by n: the mean's variance.
-                    let v = |c: usize| {
-                        if spp > 1 {
-                            ((sum_sq[c] - n * mean[c] * mean[c]).max(0.0) / (n - 1.0) / n) as f32
-                        } else {
-                            0.0
-                        }
-                    };
-                    row_var[x] = Vec3::new(v(0), v(1), v(2));
-                }
+                // Unbiased sample variance over n, divided by n: the mean's variance.
+                let v = |c: usize| {
+                    if spp > 1 {
+                        ((sum_sq[c] - n * mean[c] * mean[c]).max(0.0) / (n - 1.0) / n) as f32
+                    } else {
+                        0.0
+                    }
+                };
+                row_var[x] = Vec3::new(v(0), v(1), v(2));
             }
             progress(rows_done.fetch_add(1, Ordering::Relaxed) + 1);
             counts
