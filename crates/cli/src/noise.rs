@@ -42,7 +42,7 @@ pub struct NoiseArgs {
     /// Fade to zero over this fraction of the half-extent at the box faces.
     #[arg(long, default_value_t = 0.0)]
     pub edge_fade: f32,
-    /// Output file: .npy (numpy, index [z][y][x]) or .vol (Mitsuba).
+    /// Output file: .npy (numpy, index `[z][y][x]`) or .vol (Mitsuba).
     #[arg(short, long)]
     pub output: PathBuf,
 }

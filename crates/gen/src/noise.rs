@@ -159,7 +159,8 @@ pub fn fractal_noise(dims: [usize; 3], beta: f32, seed: u64) -> Result<Vec<f32>,
     Ok(out)
 }
 
-/// A cloud density in [0, gain], x fastest; see the [module docs](self).
+/// A cloud density in [0, gain], x fastest: 1/f noise shaped by the envelope, threshold,
+/// gain and edge fade of [`CloudParams`].
 pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
     let checks: [(&'static str, f32); 5] = [
         ("envelope_weight", p.envelope_weight),

@@ -1,6 +1,6 @@
 //! Integrators: the closed set of rendering methods. Each is a plain struct; the enum
-//! forwards with `match`. They share [`Scene`](crate::Scene) and
-//! [`RenderSettings`](crate::RenderSettings) and return a [`Film`](crate::Film).
+//! forwards with `match`. They share [`Scene`] and
+//! [`RenderSettings`] and return a [`Film`].
 
 mod p1;
 mod path;
