@@ -92,16 +92,7 @@ pub fn write_error_png(
             }
         })
         .collect();
-    let img =
-        image::RgbImage::from_raw(width as u32, height as u32, bytes).expect("buffer size matches");
-    voltrace_core::atomic::write_atomic(path, |w| {
-        img.write_to(w, image::ImageFormat::Png)
-            .map_err(std::io::Error::other)
-    })
-    .map_err(|e| ImageError::File {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })
+    crate::png_io::write_rgb8(path, width, height, bytes)
 }
 
 #[cfg(test)]

@@ -17,6 +17,16 @@ pub fn write_png(
         .iter()
         .flat_map(|&c| tonemap(c, exposure, curve))
         .collect();
+    write_rgb8(path, width, height, bytes)
+}
+
+/// Writes 8-bit RGB bytes (row-major) as a PNG, atomically.
+pub(crate) fn write_rgb8(
+    path: &Path,
+    width: usize,
+    height: usize,
+    bytes: Vec<u8>,
+) -> Result<(), ImageError> {
     let img = image::RgbImage::from_raw(width as u32, height as u32, bytes)
         .expect("buffer size matches the dimensions");
     voltrace_core::atomic::write_atomic(path, |w| {
