@@ -30,11 +30,15 @@ pub struct BenchArgs {
     /// Override render.step (voxels).
     #[arg(long)]
     pub step: Option<f32>,
+    /// Take the general eye-ray march even where the specialised one applies (to
+    /// measure what the specialised march gains).
+    #[arg(long)]
+    pub general_march: bool,
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
     let load_start = std::time::Instant::now();
-    let loaded = crate::render::load_scene(&a.scene, |d| {
+    let mut loaded = crate::render::load_scene(&a.scene, |d| {
         d.render.width = a.size;
         d.render.height = a.height.unwrap_or(a.size);
         d.render.spp = a.spp;
@@ -45,16 +49,22 @@ pub fn run(a: BenchArgs) -> Result<()> {
     .context(
         "loading the benchmark scene (its density comes from ../shared/bench/make_bench_cloud.py)",
     )?;
+    loaded.settings.fast_march = !a.general_march;
     let load_seconds = load_start.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
     println!(
-        "voltrace bench: {} at {}x{}, {} spp, {} threads, step {} voxels",
+        "voltrace bench: {} at {}x{}, {} spp, {} threads, step {} voxels{}",
         a.scene.display(),
         loaded.settings.width,
         loaded.settings.height,
         a.spp,
         threads,
-        loaded.settings.step
+        loaded.settings.step,
+        if a.general_march {
+            ", general march"
+        } else {
+            ""
+        }
     );
     println!(
         "scene load {load_seconds:.3} s (files, generators, {} surface primitives in the BVH)",
@@ -99,6 +109,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
             d.render.step = step;
         })?;
         reference.settings.min_transmittance = 0.0;
+        // The general march: the reference does not share the fast march's shortcuts.
+        reference.settings.fast_march = false;
         let (r, _, seconds) = crate::render::render_complete(&reference, true)?;
         let (mut se, mut sum, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
         for (a, b) in film.rgb.iter().zip(&r.rgb) {

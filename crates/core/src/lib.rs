@@ -29,6 +29,7 @@
 
 pub mod atomic;
 pub mod blackbody;
+pub mod exp;
 pub mod grid;
 pub mod limits;
 pub mod math;

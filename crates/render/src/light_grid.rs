@@ -90,15 +90,25 @@ impl NodeGrid {
     /// Trilinear value at `p`, clamped to the box.
     #[inline]
     pub fn sample(&self, p: Vec3) -> f32 {
+        self.sample_nodes((p - self.min) * self.inv_spacing)
+    }
+
+    /// The map from the grid's space to node coordinates (nodes at integers).
+    pub fn nodes_from_grid(&self) -> Affine3A {
+        Affine3A::from_scale(self.inv_spacing) * Affine3A::from_translation(-self.min)
+    }
+
+    /// [`NodeGrid::sample`] at a point in node coordinates (see
+    /// [`NodeGrid::nodes_from_grid`]).
+    #[inline(always)]
+    pub fn sample_nodes(&self, u: Vec3) -> f32 {
         let last = Vec3::new(
             (self.dims[0] - 1) as f32,
             (self.dims[1] - 1) as f32,
             (self.dims[2] - 1) as f32,
         );
         // NaN maps to the corner (max/min drop NaN), never out of bounds.
-        let u = ((p - self.min) * self.inv_spacing)
-            .max(Vec3::ZERO)
-            .min(last);
+        let u = u.max(Vec3::ZERO).min(last);
         let i = (u.x as usize).min(self.dims[0] - 2);
         let j = (u.y as usize).min(self.dims[1] - 2);
         let k = (u.z as usize).min(self.dims[2] - 2);

@@ -65,6 +65,11 @@ pub struct RenderSettings {
     /// Render only the pixels `[x0, x1) x [y0, y1)` of the image (a tile); the film is
     /// that window. Every pixel's value is the same as in the whole image.
     pub window: Option<[usize; 4]>,
+    /// Lets the two-pass renderer take its specialised eye-ray march where the scene
+    /// allows (one grid medium, directional lights; see `integrator::fast_march`). The
+    /// image is the same within rounding; off, every ray takes the general march (for
+    /// tests and benchmarks that compare the two).
+    pub fast_march: bool,
 }
 
 impl Default for RenderSettings {
@@ -80,6 +85,7 @@ impl Default for RenderSettings {
             light_grid: LightGridSettings::default(),
             specular_depth: 8,
             window: None,
+            fast_march: true,
         }
     }
 }

@@ -255,6 +255,7 @@ fn render_settings(desc: &SceneDesc, src: &Source) -> Result<RenderSettings, Sce
         },
         specular_depth: r.specular_depth,
         window: None,
+        fast_march: true,
     };
     settings.validate().map_err(|e| match e {
         RenderError::Settings { key, message } => src.error(key, message),

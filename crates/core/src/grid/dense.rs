@@ -150,7 +150,21 @@ impl DenseGrid {
     /// samples in the half-voxel shell, zero outside the box (and for NaN `p`).
     #[inline]
     pub fn sample(&self, p: Vec3) -> f32 {
-        let Some(([ix, iy, iz], f)) = self.lattice.locate(p) else {
+        let (scale, offset) = self.lattice.lattice_from_medium();
+        self.sample_lattice(p * scale + offset)
+    }
+
+    /// The map from medium space to lattice coordinates, `u = p * scale + offset`, as
+    /// `(scale, offset)`: a ray's samples can then be carried in lattice coordinates.
+    pub fn lattice_from_medium(&self) -> (Vec3, Vec3) {
+        self.lattice.lattice_from_medium()
+    }
+
+    /// [`DenseGrid::sample`] at a point in lattice coordinates (cell centres at
+    /// integers; see [`DenseGrid::lattice_from_medium`]).
+    #[inline(always)]
+    pub fn sample_lattice(&self, u: Vec3) -> f32 {
+        let Some(([ix, iy, iz], f)) = self.lattice.locate_lattice(u) else {
             return 0.0;
         };
         let dims = self.lattice.dims;

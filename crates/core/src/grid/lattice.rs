@@ -1,6 +1,6 @@
 //! The lattice both grid layouts share: cell-centred samples in a box, and the one
 //! piece of arithmetic that turns a point into a trilinear cell and its weights. Both
-//! layouts call [`Lattice::locate`], so they sample bit for bit alike.
+//! layouts call [`Lattice::locate_lattice`], so they sample bit for bit alike.
 
 use super::GridError;
 use crate::math::Bounds3;
@@ -53,13 +53,18 @@ impl Lattice {
         })
     }
 
-    /// The lower corner `(ix, iy, iz)` of the 2x2x2 samples around `p` and the
-    /// trilinear weights toward the upper ones, or `None` outside the box (and for NaN
-    /// `p`). In the half-voxel shell the weights hold the edge samples; on one-voxel
+    /// The map from medium space to lattice coordinates (cell centres at integers):
+    /// `u = p * scale + offset`, returned as `(scale, offset)`.
+    pub fn lattice_from_medium(&self) -> (Vec3, Vec3) {
+        (self.inv_voxel, self.offset)
+    }
+
+    /// The lower corner `(ix, iy, iz)` of the 2x2x2 samples around `u` (lattice
+    /// coordinates, see [`Lattice::lattice_from_medium`]) and the trilinear weights
+    /// toward the upper ones, or `None` outside the box (and for NaN `u`). In the half-voxel shell the weights hold the edge samples; on one-voxel
     /// axes the corner is 0 and the upper neighbour is the sample itself.
-    #[inline]
-    pub fn locate(&self, p: Vec3) -> Option<([u32; 3], Vec3)> {
-        let u = p * self.inv_voxel + self.offset;
+    #[inline(always)]
+    pub fn locate_lattice(&self, u: Vec3) -> Option<([u32; 3], Vec3)> {
         // Outside the box (comparisons with NaN are false, so NaN is outside too).
         if !(u.cmpge(Vec3::splat(-0.5)).all() && u.cmple(self.u_max).all()) {
             return None;

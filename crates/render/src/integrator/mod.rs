@@ -2,6 +2,7 @@
 //! forwards with `match`. They share [`Scene`] and
 //! [`RenderSettings`] and return a [`Film`].
 
+mod fast_march;
 mod multigrid;
 mod p1;
 mod path;
@@ -35,6 +36,9 @@ pub struct RenderStats {
     pub samples_done: usize,
     /// Whether the render was interrupted (the film holds the samples done).
     pub interrupted: bool,
+    /// Whether the two-pass renderer's eye rays took the specialised march
+    /// (`integrator::fast_march`) rather than the general one.
+    pub fast_march: bool,
 }
 
 /// The closed set of integrators.

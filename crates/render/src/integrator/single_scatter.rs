@@ -18,6 +18,7 @@
 //!
 //! Scene file: `[render] integrator = "single_scatter"` (the default).
 
+use super::fast_march::FastMarch;
 use super::p1::{multiple_scattering, P1Solution, P1};
 use super::RenderStats;
 use crate::light_grid::LightPass;
@@ -27,6 +28,7 @@ use crate::{Film, RenderError, RenderSettings, Scene, MIN_STEP_CELLS};
 use glam::Vec3;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
+use voltrace_core::exp::linear_source_step;
 use voltrace_core::{Ray, Rgb};
 use voltrace_media::{Light, Medium};
 
@@ -152,6 +154,7 @@ impl SingleScatter {
             eye_pass_seconds: start.elapsed().as_secs_f64(),
             samples_done: done.samples,
             interrupted: done.interrupted,
+            fast_march: eye.fast.is_some(),
             ..RenderStats::default()
         };
         (film, stats)
@@ -171,6 +174,8 @@ struct EyeRays<'a> {
     /// Whether one grid medium holds all grid extinction, so its light grid (read at
     /// the shadow ray's entry into its box) gives any point's optical depth.
     single_grid: Option<usize>,
+    /// The specialised march, where the scene allows it.
+    fast: Option<FastMarch<'a>>,
 }
 
 impl<'a> EyeRays<'a> {
@@ -195,6 +200,11 @@ impl<'a> EyeRays<'a> {
                 .collect(),
             h: step_length(scene, settings),
             single_grid: (grids.len() == 1).then(|| grids[0]),
+            fast: if settings.fast_march {
+                FastMarch::new(scene, pass, p1)
+            } else {
+                None
+            },
         }
     }
 
@@ -311,6 +321,13 @@ impl<'a> EyeRays<'a> {
         );
         let (runs, phase) = (&mut scratch.runs, &mut scratch.phase);
         nonempty_runs(&scene.media, Media::All, ray, 0.0, t_max, runs);
+        if let Some(fast) = &self.fast {
+            let (l, tr, density, light) =
+                fast.march(ray, runs, steps[0], settings.min_transmittance);
+            counts.density += density;
+            counts.light += light;
+            return (l, tr);
+        }
         let mut tr = 1.0f32;
         let mut l = Vec3::ZERO;
         if !runs.is_empty() {
@@ -368,17 +385,8 @@ impl<'a> EyeRays<'a> {
                         dtau += analytic_optical_depth(&scene.media, ray, t, t + dt);
                     }
                     if dtau > 0.0 {
-                        // Where one end has no medium, J is taken from the other end.
-                        let ja = if s0 > 0.0 { j0 } else { j1 };
-                        let jb = if s1 > 0.0 { j1 } else { j0 };
-                        let one_minus_e = -(-dtau).exp_m1();
-                        let e = 1.0 - one_minus_e;
-                        let w1 = if dtau > 1e-3 {
-                            one_minus_e / dtau - e
-                        } else {
-                            dtau * (0.5 - dtau / 3.0)
-                        };
-                        l += tr * (ja * one_minus_e + (jb - ja) * w1);
+                        let (dl, e) = quadrature_step(dtau, s0, j0, s1, j1);
+                        l += tr * dl;
                         tr *= e;
                         if tr < settings.min_transmittance {
                             break 'runs;
@@ -390,6 +398,19 @@ impl<'a> EyeRays<'a> {
         }
         (l, tr)
     }
+}
+
+/// One step of the march: the radiance a step of optical depth `dtau` adds (before
+/// the transmittance up to it) and its transmittance `e^-dtau`, for the source function
+/// `j0`, `j1` linear between the step's ends, where `s0`, `s1` are the extinctions
+/// there: `J0 (1 - e^-a) + (J1 - J0) ((1 - e^-a)/a - e^-a)`, exact for linear J.
+#[inline(always)]
+pub(crate) fn quadrature_step(dtau: f32, s0: f32, j0: Rgb, s1: f32, j1: Rgb) -> (Rgb, f32) {
+    // Where one end has no medium, J is taken from the other end.
+    let ja = if s0 > 0.0 { j0 } else { j1 };
+    let jb = if s1 > 0.0 { j1 } else { j0 };
+    let (absorbed, slope, e) = linear_source_step(dtau);
+    (ja * absorbed + (jb - ja) * slope, e)
 }
 
 /// The finest march step in scene units over all media (see [`medium_step`]): the

@@ -1,0 +1,302 @@
+//! Pass 2's eye-ray march (Kajiya & Von Herzen 1984, §3.2; METHOD.md §3) specialised for
+//! the scene most renders are: one grid medium without emission or an albedo grid, lit
+//! only by directional lights through their light grids, no surface shadowing the
+//! light grid. It evaluates the same integral with the same quadrature as the general
+//! march in [`super::single_scatter`]:
+//!
+//! ```text
+//! B = integral T(t) sigma_s(t) sum_i p(cos theta_i) E_i exp(-tau_i(t)) dt
+//! ```
+//!
+//! What it does differently, for speed:
+//! - The ray is carried into the density's lattice coordinates (and each light grid's
+//!   node coordinates) once, so a sample is a multiply-add and the trilinear reads.
+//! - Samples are taken [`CHUNK`] at a time: the lookups of a chunk overlap in the
+//!   pipeline and the exponentials run as vector loops ([`voltrace_core::exp`]).
+//!
+//! The phase value toward each light is constant along a ray and folded into the
+//! light's weight. With a P1 solution (the `p1` integrator) its multiply scattered
+//! term is added to the source as in the general march.
+
+use super::p1::{multiple_scattering, P1Solution};
+use crate::light_grid::{LightGrid, LightPass, NodeGrid};
+use crate::tracking::sample_t;
+use crate::Scene;
+use glam::{Affine3A, Vec3};
+use voltrace_core::exp::{exp_neg, linear_source_step};
+use voltrace_core::{DensityGrid, Ray, Rgb};
+use voltrace_media::{GridMedium, Light, Medium};
+
+/// A directional light as the fast march sees it.
+struct FastLight<'a> {
+    /// Node coordinates of the light grid from world points.
+    nodes_from_world: Affine3A,
+    tau: &'a NodeGrid,
+    irradiance: Rgb,
+    /// Direction toward the light (world).
+    direction: Vec3,
+}
+
+/// The march of one eligible scene; see the [module docs](self).
+pub(crate) struct FastMarch<'a> {
+    medium: &'a GridMedium,
+    /// Density lattice coordinates from world points.
+    lattice_from_world: Affine3A,
+    lights: Vec<FastLight<'a>>,
+    /// The multiply scattered light of a P1 solve, added to the source (METHOD.md §4).
+    p1: Option<&'a P1Solution>,
+}
+
+/// A light's weight along one ray and its node coordinates `q0 + t dq`.
+#[derive(Clone, Copy)]
+struct RayLight {
+    q0: Vec3,
+    dq: Vec3,
+    weight: Rgb,
+}
+
+/// Samples taken at once along a ray.
+const CHUNK: usize = 16;
+
+/// At most this many lights take the fast march (their per-ray state stays on the stack).
+const MAX_FAST_LIGHTS: usize = 8;
+
+impl<'a> FastMarch<'a> {
+    /// The fast march for `scene`, or `None` where it does not apply (several media, an
+    /// analytic medium, emission, an albedo grid, point lights, surfaces clipping a
+    /// light grid, more than [`MAX_FAST_LIGHTS`] lights).
+    pub(crate) fn new(
+        scene: &'a Scene,
+        pass: &'a LightPass,
+        p1: Option<&'a P1Solution>,
+    ) -> Option<Self> {
+        let [Medium::Grid(medium)] = &scene.media[..] else {
+            return None;
+        };
+        if medium.emits() || medium.albedo_grid.is_some() || scene.lights.len() > MAX_FAST_LIGHTS {
+            return None;
+        }
+        let (scale, offset) = match &medium.density {
+            DensityGrid::Dense(g) => g.lattice_from_medium(),
+            DensityGrid::Sparse(g) => g.lattice_from_medium(),
+        };
+        let lattice_from_world = Affine3A::from_translation(offset)
+            * Affine3A::from_scale(scale)
+            * *medium.medium_from_world();
+        let lights = scene
+            .lights
+            .iter()
+            .zip(&pass.grids[0])
+            .map(|(light, grid)| match light {
+                Light::Directional(d) if grid.column_shadow.is_none() => Some(FastLight {
+                    nodes_from_world: nodes_from_world(grid, medium),
+                    tau: &grid.tau,
+                    irradiance: d.irradiance,
+                    direction: d.direction,
+                }),
+                _ => None,
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(Self {
+            medium,
+            lattice_from_world,
+            lights,
+            p1,
+        })
+    }
+
+    /// In-scattered radiance along `ray` over the non-empty `runs` of its medium, and
+    /// the transmittance; `h` is the step, marching stops once the transmittance falls
+    /// below `min_transmittance`. Returns the density and light-grid lookups made.
+    pub(crate) fn march(
+        &self,
+        ray: &Ray,
+        runs: &[(f32, f32)],
+        h: f32,
+        min_transmittance: f32,
+    ) -> (Rgb, f32, u64, u64) {
+        let m = self.medium;
+        let wo = -ray.d;
+        let mut lights = [RayLight {
+            q0: Vec3::ZERO,
+            dq: Vec3::ZERO,
+            weight: Vec3::ZERO,
+        }; MAX_FAST_LIGHTS];
+        for (state, light) in lights.iter_mut().zip(&self.lights) {
+            *state = RayLight {
+                q0: light.nodes_from_world.transform_point3(ray.o),
+                dq: light.nodes_from_world.transform_vector3(ray.d),
+                weight: m.albedo * light.irradiance * m.phase.eval(wo, light.direction),
+            };
+        }
+        let lights = &lights[..self.lights.len()];
+        let u0 = self.lattice_from_world.transform_point3(ray.o);
+        let du = self.lattice_from_world.transform_vector3(ray.d);
+        let (mut density_lookups, mut light_lookups) = (0u64, 0u64);
+        let (l, tr) = match &m.density {
+            DensityGrid::Dense(g) => {
+                let fill = self.separate_lookups(|u| g.sample_lattice(u), u0, du, lights, ray);
+                let mut counted = counted(fill, &mut density_lookups, &mut light_lookups);
+                quadrature(runs, h, min_transmittance, &mut counted)
+            }
+            DensityGrid::Sparse(g) => {
+                let fill = self.separate_lookups(|u| g.sample_lattice(u), u0, du, lights, ray);
+                let mut counted = counted(fill, &mut density_lookups, &mut light_lookups);
+                quadrature(runs, h, min_transmittance, &mut counted)
+            }
+        };
+        (l, tr, density_lookups, light_lookups)
+    }
+
+    /// Fills a chunk's extinction and source function by a density lookup per sample
+    /// and, where there is medium, a light-grid lookup per light; returns the lookups.
+    #[inline(always)]
+    fn separate_lookups<'s>(
+        &'s self,
+        density: impl Fn(Vec3) -> f32 + 's,
+        u0: Vec3,
+        du: Vec3,
+        lights: &'s [RayLight],
+        ray: &Ray,
+    ) -> impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb) -> (u64, u64) + 's {
+        let m = self.medium;
+        let kappa = m.kappa;
+        // The ray in medium space, for the P1 field.
+        let medium_ray = self.p1.map(|_| {
+            let medium_from_world = m.medium_from_world();
+            let o = medium_from_world.transform_point3(ray.o);
+            let d = medium_from_world.transform_vector3(ray.d);
+            (o, d, (-d).normalize_or_zero())
+        });
+        move |ts, sigma_t, j| {
+            let mut light_lookups = 0u64;
+            for (s, &t) in sigma_t[1..].iter_mut().zip(ts) {
+                *s = kappa * density(u0 + du * t);
+            }
+            for c in j.iter_mut() {
+                c[1..].fill(0.0);
+            }
+            for (ray_light, light) in lights.iter().zip(&self.lights) {
+                // tau where there is medium; elsewhere J is not used (and set to 0).
+                let mut tau = [f32::INFINITY; CHUNK + 1];
+                for ((tau, &s), &t) in tau[1..].iter_mut().zip(&sigma_t[1..]).zip(ts) {
+                    if s > 0.0 {
+                        light_lookups += 1;
+                        *tau = light.tau.sample_nodes(ray_light.q0 + ray_light.dq * t);
+                    }
+                }
+                let w = ray_light.weight.to_array();
+                for (i, &tau) in tau.iter().enumerate() {
+                    let transmittance = exp_neg(tau);
+                    for c in 0..3 {
+                        j[c][i] += w[c] * transmittance;
+                    }
+                }
+            }
+            if let (Some(sol), Some((o, d, wo))) = (self.p1, medium_ray) {
+                let albedo = m.albedo.to_array();
+                for (i, &t) in ts.iter().enumerate() {
+                    if sigma_t[i + 1] > 0.0 {
+                        let ms = multiple_scattering(sol, m, o + d * t, wo);
+                        for c in 0..3 {
+                            j[c][i + 1] += albedo[c] * ms;
+                        }
+                    }
+                }
+            }
+            (ts.len() as u64, light_lookups)
+        }
+    }
+}
+
+/// Extinction at a chunk's samples, slot 0 holding the sample before the chunk.
+type Chunk = [f32; CHUNK + 1];
+/// The source function's channels at a chunk's samples.
+type ChunkRgb = [Chunk; 3];
+
+/// Adds the lookups a fill reports to the counters.
+#[inline(always)]
+fn counted<'c>(
+    mut fill: impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb) -> (u64, u64) + 'c,
+    density_lookups: &'c mut u64,
+    light_lookups: &'c mut u64,
+) -> impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb) + 'c {
+    move |ts, sigma_t, j| {
+        let (d, l) = fill(ts, sigma_t, j);
+        *density_lookups += d;
+        *light_lookups += l;
+    }
+}
+
+/// The march proper: over each run, samples `CHUNK` at a time, `fill(ts, sigma_t, j)`
+/// writing extinction and source function at the positions `ts` into slots 1.. of its
+/// buffers; the steps between samples by [`linear_source_step`]. The transmittance is
+/// accumulated step by step, so the march stops at the same step as the general one.
+#[inline(always)]
+fn quadrature(
+    runs: &[(f32, f32)],
+    h: f32,
+    min_transmittance: f32,
+    mut fill: impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb),
+) -> (Rgb, f32) {
+    let mut sigma_t: Chunk = [0.0; CHUNK + 1];
+    let mut j: ChunkRgb = [[0.0; CHUNK + 1]; 3];
+    let mut ts = [0.0f32; CHUNK];
+    let mut tr = 1.0f32;
+    let mut l = [0.0f32; 3];
+    'runs: for &(a, b) in runs {
+        let n = ((b - a) / h).ceil().max(1.0) as usize;
+        let dt = (b - a) / n as f32;
+        // The run's first sample, moved to slot 0.
+        fill(&[sample_t(a, b, n, 0)], &mut sigma_t, &mut j);
+        sigma_t[0] = sigma_t[1];
+        for c in &mut j {
+            c[0] = c[1];
+        }
+        let mut k0 = 1;
+        while k0 <= n {
+            let count = (n + 1 - k0).min(CHUNK);
+            for (i, t) in ts[..count].iter_mut().enumerate() {
+                *t = sample_t(a, b, n, k0 + i);
+            }
+            fill(&ts[..count], &mut sigma_t, &mut j);
+            // Step i runs from sample i - 1 to sample i. This loop vectorizes; the
+            // accumulation after it is serial.
+            let mut absorbed: Chunk = [0.0; CHUNK + 1];
+            let mut slope: Chunk = [0.0; CHUNK + 1];
+            let mut e: Chunk = [1.0; CHUNK + 1];
+            for i in 1..CHUNK + 1 {
+                let dtau = 0.5 * (sigma_t[i - 1] + sigma_t[i]) * dt;
+                (absorbed[i], slope[i], e[i]) = linear_source_step(dtau);
+            }
+            for i in 1..=count {
+                if e[i] < 1.0 {
+                    for (c, l) in l.iter_mut().enumerate() {
+                        // Where one end has no medium, J is taken from the other end.
+                        let (j0, j1) = (j[c][i - 1], j[c][i]);
+                        let ja = if sigma_t[i - 1] > 0.0 { j0 } else { j1 };
+                        let jb = if sigma_t[i] > 0.0 { j1 } else { j0 };
+                        *l += tr * (ja * absorbed[i] + (jb - ja) * slope[i]);
+                    }
+                    tr *= e[i];
+                    if tr < min_transmittance {
+                        break 'runs;
+                    }
+                }
+            }
+            sigma_t[0] = sigma_t[count];
+            for c in &mut j {
+                c[0] = c[count];
+            }
+            k0 += count;
+        }
+    }
+    (Vec3::from_array(l), tr)
+}
+
+/// Node coordinates of `grid` from world points.
+fn nodes_from_world(grid: &LightGrid, medium: &GridMedium) -> Affine3A {
+    grid.tau.nodes_from_grid()
+        * grid.grid_from_medium.unwrap_or(Affine3A::IDENTITY)
+        * *medium.medium_from_world()
+}
