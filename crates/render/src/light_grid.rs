@@ -28,7 +28,7 @@ use crate::tracking::{optical_depth, Media};
 use crate::{RenderError, Scene};
 use glam::{Affine3A, Mat3, Vec3};
 use rayon::prelude::*;
-use voltrace_core::{Bounds3, Ray};
+use voltrace_core::{Bounds3, DensityGrid, Ray};
 use voltrace_media::{AnalyticMedium, GridMedium, Light, Medium};
 
 /// Most nodes one light grid may hold.
@@ -416,6 +416,54 @@ fn column_shadows(
 /// one column along a light ray) and y, z across it. The spacing along each axis is the
 /// medium lattice spacing seen in that direction; tau is a running Simpson sum down
 /// each row, integrated only where the row is inside the box.
+/// Fills one column of a light-aligned grid: `out[i]` is the optical depth from the
+/// column's start to node `i` (spacing `dx` along the light, medium units), the
+/// extinction `sigma(s)` integrated by Simpson's rule in `sub` intervals per node
+/// spacing over the part `[s_in, s_out]` inside the box. Ends at a box face are pulled
+/// just inside, so they see the one-sided value there; the value at a node shared by
+/// two intervals is looked up once. Returns the lookups made.
+#[inline(always)]
+fn column(
+    out: &mut [f32],
+    dx: f32,
+    sub: usize,
+    s_in: f32,
+    s_out: f32,
+    world_per_unit: f32,
+    sigma: impl Fn(f32) -> f32,
+) -> u64 {
+    let mut acc = 0.0f64;
+    let mut count = 0u64;
+    // sigma at the previous interval's end, where the next one starts.
+    let mut carried: Option<(f32, f32)> = None;
+    for (i, v) in out.iter_mut().enumerate().skip(1) {
+        let a = ((i - 1) as f32 * dx).max(s_in);
+        let b = (i as f32 * dx).min(s_out);
+        if b > a {
+            let ds = (b - a) / sub as f32;
+            let eps = 1e-3 * ds;
+            let start = match carried {
+                Some((at, value)) if at == a => value,
+                _ => {
+                    count += 1;
+                    sigma(if a == s_in { a + eps } else { a })
+                }
+            };
+            let end = sigma(if b == s_out { b - eps } else { b });
+            let mut sum = (start + end) as f64;
+            for q in 1..sub {
+                let w = if q % 2 == 1 { 4.0 } else { 2.0 };
+                sum += w * sigma(a + ds * q as f32) as f64;
+            }
+            count += sub as u64;
+            carried = Some((b, end));
+            acc += sum * (ds * world_per_unit) as f64 / 3.0;
+        }
+        *v = acc as f32;
+    }
+    count
+}
+
 fn columns(
     scene: &Scene,
     m: &GridMedium,
@@ -456,42 +504,36 @@ fn columns(
     let sub = (((dx * world_per_unit / h).ceil() as usize).max(1) * 2).max(2);
     let kappa = m.kappa;
     let (min, spacing_grid, ny) = (tau.min, tau.spacing, tau.dims[1]);
+    let fill_row = |row: usize, out: &mut [f32]| -> u64 {
+        let (j, k) = (row % ny, row / ny);
+        let start = min + spacing_grid * Vec3::new(0.0, j as f32, k as f32);
+        let top = medium_from_grid.transform_point3(start);
+        let Some((s_in, s_out)) = bounds.intersect(&Ray::new(top, along_light), 0.0, f32::INFINITY)
+        else {
+            return 0;
+        };
+        match &m.density {
+            DensityGrid::Dense(g) => {
+                let (scale, offset) = g.lattice_from_medium();
+                let (u0, du) = (top * scale + offset, along_light * scale);
+                column(out, dx, sub, s_in, s_out, world_per_unit, |s| {
+                    kappa * g.sample_lattice(u0 + du * s)
+                })
+            }
+            DensityGrid::Sparse(g) => {
+                let (scale, offset) = g.lattice_from_medium();
+                let (u0, du) = (top * scale + offset, along_light * scale);
+                column(out, dx, sub, s_in, s_out, world_per_unit, |s| {
+                    kappa * g.sample_lattice(u0 + du * s)
+                })
+            }
+        }
+    };
     let lookups: u64 = tau
         .data
         .par_chunks_mut(nx)
         .enumerate()
-        .map(|(row, out)| {
-            let (j, k) = (row % ny, row / ny);
-            let start = min + spacing_grid * Vec3::new(0.0, j as f32, k as f32);
-            let top = medium_from_grid.transform_point3(start);
-            let Some((s_in, s_out)) =
-                bounds.intersect(&Ray::new(top, along_light), 0.0, f32::INFINITY)
-            else {
-                return 0;
-            };
-            let sigma = |s: f32| kappa * m.density.sample(top + along_light * s);
-            let mut acc = 0.0f64;
-            let mut count = 0u64;
-            for (i, v) in out.iter_mut().enumerate().skip(1) {
-                let a = ((i - 1) as f32 * dx).max(s_in);
-                let b = (i as f32 * dx).min(s_out);
-                if b > a {
-                    // Simpson over [a, b] in `sub` intervals, ends pulled just inside so
-                    // they see the one-sided value at a box face.
-                    let ds = (b - a) / sub as f32;
-                    let eps = 1e-3 * ds;
-                    let mut sum = (sigma(a + eps) + sigma(b - eps)) as f64;
-                    for q in 1..sub {
-                        let w = if q % 2 == 1 { 4.0 } else { 2.0 };
-                        sum += w * sigma(a + ds * q as f32) as f64;
-                    }
-                    acc += sum * (ds * world_per_unit) as f64 / 3.0;
-                    count += sub as u64 + 1;
-                }
-                *v = acc as f32;
-            }
-            count
-        })
+        .map(|(row, out)| fill_row(row, out))
         .sum();
     let column_shadow = (!scene.surfaces.is_empty())
         .then(|| column_shadows(scene, m, &tau, &medium_from_grid, dir_world, world_per_unit));
