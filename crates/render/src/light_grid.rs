@@ -98,6 +98,49 @@ impl NodeGrid {
         Affine3A::from_scale(self.inv_spacing) * Affine3A::from_translation(-self.min)
     }
 
+    /// [`NodeGrid::sample_nodes`] at `N` points given as coordinate arrays `u` (x, y,
+    /// z), into `out`: the same values bit for bit, with the arithmetic in vectorizable
+    /// loops (only the reads stay scalar).
+    #[inline(always)]
+    pub fn sample_nodes_chunk<const N: usize>(&self, u: [&[f32; N]; 3], out: &mut [f32; N]) {
+        let mut corner = [[0usize; N]; 3];
+        let mut f = [[0.0f32; N]; 3];
+        for a in 0..3 {
+            let last = (self.dims[a] - 1) as f32;
+            for i in 0..N {
+                // NaN maps to the corner (max/min drop NaN), never out of bounds.
+                let c = u[a][i].max(0.0).min(last);
+                // SAFETY: c is finite and in [0, n - 1] after the clamp, so it fits.
+                let ic = unsafe { c.to_int_unchecked::<i32>() }.min(self.dims[a] as i32 - 2);
+                corner[a][i] = ic as usize;
+                f[a][i] = c - ic as f32;
+            }
+        }
+        let nx = self.dims[0];
+        let nxy = nx * self.dims[1];
+        let mut c = [[0.0f32; N]; 8];
+        for i in 0..N {
+            let b = (corner[2][i] * self.dims[1] + corner[1][i]) * nx + corner[0][i];
+            let d = &self.data[b..=b + nxy + nx + 1];
+            for (k, offset) in [0, 1, nx, nx + 1, nxy, nxy + 1, nxy + nx, nxy + nx + 1]
+                .into_iter()
+                .enumerate()
+            {
+                // SAFETY: every offset is at most nxy + nx + 1, the last index of `d`
+                // (checked once by the slice above).
+                c[k][i] = unsafe { *d.get_unchecked(offset) };
+            }
+        }
+        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+        for i in 0..N {
+            let c00 = lerp(c[0][i], c[1][i], f[0][i]);
+            let c10 = lerp(c[2][i], c[3][i], f[0][i]);
+            let c01 = lerp(c[4][i], c[5][i], f[0][i]);
+            let c11 = lerp(c[6][i], c[7][i], f[0][i]);
+            out[i] = lerp(lerp(c00, c10, f[1][i]), lerp(c01, c11, f[1][i]), f[2][i]);
+        }
+    }
+
     /// [`NodeGrid::sample`] at a point in node coordinates (see
     /// [`NodeGrid::nodes_from_grid`]).
     #[inline(always)]

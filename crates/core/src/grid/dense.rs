@@ -160,6 +160,39 @@ impl DenseGrid {
         self.lattice.lattice_from_medium()
     }
 
+    /// [`DenseGrid::sample_lattice`] at `N` points given as coordinate arrays `u`
+    /// (x, y, z), into `out`: the same values bit for bit, with the locating and
+    /// interpolating arithmetic in vectorizable loops (only the reads stay scalar).
+    #[inline(always)]
+    pub fn sample_lattice_chunk<const N: usize>(&self, u: [&[f32; N]; 3], out: &mut [f32; N]) {
+        let (corner, f, inside) = self.lattice.locate_lattice_chunk(u);
+        let dims = self.lattice.dims;
+        let [sx, sy, sz] = self.step;
+        let mut c = [[0.0f32; N]; 8];
+        for i in 0..N {
+            let base = (corner[2][i] as usize * dims[1] + corner[1][i] as usize) * dims[0]
+                + corner[0][i] as usize;
+            let d = &self.data[base..=base + sx + sy + sz];
+            for (k, offset) in [0, sx, sy, sy + sx, sz, sz + sx, sz + sy, sz + sy + sx]
+                .into_iter()
+                .enumerate()
+            {
+                // SAFETY: every offset is at most sx + sy + sz, the last index of `d`
+                // (checked once by the slice above).
+                c[k][i] = unsafe { *d.get_unchecked(offset) };
+            }
+        }
+        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+        for i in 0..N {
+            let c00 = lerp(c[0][i], c[1][i], f[0][i]);
+            let c10 = lerp(c[2][i], c[3][i], f[0][i]);
+            let c01 = lerp(c[4][i], c[5][i], f[0][i]);
+            let c11 = lerp(c[6][i], c[7][i], f[0][i]);
+            let value = lerp(lerp(c00, c10, f[1][i]), lerp(c01, c11, f[1][i]), f[2][i]);
+            out[i] = if inside[i] { value } else { 0.0 };
+        }
+    }
+
     /// [`DenseGrid::sample`] at a point in lattice coordinates (cell centres at
     /// integers; see [`DenseGrid::lattice_from_medium`]).
     #[inline(always)]
@@ -219,6 +252,33 @@ mod tests {
                 (got - want).abs() < 2e-6 * want.abs().max(1.0),
                 "{got} vs {want} at {p}"
             );
+        }
+    }
+
+    #[test]
+    fn chunked_samples_equal_single_samples_bit_for_bit() {
+        let bounds = Bounds3::new(Vec3::new(-1.0, 0.0, 0.5), Vec3::new(1.0, 0.5, 1.0));
+        let g = DenseGrid::from_fn([9, 5, 1], bounds, |p| (3.0 * p.x).sin().abs() + p.y).unwrap();
+        let mut seed = 11u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for _ in 0..200 {
+            // Lattice coordinates over the box and a margin around it, NaN included.
+            let mut u = [[0.0f32; 16]; 3];
+            for (a, n) in [9.0f32, 5.0, 1.0].into_iter().enumerate() {
+                for x in u[a].iter_mut() {
+                    *x = -1.5 + (n + 2.0) * r();
+                }
+            }
+            u[1][3] = f32::NAN;
+            let mut out = [0.0f32; 16];
+            g.sample_lattice_chunk([&u[0], &u[1], &u[2]], &mut out);
+            for i in 0..16 {
+                let p = Vec3::new(u[0][i], u[1][i], u[2][i]);
+                assert_eq!(out[i].to_bits(), g.sample_lattice(p).to_bits(), "at {p}");
+            }
         }
     }
 

@@ -77,6 +77,34 @@ impl Lattice {
         Some(([ix, iy, iz], f))
     }
 
+    /// [`Lattice::locate_lattice`] for `N` points given as coordinate arrays, in a form
+    /// whose arithmetic vectorizes: per point the lower corner, the weights and whether
+    /// it lies in the box (outside points get a valid corner, to be masked by the caller).
+    /// The same corners and weights bit for bit.
+    #[inline(always)]
+    pub fn locate_lattice_chunk<const N: usize>(
+        &self,
+        u: [&[f32; N]; 3],
+    ) -> ([[u32; N]; 3], [[f32; N]; 3], [bool; N]) {
+        let mut corner = [[0u32; N]; 3];
+        let mut weight = [[0.0f32; N]; 3];
+        let mut inside = [true; N];
+        let (u_max, last) = (self.u_max.to_array(), self.last.to_array());
+        for a in 0..3 {
+            for i in 0..N {
+                let x = u[a][i];
+                inside[i] &= x >= -0.5 && x <= u_max[a];
+                // max then min, as glam's clamp: NaN becomes 0.
+                let c = x.max(0.0).min(last[a]);
+                // SAFETY: c is finite and in [0, n - 1] after the clamp, so it fits.
+                let ic = unsafe { c.to_int_unchecked::<i32>() }.min(self.corner_max[a] as i32);
+                corner[a][i] = ic as u32;
+                weight[a][i] = c - ic as f32;
+            }
+        }
+        (corner, weight, inside)
+    }
+
     /// The centre of voxel `(x, y, z)`.
     pub fn voxel_center(&self, x: usize, y: usize, z: usize) -> Vec3 {
         self.bounds.min + self.voxel * (Vec3::new(x as f32, y as f32, z as f32) + Vec3::splat(0.5))

@@ -45,6 +45,8 @@ pub(crate) struct FastMarch<'a> {
     lights: Vec<FastLight<'a>>,
     /// The multiply scattered light of a P1 solve, added to the source (METHOD.md §4).
     p1: Option<&'a P1Solution>,
+    /// Whether albedo and every light are grey, so one colour channel is marched.
+    grey: bool,
 }
 
 /// A light's weight along one ray and its node coordinates `q0 + t dq`.
@@ -97,11 +99,14 @@ impl<'a> FastMarch<'a> {
                 _ => None,
             })
             .collect::<Option<Vec<_>>>()?;
+        let is_grey = |v: Rgb| v.x == v.y && v.y == v.z;
+        let grey = is_grey(medium.albedo) && lights.iter().all(|l| is_grey(l.irradiance));
         Some(Self {
             medium,
             lattice_from_world,
             lights,
             p1,
+            grey,
         })
     }
 
@@ -109,6 +114,23 @@ impl<'a> FastMarch<'a> {
     /// the transmittance; `h` is the step, marching stops once the transmittance falls
     /// below `min_transmittance`. Returns the density and light-grid lookups made.
     pub(crate) fn march(
+        &self,
+        ray: &Ray,
+        runs: &[(f32, f32)],
+        h: f32,
+        min_transmittance: f32,
+    ) -> (Rgb, f32, u64, u64) {
+        if self.grey {
+            self.march_channels::<1>(ray, runs, h, min_transmittance)
+        } else {
+            self.march_channels::<3>(ray, runs, h, min_transmittance)
+        }
+    }
+
+    /// [`FastMarch::march`] carrying `C` colour channels: 1 where albedo and lights are
+    /// grey (the radiance is then the same in R, G and B), else 3.
+    #[inline(always)]
+    fn march_channels<const C: usize>(
         &self,
         ray: &Ray,
         runs: &[(f32, f32)],
@@ -135,12 +157,19 @@ impl<'a> FastMarch<'a> {
         let (mut density_lookups, mut light_lookups) = (0u64, 0u64);
         let (l, tr) = match &m.density {
             DensityGrid::Dense(g) => {
-                let fill = self.separate_lookups(|u| g.sample_lattice(u), u0, du, lights, ray);
+                let density =
+                    |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out);
+                let fill = self.separate_lookups::<C>(density, u0, du, lights, ray);
                 let mut counted = counted(fill, &mut density_lookups, &mut light_lookups);
                 quadrature(runs, h, min_transmittance, &mut counted)
             }
             DensityGrid::Sparse(g) => {
-                let fill = self.separate_lookups(|u| g.sample_lattice(u), u0, du, lights, ray);
+                let density = |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| {
+                    for (i, out) in out.iter_mut().enumerate() {
+                        *out = g.sample_lattice(Vec3::new(u[0][i], u[1][i], u[2][i]));
+                    }
+                };
+                let fill = self.separate_lookups::<C>(density, u0, du, lights, ray);
                 let mut counted = counted(fill, &mut density_lookups, &mut light_lookups);
                 quadrature(runs, h, min_transmittance, &mut counted)
             }
@@ -151,14 +180,14 @@ impl<'a> FastMarch<'a> {
     /// Fills a chunk's extinction and source function by a density lookup per sample
     /// and, where there is medium, a light-grid lookup per light; returns the lookups.
     #[inline(always)]
-    fn separate_lookups<'s>(
+    fn separate_lookups<'s, const C: usize>(
         &'s self,
-        density: impl Fn(Vec3) -> f32 + 's,
+        density: impl Fn([&[f32; CHUNK]; 3], &mut [f32; CHUNK]) + 's,
         u0: Vec3,
         du: Vec3,
         lights: &'s [RayLight],
         ray: &Ray,
-    ) -> impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb) -> (u64, u64) + 's {
+    ) -> impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]) -> (u64, u64) + 's {
         let m = self.medium;
         let kappa = m.kappa;
         // The ray in medium space, for the P1 field.
@@ -169,36 +198,53 @@ impl<'a> FastMarch<'a> {
             (o, d, (-d).normalize_or_zero())
         });
         move |ts, sigma_t, j| {
-            let mut light_lookups = 0u64;
-            for (s, &t) in sigma_t[1..].iter_mut().zip(ts) {
-                *s = kappa * density(u0 + du * t);
+            // The chunk's positions; lanes past the last sample repeat it.
+            let mut t_lanes = [ts[ts.len() - 1]; CHUNK];
+            t_lanes[..ts.len()].copy_from_slice(ts);
+            let along = |o: Vec3, d: Vec3| -> [[f32; CHUNK]; 3] {
+                let (o, d) = (o.to_array(), d.to_array());
+                std::array::from_fn(|a| std::array::from_fn(|i| o[a] + d[a] * t_lanes[i]))
+            };
+            let u = along(u0, du);
+            let mut rho = [0.0f32; CHUNK];
+            density([&u[0], &u[1], &u[2]], &mut rho);
+            for (s, rho) in sigma_t[1..].iter_mut().zip(rho) {
+                *s = kappa * rho;
             }
             for c in j.iter_mut() {
                 c[1..].fill(0.0);
             }
-            for (ray_light, light) in lights.iter().zip(&self.lights) {
-                // tau where there is medium; elsewhere J is not used (and set to 0).
-                let mut tau = [f32::INFINITY; CHUNK + 1];
-                for ((tau, &s), &t) in tau[1..].iter_mut().zip(&sigma_t[1..]).zip(ts) {
-                    if s > 0.0 {
-                        light_lookups += 1;
-                        *tau = light.tau.sample_nodes(ray_light.q0 + ray_light.dq * t);
-                    }
-                }
-                let w = ray_light.weight.to_array();
-                for (i, &tau) in tau.iter().enumerate() {
-                    let transmittance = exp_neg(tau);
-                    for c in 0..3 {
-                        j[c][i] += w[c] * transmittance;
+            let lit = sigma_t[1..=ts.len()].iter().filter(|&&s| s > 0.0).count() as u64;
+            let mut light_lookups = 0u64;
+            if lit > 0 {
+                for (ray_light, light) in lights.iter().zip(&self.lights) {
+                    // Every lane is looked up (branch-free); J is kept only where there
+                    // is medium, and the lookups counted are those.
+                    light_lookups += lit;
+                    let q = along(ray_light.q0, ray_light.dq);
+                    let mut tau = [0.0f32; CHUNK];
+                    light
+                        .tau
+                        .sample_nodes_chunk([&q[0], &q[1], &q[2]], &mut tau);
+                    let w: [f32; C] = channels(ray_light.weight);
+                    for i in 0..CHUNK {
+                        let transmittance = if sigma_t[i + 1] > 0.0 {
+                            exp_neg(tau[i])
+                        } else {
+                            0.0
+                        };
+                        for c in 0..C {
+                            j[c][i + 1] += w[c] * transmittance;
+                        }
                     }
                 }
             }
             if let (Some(sol), Some((o, d, wo))) = (self.p1, medium_ray) {
-                let albedo = m.albedo.to_array();
+                let albedo: [f32; C] = channels(m.albedo);
                 for (i, &t) in ts.iter().enumerate() {
                     if sigma_t[i + 1] > 0.0 {
                         let ms = multiple_scattering(sol, m, o + d * t, wo);
-                        for c in 0..3 {
+                        for c in 0..C {
                             j[c][i + 1] += albedo[c] * ms;
                         }
                     }
@@ -211,16 +257,19 @@ impl<'a> FastMarch<'a> {
 
 /// Extinction at a chunk's samples, slot 0 holding the sample before the chunk.
 type Chunk = [f32; CHUNK + 1];
-/// The source function's channels at a chunk's samples.
-type ChunkRgb = [Chunk; 3];
+/// The first `C` channels of a colour.
+#[inline(always)]
+fn channels<const C: usize>(v: Rgb) -> [f32; C] {
+    std::array::from_fn(|c| v[c])
+}
 
 /// Adds the lookups a fill reports to the counters.
 #[inline(always)]
-fn counted<'c>(
-    mut fill: impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb) -> (u64, u64) + 'c,
+fn counted<'c, const C: usize>(
+    mut fill: impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]) -> (u64, u64) + 'c,
     density_lookups: &'c mut u64,
     light_lookups: &'c mut u64,
-) -> impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb) + 'c {
+) -> impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]) + 'c {
     move |ts, sigma_t, j| {
         let (d, l) = fill(ts, sigma_t, j);
         *density_lookups += d;
@@ -233,27 +282,22 @@ fn counted<'c>(
 /// buffers; the steps between samples by [`linear_source_step`]. The transmittance is
 /// accumulated step by step, so the march stops at the same step as the general one.
 #[inline(always)]
-fn quadrature(
+fn quadrature<const C: usize>(
     runs: &[(f32, f32)],
     h: f32,
     min_transmittance: f32,
-    mut fill: impl FnMut(&[f32], &mut Chunk, &mut ChunkRgb),
+    mut fill: impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]),
 ) -> (Rgb, f32) {
     let mut sigma_t: Chunk = [0.0; CHUNK + 1];
-    let mut j: ChunkRgb = [[0.0; CHUNK + 1]; 3];
+    let mut j: [Chunk; C] = [[0.0; CHUNK + 1]; C];
     let mut ts = [0.0f32; CHUNK];
     let mut tr = 1.0f32;
-    let mut l = [0.0f32; 3];
+    let mut l = [0.0f32; C];
     'runs: for &(a, b) in runs {
         let n = ((b - a) / h).ceil().max(1.0) as usize;
         let dt = (b - a) / n as f32;
-        // The run's first sample, moved to slot 0.
-        fill(&[sample_t(a, b, n, 0)], &mut sigma_t, &mut j);
-        sigma_t[0] = sigma_t[1];
-        for c in &mut j {
-            c[0] = c[1];
-        }
-        let mut k0 = 1;
+        // Samples k0.. go to slots 1..; the run's first chunk has no step into slot 1.
+        let mut k0 = 0;
         while k0 <= n {
             let count = (n + 1 - k0).min(CHUNK);
             for (i, t) in ts[..count].iter_mut().enumerate() {
@@ -269,7 +313,7 @@ fn quadrature(
                 let dtau = 0.5 * (sigma_t[i - 1] + sigma_t[i]) * dt;
                 (absorbed[i], slope[i], e[i]) = linear_source_step(dtau);
             }
-            for i in 1..=count {
+            for i in (if k0 == 0 { 2 } else { 1 })..=count {
                 if e[i] < 1.0 {
                     for (c, l) in l.iter_mut().enumerate() {
                         // Where one end has no medium, J is taken from the other end.
@@ -291,7 +335,11 @@ fn quadrature(
             k0 += count;
         }
     }
-    (Vec3::from_array(l), tr)
+    // One channel stands for all three.
+    (
+        Vec3::from_array(std::array::from_fn(|c| l[c.min(C - 1)])),
+        tr,
+    )
 }
 
 /// Node coordinates of `grid` from world points.
