@@ -215,12 +215,14 @@ class Voltrace:
             r["solve"], r["iterations"] = float(s.group(1)), int(s.group(2))
         return r
 
-    def bench(self, scene, size, spp, repeat, out=None):
+    def bench(self, scene, size, spp, repeat, out=None, step=None):
         """`voltrace bench`: per-run totals, and the work per frame."""
         args = ["bench", "--scene", scene, "--size", str(size), "--spp", str(spp),
                 "--repeat", str(repeat)]
         if out:
             args += ["-o", out]
+        if step:
+            args += ["--step", str(step)]
         text, _ = must(self.cmd(*args))
         rows = [(float(a), float(b), float(c)) for a, b, c in BENCH_ROW.findall(text)]
         f = BENCH_FRAME.search(text)
@@ -384,8 +386,16 @@ def main():
     say(f"  voltrace two-pass (step 0.5): {', '.join(f'{t:.3f}' for t in b1['totals'])} s; "
         f"error against step {a.ref_step} ({ref['seconds']:.1f} s): relative RMSE {e_vt:.2e}, "
         f"mean {img_vt.mean:.5e} vs {img_ref.mean:.5e}")
+    # The same renderer at a one-voxel step: half the samples, still a smaller error than
+    # vdb_render's at half-voxel steps (checked below).
+    b1c = vt.bench(ss_scene, n, 1, a.repeat, out=P("vt_ss_step1"), step=1.0)
+    img_vt1 = Img(P("vt_ss_step1.exr"))
+    e_vt1 = rel_rmse(img_vt1, img_ref)
+    say(f"  voltrace two-pass (step 1): {', '.join(f'{t:.3f}' for t in b1c['totals'])} s; "
+        f"error against step {a.ref_step}: relative RMSE {e_vt1:.2e}, mean {img_vt1.mean:.5e}")
     vdb_rows = {}
-    ss_res = {"voltrace": {"bench": b1, "error": e_vt, "mean": img_vt.mean, "ref_mean": img_ref.mean}}
+    ss_res = {"voltrace": {"bench": b1, "error": e_vt, "mean": img_vt.mean, "ref_mean": img_ref.mean},
+              "voltrace_step1": {"bench": b1c, "error": e_vt1, "mean": img_vt1.mean}}
     vdb_exe = a.vdb_render
     vdb_ok = not a.no_vdb and os.path.exists(vdb_exe)
     if a.no_vdb:
@@ -435,6 +445,11 @@ def main():
         ss_res["vdb_field_error"] = e_field
     c2 = vt.render(ss_scene, P("vt_ss_cpu.exr"), "--width", str(n), "--height", str(n))
     b2 = vt.bench(ss_scene, n, 1, a.repeat)
+    b2c = vt.bench(ss_scene, n, 1, a.repeat, step=1.0)
+    t_ss1 = median(b1c["totals"] + b2c["totals"])
+    ss_res["voltrace_step1"]["seconds"] = t_ss1
+    say(f"  voltrace two-pass (step 1) after the peers: {', '.join(f'{t:.3f}' for t in b2c['totals'])} s; "
+        f"median of {len(b1c['totals']) + len(b2c['totals'])}: {t_ss1:.3f} s")
     ss_times = b1["totals"] + b2["totals"]
     t_ss = median(ss_times)
     cpu_ss = min(c1["cpu"], c2["cpu"])
@@ -455,6 +470,8 @@ def main():
               f"+ {e_vt:.2e} (voltrace's) + {e_field:.2e} (boundary convention)")
         check("two-pass error no larger than vdb_render's at the same step", e_vt <= r["error"],
               f"{e_vt:.2e} vs {r['error']:.2e}")
+        check("two-pass at step 1 no less accurate than vdb_render at half-voxel steps",
+              e_vt1 <= r["error"], f"{e_vt1:.2e} vs {r['error']:.2e}")
     results["ss"] = ss_res
 
     # 3. path vs Mitsuba
@@ -589,6 +606,10 @@ def main():
         rows.append(((f"single scattering {n}^2, two-pass" if first else "  (same, vdb_render at its defaults)"),
                      t_ss, cpu_ss, f"error {e_vt:.1e}", f"vdb_render {r['label']}",
                      r["seconds"], r["cpu"], f"error {r['error']:.1e}"))
+    if "vdb_0.5_0.5" in vdb_rows:
+        r = vdb_rows["vdb_0.5_0.5"]
+        rows.append(("  (same, two-pass at step 1)", t_ss1, None, f"error {e_vt1:.1e}",
+                     f"vdb_render {r['label']}", r["seconds"], r["cpu"], f"error {r['error']:.1e}"))
     if not vdb_rows:
         rows.append((f"single scattering {n}^2, two-pass", t_ss, cpu_ss, f"error {e_vt:.1e}",
                      None, None, None, ""))
@@ -637,8 +658,9 @@ def main():
     for name, t, c, q, peer, tp_, cp, qp in rows:
         f9 = lambda v: f"{v:9.2f}" if v else f"{'-':>9}"  # noqa: E731
         sp = f"{tp_ / t:7.1f}x" if tp_ else f"{'-':>8}"
-        spc = f"{cp / c:7.1f}x" if cp else f"{'-':>8}"
-        say(f"{name:<{w0}} | {t:>10.3f} {c:>7.2f} {q:<13} | {peer or '(none)':<{w4}} {f9(tp_)} {f9(cp)} "
+        spc = f"{cp / c:7.1f}x" if cp and c else f"{'-':>8}"
+        cs = f"{c:>7.2f}" if c else f"{'-':>7}"
+        say(f"{name:<{w0}} | {t:>10.3f} {cs} {q:<13} | {peer or '(none)':<{w4}} {f9(tp_)} {f9(cp)} "
             f"{qp:<13} | {sp} {spc}")
     say("(speed-up: peer time / voltrace time, wall clock of each renderer's own render, and CPU "
         "seconds of all threads; voltrace's CPU is its whole render process)")
@@ -661,6 +683,10 @@ def main():
         work = b["density_lookups"] + b["light_lookups"]
         fl.append((f"two-pass {n}^2", f"{b['density_lookups'] / 1e6:.1f} M density + {b['light_lookups'] / 1e6:.1f} M light-grid lookups",
                    work / (r_rays * th), t_ss))
+        b = b1c
+        work = b["density_lookups"] + b["light_lookups"]
+        fl.append((f"two-pass {n}^2 step 1", f"{b['density_lookups'] / 1e6:.1f} M density + {b['light_lookups'] / 1e6:.1f} M light-grid lookups",
+                   work / (r_rays * th), t_ss1))
         b = path_res["two_pass_256"]["bench"]
         work = b["density_lookups"] + b["light_lookups"]
         fl.append((f"two-pass {m}^2", f"{b['density_lookups'] / 1e6:.1f} M density + {b['light_lookups'] / 1e6:.1f} M light-grid lookups",
