@@ -118,27 +118,11 @@ impl NodeGrid {
         }
         let nx = self.dims[0];
         let nxy = nx * self.dims[1];
-        let mut c = [[0.0f32; N]; 8];
-        for i in 0..N {
-            let b = (corner[2][i] * self.dims[1] + corner[1][i]) * nx + corner[0][i];
-            let d = &self.data[b..=b + nxy + nx + 1];
-            for (k, offset) in [0, 1, nx, nx + 1, nxy, nxy + 1, nxy + nx, nxy + nx + 1]
-                .into_iter()
-                .enumerate()
-            {
-                // SAFETY: every offset is at most nxy + nx + 1, the last index of `d`
-                // (checked once by the slice above).
-                c[k][i] = unsafe { *d.get_unchecked(offset) };
-            }
-        }
-        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-        for i in 0..N {
-            let c00 = lerp(c[0][i], c[1][i], f[0][i]);
-            let c10 = lerp(c[2][i], c[3][i], f[0][i]);
-            let c01 = lerp(c[4][i], c[5][i], f[0][i]);
-            let c11 = lerp(c[6][i], c[7][i], f[0][i]);
-            out[i] = lerp(lerp(c00, c10, f[1][i]), lerp(c01, c11, f[1][i]), f[2][i]);
-        }
+        let base = std::array::from_fn(|i| {
+            (corner[2][i] * self.dims[1] + corner[1][i]) * nx + corner[0][i]
+        });
+        let offsets = [0, 1, nx, nx + 1, nxy, nxy + 1, nxy + nx, nxy + nx + 1];
+        *out = voltrace_core::grid::trilinear_chunk(&self.data, &base, offsets, &f);
     }
 
     /// [`NodeGrid::sample`] at a point in node coordinates (see
@@ -594,6 +578,36 @@ fn columns(
 mod tests {
     use super::*;
     use crate::settings::LightGridSettings;
+
+    #[test]
+    fn chunked_node_samples_equal_single_samples_bit_for_bit() {
+        let bounds = Bounds3::new(Vec3::new(-1.0, 0.0, 0.5), Vec3::new(1.0, 0.5, 1.0));
+        let mut g = NodeGrid::new(bounds, [7, 4, 3]).unwrap();
+        for (i, v) in g.data.iter_mut().enumerate() {
+            *v = ((i * 37) % 11) as f32 * 0.3;
+        }
+        let mut seed = 5u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for _ in 0..200 {
+            // Node coordinates over the grid and beyond it (clamped), NaN included.
+            let mut u = [[0.0f32; 16]; 3];
+            for (a, n) in [8.0f32, 5.0, 4.0].into_iter().enumerate() {
+                for x in u[a].iter_mut() {
+                    *x = -1.0 + (n + 2.0) * r();
+                }
+            }
+            u[2][5] = f32::NAN;
+            let mut out = [0.0f32; 16];
+            g.sample_nodes_chunk([&u[0], &u[1], &u[2]], &mut out);
+            for i in 0..16 {
+                let p = Vec3::new(u[0][i], u[1][i], u[2][i]);
+                assert_eq!(out[i].to_bits(), g.sample_nodes(p).to_bits(), "at {p}");
+            }
+        }
+    }
 
     #[test]
     fn sparse_light_grids_stay_in_proportion_to_the_active_voxels() {

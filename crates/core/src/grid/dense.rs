@@ -1,6 +1,6 @@
 //! A dense grid: every voxel stored, x fastest (numpy C order of shape `(nz, ny, nx)`).
 
-use super::lattice::{trilinear, Lattice};
+use super::lattice::{trilinear, trilinear_chunk, Lattice};
 use super::{check_dims, try_zeroed, GridError, MajorantGrid};
 use crate::math::Bounds3;
 use glam::Vec3;
@@ -168,28 +168,14 @@ impl DenseGrid {
         let (corner, f, inside) = self.lattice.locate_lattice_chunk(u);
         let dims = self.lattice.dims;
         let [sx, sy, sz] = self.step;
-        let mut c = [[0.0f32; N]; 8];
+        let base = std::array::from_fn(|i| {
+            (corner[2][i] as usize * dims[1] + corner[1][i] as usize) * dims[0]
+                + corner[0][i] as usize
+        });
+        let offsets = [0, sx, sy, sy + sx, sz, sz + sx, sz + sy, sz + sy + sx];
+        let values = trilinear_chunk(&self.data, &base, offsets, &f);
         for i in 0..N {
-            let base = (corner[2][i] as usize * dims[1] + corner[1][i] as usize) * dims[0]
-                + corner[0][i] as usize;
-            let d = &self.data[base..=base + sx + sy + sz];
-            for (k, offset) in [0, sx, sy, sy + sx, sz, sz + sx, sz + sy, sz + sy + sx]
-                .into_iter()
-                .enumerate()
-            {
-                // SAFETY: every offset is at most sx + sy + sz, the last index of `d`
-                // (checked once by the slice above).
-                c[k][i] = unsafe { *d.get_unchecked(offset) };
-            }
-        }
-        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-        for i in 0..N {
-            let c00 = lerp(c[0][i], c[1][i], f[0][i]);
-            let c10 = lerp(c[2][i], c[3][i], f[0][i]);
-            let c01 = lerp(c[4][i], c[5][i], f[0][i]);
-            let c11 = lerp(c[6][i], c[7][i], f[0][i]);
-            let value = lerp(lerp(c00, c10, f[1][i]), lerp(c01, c11, f[1][i]), f[2][i]);
-            out[i] = if inside[i] { value } else { 0.0 };
+            out[i] = if inside[i] { values[i] } else { 0.0 };
         }
     }
 

@@ -16,6 +16,7 @@ pub mod sparse;
 pub mod vol;
 
 pub use dense::DenseGrid;
+pub use lattice::trilinear_chunk;
 pub use majorant::{MajorantGrid, MajorantSegment};
 pub use sparse::{SparseGrid, SparseGridBuilder};
 
