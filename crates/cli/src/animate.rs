@@ -6,8 +6,9 @@
 //! voltrace animate 'out/anim/f_*.png' -o cumulus.gif --fps 8 --width 320
 //! ```
 //!
-//! The frames are the files matching the pattern (`*` and `?` in the file name; or
-//! several files or patterns), in natural order (`f_2` before `f_10`). The GIF is
+//! The frames are the files matching the pattern (`*`, `?` and `[...]` in the file
+//! name, as the `glob` crate reads them; or several files or patterns), in natural
+//! order (`f_2` before `f_10`). The GIF is
 //! written with the `image` crate's encoder (a palette of 256 colours per frame by
 //! NeuQuant), looping forever; MP4 (H.264, yuv420p) needs `ffmpeg` and is never made
 //! without it. The output is written to a temporary name and renamed into place.
@@ -20,8 +21,8 @@ use std::path::{Path, PathBuf};
 /// Make an animated GIF (or an MP4, with ffmpeg) of a frame sequence.
 #[derive(clap::Args, Debug)]
 pub struct AnimateArgs {
-    /// Frames: PNG files or patterns with `*` / `?` in the file name (quote them), e.g.
-    /// 'out/anim/f_*.png'; in natural order of their names.
+    /// Frames: PNG files or patterns with `*`, `?` or `[...]` in the file name (quote
+    /// them), e.g. 'out/anim/f_*.png'; in natural order of their names.
     #[arg(required = true)]
     pub frames: Vec<String>,
     /// Output: .gif, or .mp4 (needs ffmpeg on PATH).
@@ -77,19 +78,6 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     Ok(())
 }
 
-/// Whether `name` matches `pattern` (`*` any run, `?` one character).
-fn matches(pattern: &[char], name: &[char]) -> bool {
-    match (pattern.first(), name.first()) {
-        (None, None) => true,
-        (Some('*'), _) => {
-            matches(&pattern[1..], name) || (!name.is_empty() && matches(pattern, &name[1..]))
-        }
-        (Some('?'), Some(_)) => matches(&pattern[1..], &name[1..]),
-        (Some(p), Some(c)) if p == c => matches(&pattern[1..], &name[1..]),
-        _ => false,
-    }
-}
-
 /// Natural order: runs of digits compare as numbers.
 fn natural_key(s: &str) -> Vec<(u8, u128, String)> {
     let mut key = Vec::new();
@@ -120,7 +108,7 @@ fn expand(args: &[String]) -> Result<Vec<PathBuf>> {
     for arg in args {
         let path = Path::new(arg);
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if !name.contains(['*', '?']) {
+        if !name.contains(['*', '?', '[']) {
             if !path.is_file() {
                 bail!("{arg}: no such file");
             }
@@ -131,14 +119,11 @@ fn expand(args: &[String]) -> Result<Vec<PathBuf>> {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        let pattern: Vec<char> = name.chars().collect();
+        let pattern = glob::Pattern::new(name).with_context(|| format!("{arg}: not a pattern"))?;
         let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
             .with_context(|| format!("{arg}: cannot read the folder {}", dir.display()))?
             .filter_map(|e| e.ok())
-            .filter(|e| {
-                let n: Vec<char> = e.file_name().to_string_lossy().chars().collect();
-                matches(&pattern, &n) && e.path().is_file()
-            })
+            .filter(|e| pattern.matches(&e.file_name().to_string_lossy()) && e.path().is_file())
             .map(|e| e.path())
             .collect();
         if found.is_empty() {
@@ -282,17 +267,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn patterns_and_natural_order() {
-        let m = |p: &str, n: &str| {
-            matches(
-                &p.chars().collect::<Vec<_>>(),
-                &n.chars().collect::<Vec<_>>(),
-            )
-        };
-        assert!(m("f_*.png", "f_0001.png"));
-        assert!(m("f_????.png", "f_0001.png"));
-        assert!(!m("f_*.png", "f_0001.exr"));
-        assert!(!m("f_?.png", "f_10.png"));
+    fn natural_order_compares_digit_runs_as_numbers() {
         let mut v = vec!["f_10.png", "f_2.png", "f_1.png"];
         v.sort_by_cached_key(|s| natural_key(s));
         assert_eq!(v, ["f_1.png", "f_2.png", "f_10.png"]);
