@@ -10,6 +10,9 @@ use crate::error::{SceneError, Source};
 use glam::Vec3;
 use voltrace_media::{Camera, Projection};
 
+/// A camera key's position or look-at point, as a function of the key.
+type KeyField = fn(&Key) -> Vec3;
+
 /// One keyframe.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Key {
@@ -135,7 +138,7 @@ impl CameraPath {
                     2.0 * f(&b) - f(&a)
                 }
             };
-            let (pos, look): (fn(&Key) -> Vec3, fn(&Key) -> Vec3) = (|k| k.position, |k| k.look_at);
+            let (pos, look): (KeyField, KeyField) = (|k| k.position, |k| k.look_at);
             let position = catmull_rom(before(pos), a.position, b.position, after(pos), t);
             let look_at = catmull_rom(before(look), a.look_at, b.look_at, after(look), t);
             let fov = match (a.fov_y, b.fov_y) {
