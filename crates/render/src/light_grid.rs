@@ -110,8 +110,10 @@ impl NodeGrid {
             for i in 0..N {
                 // NaN maps to the corner (max/min drop NaN), never out of bounds.
                 let c = u[a][i].max(0.0).min(last);
-                // SAFETY: c is finite and in [0, n - 1] after the clamp, so it fits.
-                let ic = unsafe { c.to_int_unchecked::<i32>() }.min(self.dims[a] as i32 - 2);
+                // SAFETY: c is finite and in [0, n - 1] after the clamp; the second min
+                // (the largest f32 below 2^31) keeps it within i32 for any n.
+                let ic = unsafe { c.min(2_147_483_520.0).to_int_unchecked::<i32>() }
+                    .min(self.dims[a] as i32 - 2);
                 corner[a][i] = ic as usize;
                 f[a][i] = c - ic as f32;
             }

@@ -96,8 +96,10 @@ impl Lattice {
                 inside[i] &= x >= -0.5 && x <= u_max[a];
                 // max then min, as glam's clamp: NaN becomes 0.
                 let c = x.max(0.0).min(last[a]);
-                // SAFETY: c is finite and in [0, n - 1] after the clamp, so it fits.
-                let ic = unsafe { c.to_int_unchecked::<i32>() }.min(self.corner_max[a] as i32);
+                // SAFETY: c is finite and in [0, n - 1]; the second min keeps it below
+                // 2^31 also where n - 1 rounds up to 2^31 in f32 (an axis of 2^31 voxels).
+                let ic = unsafe { c.min(I32_BELOW_2_31).to_int_unchecked::<i32>() }
+                    .min(self.corner_max[a] as i32);
                 corner[a][i] = ic as u32;
                 weight[a][i] = c - ic as f32;
             }
@@ -110,6 +112,9 @@ impl Lattice {
         self.bounds.min + self.voxel * (Vec3::new(x as f32, y as f32, z as f32) + Vec3::splat(0.5))
     }
 }
+
+/// The largest f32 below 2^31: every f32 in [0, it] converts to an i32.
+const I32_BELOW_2_31: f32 = 2_147_483_520.0;
 
 /// Trilinear interpolation of the 2x2x2 samples `c[z][y][x]` with weights `f`, in the
 /// order both layouts use (x, then y, then z).
