@@ -59,7 +59,7 @@ fn render(scene: &Scene, fast_march: bool) -> (Film, RenderStats) {
 /// Largest per-channel difference over the image, relative to its brightest channel.
 fn largest_difference(a: &Film, b: &Film) -> f32 {
     let peak = b.rgb.iter().map(|c| c.max_element()).fold(0.0, f32::max);
-    assert!(peak > 1e-3, "the reference image is black");
+    assert!(peak > 0.0, "the reference image is black");
     let worst = a
         .rgb
         .iter()
@@ -134,6 +134,34 @@ fn isotropic_homogeneous_box_seen_from_inside() {
     let s = scene(Medium::Grid(m), vec![sun(Vec3::Z, Vec3::ONE)]);
     let d = fast_against_general(&s);
     assert!(d < TOLERANCE, "largest difference {d:e} of the peak");
+}
+
+#[test]
+fn optically_thin_steps_still_scatter() {
+    // sigma_t = 2e-8 per unit: each step's transmittance rounds to 1 in f32, yet its
+    // in-scattering, sigma_s E p h per step, must still be added.
+    let bounds = voltrace_core::Bounds3::new(Vec3::ZERO, Vec3::ONE);
+    let density = DenseGrid::constant(1e-8, bounds).unwrap();
+    let m = GridMedium::new(
+        density.into(),
+        2.0,
+        Vec3::splat(0.8),
+        PhaseFunction::Isotropic,
+        None,
+    )
+    .unwrap();
+    let s = scene(Medium::Grid(m), vec![sun(Vec3::Z, Vec3::ONE)]);
+    let d = fast_against_general(&s);
+    assert!(d < TOLERANCE, "largest difference {d:e} of the peak");
+    // The thin limit: L = sigma_s E p(theta) times the path length in the box, 1 along
+    // the central ray (the camera looks along +y through the cube's centre).
+    let (film, _) = render(&s, true);
+    let centre = film.rgb[24 * 48 + 24].x;
+    let want = 2e-8 * 0.8 / (4.0 * std::f32::consts::PI);
+    assert!(
+        (centre / want - 1.0).abs() < 0.01,
+        "{centre:e} against {want:e}"
+    );
 }
 
 #[test]

@@ -314,7 +314,9 @@ fn quadrature<const C: usize>(
                 (absorbed[i], slope[i], e[i]) = linear_source_step(dtau);
             }
             for i in (if k0 == 0 { 2 } else { 1 })..=count {
-                if e[i] < 1.0 {
+                // A step with medium (not e < 1: a thin step's e rounds to 1 in f32, its
+                // in-scattering does not vanish).
+                if absorbed[i] > 0.0 {
                     for (c, l) in l.iter_mut().enumerate() {
                         // Where one end has no medium, J is taken from the other end.
                         let (j0, j1) = (j[c][i - 1], j[c][i]);
