@@ -1,8 +1,9 @@
 //! The two-pass renderer's specialised eye-ray march against its general march: the
 //! same integral by the same quadrature, so the images must agree to rounding, for a
 //! dense and a sparse density, a placed (rotated, scaled, moved) medium, an
-//! anisotropic phase function, coloured lights and two lights at once; and scenes it
-//! does not cover must take the general march.
+//! anisotropic phase function, coloured lights, two lights at once, a camera inside
+//! the medium, an optically thin medium (also against its closed form) and the P1
+//! term; and scenes it does not cover must take the general march.
 
 mod common;
 
