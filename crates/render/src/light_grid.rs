@@ -120,11 +120,10 @@ impl NodeGrid {
         }
         let nx = self.dims[0];
         let nxy = nx * self.dims[1];
-        let base = std::array::from_fn(|i| {
-            (corner[2][i] * self.dims[1] + corner[1][i]) * nx + corner[0][i]
-        });
+        let base = |i: usize| (corner[2][i] * self.dims[1] + corner[1][i]) * nx + corner[0][i];
         let offsets = [0, 1, nx, nx + 1, nxy, nxy + 1, nxy + nx, nxy + nx + 1];
-        *out = voltrace_core::grid::trilinear_chunk(&self.data, &base, offsets, &f);
+        // Node lookups clamp to the box: every point counts.
+        voltrace_core::grid::trilinear_chunk(&self.data, base, offsets, &f, &[true; N], out);
     }
 
     /// [`NodeGrid::sample`] at a point in node coordinates (see

@@ -168,15 +168,12 @@ impl DenseGrid {
         let (corner, f, inside) = self.lattice.locate_lattice_chunk(u);
         let dims = self.lattice.dims;
         let [sx, sy, sz] = self.step;
-        let base = std::array::from_fn(|i| {
+        let base = |i: usize| {
             (corner[2][i] as usize * dims[1] + corner[1][i] as usize) * dims[0]
                 + corner[0][i] as usize
-        });
+        };
         let offsets = [0, sx, sy, sy + sx, sz, sz + sx, sz + sy, sz + sy + sx];
-        let values = trilinear_chunk(&self.data, &base, offsets, &f);
-        for i in 0..N {
-            out[i] = if inside[i] { values[i] } else { 0.0 };
-        }
+        trilinear_chunk(&self.data, base, offsets, &f, &inside, out);
     }
 
     /// [`DenseGrid::sample`] at a point in lattice coordinates (cell centres at

@@ -132,35 +132,38 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
     a + (b - a) * t
 }
 
-/// Trilinear interpolation at `N` points at once, the arithmetic in vectorizable loops:
-/// `base[i]` is the index in `data` of point i's lower corner, `offsets` lead from it to
-/// the eight corners in the order x, y, xy, z, zx, zy, zyx after the corner itself (the
-/// last the largest), `f` holds the weights per axis. The same values bit for bit as
-/// [`trilinear`] of each point's corners. Panics if a neighbourhood leaves `data`.
+/// Trilinear interpolation at `N` points at once, the arithmetic in vectorizable loops,
+/// into `out`: `base(i)` is the index in `data` of point i's lower corner, `offsets`
+/// lead from it to the eight corners in the order x, y, xy, z, zx, zy, zyx after the
+/// corner itself (the last the largest), `f` holds the weights per axis; points not
+/// `inside` get 0. The same values bit for bit as [`trilinear`] of each point's
+/// corners. Panics if a neighbourhood leaves `data`.
 #[inline(always)]
 pub fn trilinear_chunk<const N: usize>(
     data: &[f32],
-    base: &[usize; N],
+    base: impl Fn(usize) -> usize,
     offsets: [usize; 8],
     f: &[[f32; N]; 3],
-) -> [f32; N] {
+    inside: &[bool; N],
+    out: &mut [f32; N],
+) {
     debug_assert!(offsets.iter().all(|&o| o <= offsets[7]));
     let mut c = [[0.0f32; N]; 8];
     for i in 0..N {
-        let d = &data[base[i]..=base[i] + offsets[7]];
+        let b = base(i);
+        let d = &data[b..=b + offsets[7]];
         for (k, &offset) in offsets.iter().enumerate() {
             // SAFETY: every offset is at most offsets[7], the last index of `d` (checked
             // once by the slice above).
             c[k][i] = unsafe { *d.get_unchecked(offset) };
         }
     }
-    let mut out = [0.0f32; N];
     for i in 0..N {
         let c00 = lerp(c[0][i], c[1][i], f[0][i]);
         let c10 = lerp(c[2][i], c[3][i], f[0][i]);
         let c01 = lerp(c[4][i], c[5][i], f[0][i]);
         let c11 = lerp(c[6][i], c[7][i], f[0][i]);
-        out[i] = lerp(lerp(c00, c10, f[1][i]), lerp(c01, c11, f[1][i]), f[2][i]);
+        let value = lerp(lerp(c00, c10, f[1][i]), lerp(c01, c11, f[1][i]), f[2][i]);
+        out[i] = if inside[i] { value } else { 0.0 };
     }
-    out
 }
