@@ -148,7 +148,10 @@ pub fn trilinear_chunk<const N: usize>(
     out: &mut [f32; N],
 ) {
     debug_assert!(offsets.iter().all(|&o| o <= offsets[7]));
+    // Corner-major (c[corner][point]), so that the interpolation below vectorizes over
+    // the points; the gather writes it across.
     let mut c = [[0.0f32; N]; 8];
+    #[allow(clippy::needless_range_loop)]
     for i in 0..N {
         let b = base(i);
         let d = &data[b..=b + offsets[7]];
