@@ -104,6 +104,32 @@ fn lookups(c: &mut Criterion) {
     group.bench_function("trilinear_along_rays", |b| {
         b.iter(|| along_rays(&|p| g.sample(p)))
     });
+    // The same 65 536 points, 16 at a time in lattice coordinates (the eye march's form).
+    let (scale, offset) = g.lattice_from_medium();
+    group.bench_function("trilinear_along_rays_chunked", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            for r in 0..256 {
+                let o = Vec3::new(
+                    (r % 16) as f32 / 16.0 + 0.01,
+                    0.0,
+                    (r / 16) as f32 / 32.0 + 0.01,
+                );
+                for k0 in (0..256).step_by(16) {
+                    let u: [[f32; 16]; 3] = std::array::from_fn(|a| {
+                        std::array::from_fn(|i| {
+                            let p = o + Vec3::new(0.0, (k0 + i) as f32 / 256.0, 0.0);
+                            (p * scale + offset)[a]
+                        })
+                    });
+                    let mut out = [0.0f32; 16];
+                    g.sample_lattice_chunk([&u[0], &u[1], &u[2]], &mut out);
+                    sum += out.iter().sum::<f32>();
+                }
+            }
+            black_box(sum)
+        })
+    });
     group.bench_function("sparse_trilinear_along_rays", |b| {
         b.iter(|| along_rays(&|p| s.sample(p)))
     });

@@ -85,6 +85,13 @@ fn passes(c: &mut Criterion) {
     g.bench_function("eye_pass_128x128", |b| {
         b.iter(|| SingleScatter.eye_pass(&scene, &settings, &pass, &|_| {}))
     });
+    let general = RenderSettings {
+        fast_march: false,
+        ..settings
+    };
+    g.bench_function("eye_pass_128x128_general_march", |b| {
+        b.iter(|| SingleScatter.eye_pass(&scene, &general, &pass, &|_| {}))
+    });
     g.bench_function("render_128x128_both_passes", |b| {
         b.iter(|| {
             Integrator::SingleScatter(SingleScatter)
