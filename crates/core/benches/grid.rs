@@ -87,14 +87,17 @@ fn lookups(c: &mut Criterion) {
         b.iter(|| random.iter().map(|&p| s.sample(p)).sum::<f32>())
     });
     // 256 rays along +y, 256 half-voxel steps each: the eye pass's access pattern.
+    let ray_origin = |r: usize| {
+        Vec3::new(
+            (r % 16) as f32 / 16.0 + 0.01,
+            0.0,
+            (r / 16) as f32 / 32.0 + 0.01,
+        )
+    };
     let along_rays = |f: &dyn Fn(Vec3) -> f32| {
         let mut s = 0.0;
         for r in 0..256 {
-            let o = Vec3::new(
-                (r % 16) as f32 / 16.0 + 0.01,
-                0.0,
-                (r / 16) as f32 / 32.0 + 0.01,
-            );
+            let o = ray_origin(r);
             for k in 0..256 {
                 s += f(o + Vec3::new(0.0, k as f32 / 256.0, 0.0));
             }
@@ -110,11 +113,7 @@ fn lookups(c: &mut Criterion) {
         b.iter(|| {
             let mut sum = 0.0;
             for r in 0..256 {
-                let o = Vec3::new(
-                    (r % 16) as f32 / 16.0 + 0.01,
-                    0.0,
-                    (r / 16) as f32 / 32.0 + 0.01,
-                );
+                let o = ray_origin(r);
                 for k0 in (0..256).step_by(16) {
                     let u: [[f32; 16]; 3] = std::array::from_fn(|a| {
                         std::array::from_fn(|i| {

@@ -43,6 +43,21 @@ fn blob(sparse: bool, world_from_medium: Option<Affine3A>) -> Medium {
     Medium::Grid(placed)
 }
 
+/// A homogeneous isotropic box: density `rho`, kappa 2, albedo 0.8.
+fn homogeneous_box(bounds: voltrace_core::Bounds3, rho: f32) -> Medium {
+    let density = DenseGrid::constant(rho, bounds).unwrap();
+    Medium::Grid(
+        GridMedium::new(
+            density.into(),
+            2.0,
+            Vec3::splat(0.8),
+            PhaseFunction::Isotropic,
+            None,
+        )
+        .unwrap(),
+    )
+}
+
 fn render(scene: &Scene, fast_march: bool) -> (Film, RenderStats) {
     let settings = RenderSettings {
         width: 48,
@@ -121,18 +136,9 @@ fn sparse_density_placed_medium_two_lights() {
 
 #[test]
 fn isotropic_homogeneous_box_seen_from_inside() {
-    let bounds = voltrace_core::Bounds3::new(Vec3::splat(-2.0), Vec3::splat(2.0));
-    let density = DenseGrid::constant(0.5, bounds).unwrap();
-    let m = GridMedium::new(
-        density.into(),
-        2.0,
-        Vec3::splat(0.8),
-        PhaseFunction::Isotropic,
-        None,
-    )
-    .unwrap();
     // The camera (at (0.5, -1.5, 0.5)) is inside the box.
-    let s = scene(Medium::Grid(m), vec![sun(Vec3::Z, Vec3::ONE)]);
+    let bounds = voltrace_core::Bounds3::new(Vec3::splat(-2.0), Vec3::splat(2.0));
+    let s = scene(homogeneous_box(bounds, 0.5), vec![sun(Vec3::Z, Vec3::ONE)]);
     let d = fast_against_general(&s);
     assert!(d < TOLERANCE, "largest difference {d:e} of the peak");
 }
@@ -142,16 +148,7 @@ fn optically_thin_steps_still_scatter() {
     // sigma_t = 2e-8 per unit: each step's transmittance rounds to 1 in f32, yet its
     // in-scattering, sigma_s E p h per step, must still be added.
     let bounds = voltrace_core::Bounds3::new(Vec3::ZERO, Vec3::ONE);
-    let density = DenseGrid::constant(1e-8, bounds).unwrap();
-    let m = GridMedium::new(
-        density.into(),
-        2.0,
-        Vec3::splat(0.8),
-        PhaseFunction::Isotropic,
-        None,
-    )
-    .unwrap();
-    let s = scene(Medium::Grid(m), vec![sun(Vec3::Z, Vec3::ONE)]);
+    let s = scene(homogeneous_box(bounds, 1e-8), vec![sun(Vec3::Z, Vec3::ONE)]);
     let d = fast_against_general(&s);
     assert!(d < TOLERANCE, "largest difference {d:e} of the peak");
     // The thin limit: L = sigma_s E p(theta) times the path length in the box, 1 along

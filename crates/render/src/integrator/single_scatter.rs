@@ -405,7 +405,7 @@ impl<'a> EyeRays<'a> {
 /// `j0`, `j1` linear between the step's ends, where `s0`, `s1` are the extinctions
 /// there: `J0 (1 - e^-a) + (J1 - J0) ((1 - e^-a)/a - e^-a)`, exact for linear J.
 #[inline(always)]
-pub(crate) fn quadrature_step(dtau: f32, s0: f32, j0: Rgb, s1: f32, j1: Rgb) -> (Rgb, f32) {
+fn quadrature_step(dtau: f32, s0: f32, j0: Rgb, s1: f32, j1: Rgb) -> (Rgb, f32) {
     // Where one end has no medium, J is taken from the other end.
     let ja = if s0 > 0.0 { j0 } else { j1 };
     let jb = if s1 > 0.0 { j1 } else { j0 };
