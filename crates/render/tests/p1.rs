@@ -401,6 +401,8 @@ fn plain_p1_matches_the_closed_form_diffusion_solution_of_a_slab() {
             tolerance: 1e-9,
             resolution: Some([24, 24, 64]),
             flux_limiter: FluxLimiter::None,
+            // All orders by diffusion, as the closed form has them.
+            exact_orders: 1,
             ..P1::default()
         }
         .solve(&scene, &pass)
@@ -544,4 +546,115 @@ fn sparse_densities_get_a_p1_grid_in_proportion_to_their_bricks() {
         ..P1::default()
     };
     assert_eq!(explicit.solve(&scene, &pass).unwrap().dims(), [20, 24, 28]);
+}
+
+/// The blob of the path tracer's tests (`common::blob_medium`, albedo 0.9, sigma_t up to
+/// 18) with a chosen phase function, lit by a sun and a lamp beside it.
+fn blob_scene(phase: PhaseFunction) -> Scene {
+    let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
+    let g = DenseGrid::from_fn([24, 24, 24], bounds, |p| {
+        let r2 = (p - Vec3::splat(0.5)).length_squared();
+        (-r2 / 0.04).exp() * (1.0 + 0.5 * (9.0 * p.x).sin() * (7.0 * p.z).cos())
+    })
+    .unwrap();
+    let m = GridMedium::new(g.into(), 12.0, Vec3::splat(0.9), phase, None).unwrap();
+    let camera = Camera::new(
+        Vec3::new(0.5, -1.5, 0.5),
+        Vec3::splat(0.5),
+        Vec3::Z,
+        Projection::Perspective { fov_y: 0.6 },
+        1.0,
+    )
+    .unwrap();
+    Scene {
+        media: vec![Medium::Grid(m)],
+        lights: vec![
+            Light::Directional(DirectionalLight {
+                direction: Vec3::new(0.714, 0.0, 0.7),
+                irradiance: Vec3::ONE,
+            }),
+            Light::Point(voltrace_media::PointLight {
+                position: Vec3::new(0.9, 0.2, 0.8),
+                intensity: Vec3::splat(0.3),
+            }),
+        ],
+        camera,
+        background: Vec3::ZERO,
+        surfaces: Default::default(),
+    }
+}
+
+/// Orders 1 and 2 from the sweeps (no diffusion), path tracing to 1 and to 2 bounces,
+/// and path's standard error at 2, as image means.
+fn two_orders(scene: &Scene) -> (f64, f64, f64, f64) {
+    let settings = RenderSettings {
+        width: 12,
+        height: 12,
+        spp: 64,
+        step: 0.25,
+        min_transmittance: 0.0,
+        ..Default::default()
+    };
+    let swept = Integrator::P1(P1 {
+        diffusion: false,
+        ..P1::default()
+    })
+    .render(scene, &settings, &|_| {})
+    .unwrap();
+    let path = |depth: u32| {
+        Integrator::Path(PathTracer {
+            max_depth: Some(depth),
+            ..PathTracer::default()
+        })
+        .render(
+            scene,
+            &RenderSettings {
+                spp: 8192,
+                seed: 3,
+                ..settings
+            },
+            &|_| {},
+        )
+        .unwrap()
+    };
+    let (two, one) = (path(2), path(1));
+    let se = two
+        .variance
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|v| v.x as f64)
+        .sum::<f64>()
+        .sqrt()
+        / 144.0;
+    (mean(&swept), mean(&one), mean(&two), se)
+}
+
+#[test]
+fn the_swept_second_order_matches_path_tracing_at_two_bounces() {
+    // Isotropic scattering: the sweeps' second order is exact but for discretisation
+    // (measured: 0.01992 against 0.01994 +- 0.00005, 0.4% of the second order).
+    let (swept, one, two, se) = two_orders(&blob_scene(PhaseFunction::Isotropic));
+    let second = two - one;
+    eprintln!("isotropic: swept {swept:.5}, path 1 bounce {one:.5}, 2 bounces {two:.5} +- {se:.5}");
+    assert!(
+        second > 0.2 * two,
+        "the second order matters here: {second} of {two}"
+    );
+    assert!(se < 0.02 * second, "reference resolved: {se}");
+    assert!(
+        (swept - two).abs() < 4.0 * se + 0.03 * second,
+        "orders 1 + 2: swept {swept}, path {two} +- {se} (second order {second})"
+    );
+    // Forward scattering (and the lamp's light arriving from a different direction in
+    // every cell): the last scattering toward the eye sees L1 through its first two
+    // moments only, sigma_s (phi1 + 3 g E1 . w) / (4 pi): measured 7% of the second
+    // order high (0.01350 against 0.01322 +- 0.00004).
+    let (swept, one, two, se) = two_orders(&blob_scene(PhaseFunction::HenyeyGreenstein { g: 0.4 }));
+    let second = two - one;
+    eprintln!("g = 0.4: swept {swept:.5}, path 1 bounce {one:.5}, 2 bounces {two:.5} +- {se:.5}");
+    assert!(
+        (swept - two).abs() < 4.0 * se + 0.10 * second,
+        "orders 1 + 2, g = 0.4: swept {swept}, path {two} +- {se} (second order {second})"
+    );
 }

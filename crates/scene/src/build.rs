@@ -207,8 +207,23 @@ fn p1_integrator(r: &crate::desc::RenderDesc, src: &Source) -> Result<Integrator
             format!("{}: must lie in (0, 10000]", r.p1_sigma_floor),
         ));
     }
+    if !(1..=2).contains(&r.p1_exact_orders) {
+        return Err(src.error(
+            "render.p1_exact_orders",
+            format!("{}: must be 1 or 2", r.p1_exact_orders),
+        ));
+    }
+    if !(4..=4096).contains(&r.p1_directions) {
+        return Err(src.error(
+            "render.p1_directions",
+            format!("{}: must lie in 4..=4096", r.p1_directions),
+        ));
+    }
     Ok(Integrator::P1(P1 {
         sigma_floor: r.p1_sigma_floor,
+        exact_orders: r.p1_exact_orders,
+        directions: r.p1_directions,
+        diffusion: r.p1_diffusion,
         flux_limiter,
         series_order: r.p1_series_order,
         solver,

@@ -145,6 +145,12 @@ pub struct RenderDesc {
     pub p1_series_order: Option<usize>,
     /// P1: floor of sigma_t' in units of 1 / box diagonal.
     pub p1_sigma_floor: f32,
+    /// P1: scattering orders computed without the diffusion approximation (1 or 2).
+    pub p1_exact_orders: usize,
+    /// P1: directions of the second order's sweeps.
+    pub p1_directions: usize,
+    /// P1: whether diffusion carries the orders after the exact ones.
+    pub p1_diffusion: bool,
     /// Most mirror and glass bounces along a path.
     pub specular_depth: u32,
 }
@@ -152,6 +158,7 @@ pub struct RenderDesc {
 impl Default for RenderDesc {
     fn default() -> Self {
         let s = voltrace_render::RenderSettings::default();
+        let p1 = voltrace_render::P1::default();
         Self {
             integrator: "single_scatter".into(),
             width: s.width,
@@ -173,7 +180,10 @@ impl Default for RenderDesc {
             p1_resolution: None,
             p1_flux_limiter: "sum".into(),
             p1_series_order: None,
-            p1_sigma_floor: 3.0,
+            p1_sigma_floor: p1.sigma_floor,
+            p1_exact_orders: p1.exact_orders,
+            p1_directions: p1.directions,
+            p1_diffusion: p1.diffusion,
             specular_depth: s.specular_depth,
         }
     }

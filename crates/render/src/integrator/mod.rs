@@ -4,6 +4,7 @@
 
 mod fast_march;
 mod multigrid;
+mod once_scattered;
 mod p1;
 mod path;
 mod single_scatter;

@@ -67,11 +67,12 @@
 //! `p1_tolerance` (default 1e-5), `p1_max_iterations` (default 5000), `p1_grid_scale`
 //! (cells per density voxel, default 0.5).
 
+use super::once_scattered::{DirectionalSource, OnceScatteringSource};
 use crate::light_grid::LightPass;
 use crate::{RenderError, Scene};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-use voltrace_core::Bounds3;
+use voltrace_core::{Bounds3, PhaseFunction};
 use voltrace_media::{GridMedium, Medium};
 
 /// The linear solver.
@@ -145,6 +146,16 @@ pub struct P1 {
     /// Floor of sigma_t', in units of 1 / (box diagonal): how freely diffuse light
     /// crosses empty space (see the module docs). Default 3.
     pub sigma_floor: f32,
+    /// Scattering orders computed without the diffusion approximation: 1, the paper's
+    /// method (P1 carries every order from the second on), or 2, the second order too, by
+    /// marching rays on the P1 grid (`once_scattered.rs`; P1 carries the third on).
+    pub exact_orders: usize,
+    /// Directions of the second order's discrete-ordinates sweeps (`exact_orders = 2`).
+    pub directions: usize,
+    /// Whether P1 carries the orders after the exact ones (default). Without it the
+    /// result is the sum of the exact orders alone: a check against `path` with
+    /// `max_depth = exact_orders`, and a measure of what diffusion adds.
+    pub diffusion: bool,
 }
 
 impl Default for P1 {
@@ -158,6 +169,9 @@ impl Default for P1 {
             flux_limiter: FluxLimiter::Sum,
             series_order: None,
             sigma_floor: 3.0,
+            exact_orders: 2,
+            directions: 64,
+            diffusion: true,
         }
     }
 }
@@ -186,28 +200,41 @@ impl P1Solution {
     /// centres, held at the edges.
     #[inline]
     pub fn sample(&self, p: Vec3) -> Vec4 {
-        let [nx, ny, nz] = self.dims;
-        let last = Vec3::new((nx - 1) as f32, (ny - 1) as f32, (nz - 1) as f32);
-        let u = ((p - self.bounds.min) * self.inv_cell - Vec3::splat(0.5))
-            .max(Vec3::ZERO)
-            .min(last);
-        let i = (u.x as usize).min(nx.saturating_sub(2));
-        let j = (u.y as usize).min(ny.saturating_sub(2));
-        let k = (u.z as usize).min(nz.saturating_sub(2));
-        let f = u - Vec3::new(i as f32, j as f32, k as f32);
-        let (sx, sy, sz) = (
-            usize::from(nx > 1),
-            if ny > 1 { nx } else { 0 },
-            if nz > 1 { nx * ny } else { 0 },
-        );
-        let b = (k * ny + j) * nx + i;
-        let d = &self.field[b..=b + sx + sy + sz];
-        let c00 = d[0].lerp(d[sx], f.x);
-        let c10 = d[sy].lerp(d[sy + sx], f.x);
-        let c01 = d[sz].lerp(d[sz + sx], f.x);
-        let c11 = d[sz + sy].lerp(d[sz + sy + sx], f.x);
-        c00.lerp(c10, f.y).lerp(c01.lerp(c11, f.y), f.z)
+        sample_cell_centred(&self.field, self.dims, self.bounds.min, self.inv_cell, p)
     }
+}
+
+/// A field of cell-centred values over a box from `min`, cells of size `1 / inv_cell`:
+/// trilinear between cell centres, held at the edges.
+#[inline]
+fn sample_cell_centred(
+    field: &[Vec4],
+    dims: [usize; 3],
+    min: Vec3,
+    inv_cell: Vec3,
+    p: Vec3,
+) -> Vec4 {
+    let [nx, ny, nz] = dims;
+    let last = Vec3::new((nx - 1) as f32, (ny - 1) as f32, (nz - 1) as f32);
+    let u = ((p - min) * inv_cell - Vec3::splat(0.5))
+        .max(Vec3::ZERO)
+        .min(last);
+    let i = (u.x as usize).min(nx.saturating_sub(2));
+    let j = (u.y as usize).min(ny.saturating_sub(2));
+    let k = (u.z as usize).min(nz.saturating_sub(2));
+    let f = u - Vec3::new(i as f32, j as f32, k as f32);
+    let (sx, sy, sz) = (
+        usize::from(nx > 1),
+        if ny > 1 { nx } else { 0 },
+        if nz > 1 { nx * ny } else { 0 },
+    );
+    let b = (k * ny + j) * nx + i;
+    let d = &field[b..=b + sx + sy + sz];
+    let c00 = d[0].lerp(d[sx], f.x);
+    let c10 = d[sy].lerp(d[sy + sx], f.x);
+    let c01 = d[sz].lerp(d[sz + sx], f.x);
+    let c11 = d[sz + sy].lerp(d[sz + sy + sx], f.x);
+    c00.lerp(c10, f.y).lerp(c01.lerp(c11, f.y), f.z)
 }
 
 /// The 7-point operator: diagonal and the conductances to the +x, +y, +z neighbours.
@@ -328,6 +355,7 @@ impl P1 {
 
         // Per-cell coefficients and sources.
         struct CellData {
+            sigma_s: f64,
             sigma_a: f64,
             sigma_tp: f64,
             q0: f64,
@@ -360,6 +388,7 @@ impl P1 {
                     q1 += travel * (sigma_s * g) as f32 * e;
                 }
                 CellData {
+                    sigma_s,
                     sigma_a: (1.0 - w) * sigma_t,
                     sigma_tp: (sigma_t * (1.0 - w * g)).max(sigma_floor),
                     q0,
@@ -367,6 +396,43 @@ impl P1 {
                 }
             })
             .collect();
+        // The second order by ray marching: (phi1, E1) of the once-scattered light, whose
+        // scattering becomes P1's source.
+        let once_scattered = match self.exact_orders {
+            1 => None,
+            2 => Some(self.once_scattered(scene, pass, m, dims, cell)),
+            k => {
+                return Err(RenderError::Settings {
+                    key: "render.p1_exact_orders",
+                    message: format!("{k}: must be 1 or 2"),
+                })
+            }
+        };
+        if !self.diffusion {
+            return match once_scattered {
+                Some(field) => Ok(P1Solution {
+                    dims,
+                    bounds,
+                    inv_cell: cell.recip(),
+                    field,
+                    iterations: 0,
+                    residual: 0.0,
+                }),
+                None => Err(RenderError::Settings {
+                    key: "render.p1_diffusion",
+                    message: "false needs p1_exact_orders = 2 (there is nothing else to render)"
+                        .into(),
+                }),
+            };
+        }
+        let mut cells = cells;
+        if let Some(field1) = &once_scattered {
+            cells.par_iter_mut().zip(field1).for_each(|(cd, f)| {
+                let sigma_s = cd.sigma_s;
+                cd.q0 = sigma_s * f.x as f64;
+                cd.q1 = Vec3::new(f.y, f.z, f.w) * (sigma_s * g) as f32;
+            });
+        }
         let area = [h[1] * h[2], h[0] * h[2], h[0] * h[1]];
         let volume = h[0] * h[1] * h[2];
         let strides = [1, nx, nx * ny];
@@ -547,7 +613,8 @@ impl P1 {
                 let grad = gradient(&phi, c);
                 let cd = &cells[c];
                 let e = |a: usize| (cd.q1[a] as f64 / cd.sigma_tp - d_coef[c] * grad[a]) as f32;
-                Vec4::new(phi[c].max(0.0) as f32, e(0), e(1), e(2))
+                let once = once_scattered.as_ref().map_or(Vec4::ZERO, |f| f[c]);
+                Vec4::new(phi[c].max(0.0) as f32, e(0), e(1), e(2)) + once
             })
             .collect();
         Ok(P1Solution {
@@ -558,6 +625,104 @@ impl P1 {
             iterations,
             residual,
         })
+    }
+
+    /// The once-scattered light's (phi1, E1) per P1 cell. sigma_t and the sources are
+    /// averaged over about one point per density voxel in each cell (up to 4^3): they
+    /// set the transmittance along the sweeps.
+    fn once_scattered(
+        &self,
+        scene: &Scene,
+        pass: &LightPass,
+        m: &GridMedium,
+        dims: [usize; 3],
+        cell: Vec3,
+    ) -> Vec<Vec4> {
+        let bounds = m.density.bounds();
+        let [nx, ny, nz] = dims;
+        let n = nx * ny * nz;
+        let voxel = m.density.voxel_size();
+        let points = [0, 1, 2].map(|a| ((cell[a] / voxel[a]).round() as usize).clamp(1, 4));
+        let samples = points[0] * points[1] * points[2];
+        let isotropic_phase = matches!(m.phase, PhaseFunction::Isotropic);
+        let lights = scene.lights.len();
+        struct CellSource {
+            sigma_t: f32,
+            isotropic: f32,
+            /// Per light: sigma_s E_i T_i and its travel direction (medium space).
+            scattered: Vec<(f32, Vec3)>,
+        }
+        let per_cell: Vec<CellSource> = (0..n)
+            .into_par_iter()
+            .map(|c| {
+                let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
+                let corner = bounds.min + cell * Vec3::new(i as f32, j as f32, k as f32);
+                let (mut sigma_t_sum, mut iso_sum) = (0.0f32, 0.0f32);
+                let mut scattered = vec![(0.0f32, Vec3::ZERO); lights];
+                for sub in 0..samples {
+                    let at = [
+                        sub % points[0],
+                        (sub / points[0]) % points[1],
+                        sub / (points[0] * points[1]),
+                    ];
+                    let offset = Vec3::from_array(
+                        [0, 1, 2].map(|a| (at[a] as f32 + 0.5) / points[a] as f32),
+                    );
+                    let p = corner + cell * offset;
+                    let sigma_t = m.kappa * m.density.sample(p);
+                    sigma_t_sum += sigma_t;
+                    if sigma_t <= 0.0 {
+                        continue;
+                    }
+                    let w = m.albedo_at(p).dot(Vec3::splat(1.0 / 3.0));
+                    if m.emits() {
+                        iso_sum += (1.0 - w) * sigma_t * m.le_at(p).dot(Vec3::splat(1.0 / 3.0));
+                    }
+                    let pw = m.world_from_medium().transform_point3(p);
+                    for (li, light) in scene.lights.iter().enumerate() {
+                        let ls = light.sample(pw);
+                        let e = ls.irradiance.dot(Vec3::splat(1.0 / 3.0))
+                            * pass.grids[0][li].transmittance(p);
+                        scattered[li].0 += w * sigma_t * e;
+                        scattered[li].1 += m.medium_from_world().transform_vector3(-ls.wi);
+                    }
+                }
+                let inv = 1.0 / samples as f32;
+                let mut isotropic = iso_sum * inv;
+                for s in &mut scattered {
+                    s.0 *= inv;
+                    s.1 = s.1.normalize_or_zero();
+                }
+                if isotropic_phase {
+                    isotropic +=
+                        scattered.iter().map(|s| s.0).sum::<f32>() / (4.0 * std::f32::consts::PI);
+                }
+                CellSource {
+                    sigma_t: sigma_t_sum * inv,
+                    isotropic,
+                    scattered,
+                }
+            })
+            .collect();
+        let directional = if isotropic_phase {
+            Vec::new()
+        } else {
+            (0..lights)
+                .map(|li| DirectionalSource {
+                    travel: per_cell.iter().map(|c| c.scattered[li].1).collect(),
+                    scattered: per_cell.iter().map(|c| c.scattered[li].0).collect(),
+                })
+                .collect()
+        };
+        OnceScatteringSource::new(
+            dims,
+            cell,
+            per_cell.iter().map(|c| c.sigma_t).collect(),
+            per_cell.iter().map(|c| c.isotropic).collect(),
+            directional,
+            m.phase,
+        )
+        .field(self.directions)
     }
 
     /// Solves `a x = b` with the configured solver; an error if it does not converge.
