@@ -219,6 +219,12 @@ fn p1_integrator(r: &crate::desc::RenderDesc, src: &Source) -> Result<Integrator
             format!("{}: must lie in 4..=4096", r.p1_directions),
         ));
     }
+    if !r.p1_diffusion && r.p1_exact_orders < 2 {
+        return Err(src.error(
+            "render.p1_diffusion",
+            "false needs p1_exact_orders = 2 (there would be nothing to render)",
+        ));
+    }
     Ok(Integrator::P1(P1 {
         sigma_floor: r.p1_sigma_floor,
         exact_orders: r.p1_exact_orders,

@@ -357,6 +357,21 @@ fn analytic_fog_builds_and_its_mistakes_are_located() {
 }
 
 #[test]
+fn p1_order_settings_name_their_key() {
+    for (extra, key) in [
+        ("p1_exact_orders = 3", "render.p1_exact_orders"),
+        ("p1_directions = 2", "render.p1_directions"),
+        ("p1_exact_orders = 1\np1_diffusion = false", "render.p1_diffusion"),
+    ] {
+        let e = err(&GOOD.replace(
+            "height = 8",
+            &format!("height = 8\nintegrator = \"p1\"\n{extra}"),
+        ));
+        assert!(e.contains(key), "{extra}: {e}");
+    }
+}
+
+#[test]
 fn limits_name_the_limit_and_how_to_raise_it() {
     // Each limit is refused before anything is allocated, with its environment variable.
     for (from, to, key, var) in [

@@ -17,6 +17,19 @@
 //! phi + 2 D n . grad(phi) = 0 (no diffuse light enters the box). Rendering adds
 //! sigma_s (phi + 3 g E . w_out) / (4 pi) to the single-scattering source of pass 2.
 //!
+//! Exact second order (`p1_exact_orders = 2`, the default): the light scattered once
+//! (and emission) is first carried without the diffusion approximation, by
+//! discrete-ordinates sweeps on the P1 grid (`once_scattered.rs`), to its fluence phi1
+//! and flux E1; P1 is then solved with Q0 = sigma_s phi1, Q1 = sigma_s g E1 (orders
+//! three and up), and the rendered field is phi1 + phi, E1 + E. Diffusion then carries
+//! light that has already spread through the cloud, where it is most nearly isotropic,
+//! instead of the strongly directional once-scattered light near the lit surface. On
+//! the benchmark cloud (albedo 0.99) this takes the error from 11.9% to 7.2% relative
+//! RMSE, and on the thick slab from -4.5% to -1.2%, for 0.15 s more (docs/ACCURACY.md).
+//! `p1_exact_orders = 1` is the paper's method as published; `p1_diffusion = false`
+//! drops the diffusion term and renders the two exact orders alone (tested against
+//! `path` with `max_depth = 2`).
+//!
 //! Discretisation: cell-centred finite volumes (7-point), harmonic means of D on faces,
 //! the Marshak condition through a half-cell boundary conductance 2D / (h + 4D). The
 //! system is symmetric positive definite; it is solved by conjugate gradients
@@ -65,7 +78,9 @@
 //! `p1_series_order` (none: solve directly),
 //! `p1_flux_limiter = "levermore_pomraning" | "sum" | "none"`,
 //! `p1_tolerance` (default 1e-5), `p1_max_iterations` (default 5000), `p1_grid_scale`
-//! (cells per density voxel, default 0.5).
+//! (cells per density voxel, default 0.5), `p1_exact_orders = 1 | 2` (default 2),
+//! `p1_directions` (sweeps of the second order, default 64), `p1_diffusion` (default
+//! true).
 
 use super::once_scattered::{DirectionalSource, OnceScatteringSource};
 use crate::light_grid::LightPass;
