@@ -1,7 +1,8 @@
 //! The two passes on a cloud the size of the benchmark's (128 x 128 x 64, generated
 //! here so the bench needs no files): pass 1 (light grid, columns and march) and pass 2
-//! (eye rays, 128 x 128, one sample per pixel). `voltrace bench` times the real
-//! benchmark scene end to end.
+//! (eye rays, 128 x 128, one sample per pixel), and the P1 solve on its default 64 x 64
+//! x 32 grid with the exact second order and with the paper's method (diffusion from
+//! the second order on). `voltrace bench` times the real benchmark scene end to end.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::Vec3;
@@ -10,7 +11,7 @@ use voltrace_gen::{cloud, CloudParams};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
 use voltrace_render::{
     step_length, Integrator, LightGridMethod, LightGridSettings, LightPass, RenderSettings, Scene,
-    SingleScatter,
+    SingleScatter, P1,
 };
 
 fn bench_scene() -> Scene {
@@ -102,5 +103,23 @@ fn passes(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, passes);
+fn p1_solve(c: &mut Criterion) {
+    let scene = bench_scene();
+    let pass = LightPass::build(&scene, &LightGridSettings::default(), 0.5 / 128.0).unwrap();
+    let mut g = c.benchmark_group("p1");
+    g.sample_size(10);
+    g.bench_function("solve_64x64x32_exact_second_order", |b| {
+        b.iter(|| P1::default().solve(&scene, &pass).unwrap())
+    });
+    let paper = P1 {
+        exact_orders: 1,
+        ..P1::default()
+    };
+    g.bench_function("solve_64x64x32_paper", |b| {
+        b.iter(|| paper.solve(&scene, &pass).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, passes, p1_solve);
 criterion_main!(benches);

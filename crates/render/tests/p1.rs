@@ -72,7 +72,7 @@ fn mean(f: &Film) -> f64 {
 }
 
 #[test]
-fn thick_slab_at_albedo_099_is_within_ten_percent_of_the_reference() {
+fn thick_slab_at_albedo_099_is_within_three_percent_of_the_reference() {
     let scene = slab_scene(0.99);
     let (film, stats) = Integrator::P1(p1(P1Solver::ConjugateGradient))
         .render_with_stats(&scene, &settings(), &|_| {})
@@ -102,11 +102,24 @@ fn thick_slab_at_albedo_099_is_within_ten_percent_of_the_reference() {
         .sum::<f64>())
     .sqrt()
         / 64.0;
-    // Diffusion theory is an approximation: measured 6% low here (docs/ACCURACY.md).
+    // Diffusion theory is an approximation (docs/ACCURACY.md): with the second order
+    // exact, measured 0.4% low here (0.1481 against 0.1486 +- 0.0008); the paper's
+    // method, diffusion from the second order on, 4.5% low.
     assert!(se < 0.01 * want, "reference resolved to 1%: {se}");
     assert!(
-        ((got - want) / want).abs() < 0.10,
+        (got - want).abs() < 4.0 * se + 0.03 * want,
         "p1 {got}, path {want} +- {se}"
+    );
+    let paper = Integrator::P1(P1 {
+        exact_orders: 1,
+        ..p1(P1Solver::ConjugateGradient)
+    })
+    .render(&scene, &settings(), &|_| {})
+    .unwrap();
+    let paper = mean(&paper);
+    assert!(
+        ((paper - want) / want).abs() < 0.10 && (paper - want).abs() > (got - want).abs(),
+        "paper's method {paper}, exact second order {got}, path {want} +- {se}"
     );
     // And single scattering alone misses most of it.
     let ss = Integrator::SingleScatter(SingleScatter)

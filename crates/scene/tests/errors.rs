@@ -361,7 +361,10 @@ fn p1_order_settings_name_their_key() {
     for (extra, key) in [
         ("p1_exact_orders = 3", "render.p1_exact_orders"),
         ("p1_directions = 2", "render.p1_directions"),
-        ("p1_exact_orders = 1\np1_diffusion = false", "render.p1_diffusion"),
+        (
+            "p1_exact_orders = 1\np1_diffusion = false",
+            "render.p1_diffusion",
+        ),
     ] {
         let e = err(&GOOD.replace(
             "height = 8",

@@ -319,33 +319,85 @@ impl OnceScatteringSource {
                     }
                 }
                 let row = plane + ic * strides[c];
+                // Exactly the taps this row reads: ib and ib + 1 for ib in 0..nb.
                 let [[l0, s0, j0], [l1, s1, j1]] = &padded;
-                let bilinear = |v0: &[f32], v1: &[f32], i: usize| {
-                    weights[0] * v0[i]
-                        + weights[1] * v0[i + 1]
-                        + weights[2] * v1[i]
-                        + weights[3] * v1[i + 1]
-                };
+                fn window(v: &[f32], tap: usize, nb: usize) -> &[f32] {
+                    &v[tap..tap + nb + 1]
+                }
                 let out = &mut radiance[row..row + nb];
                 let (sigma_row, j_row) = (&sigma_t[row..row + nb], &j[row..row + nb]);
-                for ib in 0..nb {
-                    let t = ib + tap;
-                    let l_up = bilinear(l0, l1, t);
-                    let sigma_up = bilinear(s0, s1, t);
-                    let j_up = bilinear(j0, j1, t);
-                    let sigma_c = sigma_row[ib];
-                    let source_c = j_row[ib] / sigma_c.max(SIGMA_TINY);
-                    let source_up = j_up / sigma_up.max(SIGMA_TINY);
-                    // The source function runs linearly from this centre back upstream;
-                    // an empty step (sigma 0) passes l_up on unchanged.
-                    let (absorbed, slope, transmittance) =
-                        linear_source_step(0.5 * (sigma_c + sigma_up) * s);
-                    out[ib] =
-                        l_up * transmittance + source_c * absorbed + (source_up - source_c) * slope;
-                }
+                sweep_row(
+                    out,
+                    sigma_row,
+                    j_row,
+                    [
+                        window(l0, tap, nb),
+                        window(s0, tap, nb),
+                        window(j0, tap, nb),
+                    ],
+                    [
+                        window(l1, tap, nb),
+                        window(s1, tap, nb),
+                        window(j1, tap, nb),
+                    ],
+                    weights,
+                    s,
+                );
             }
         }
         radiance
+    }
+}
+
+/// One row of a sweep: each centre's radiance from the bilinear upstream values of the
+/// two upstream rows `up0`, `up1` ([light, sigma_t, j], each `out.len() + 1` long: taps
+/// ib and ib + 1), over a step of length `s`.
+#[inline]
+fn sweep_row(
+    out: &mut [f32],
+    sigma_row: &[f32],
+    j_row: &[f32],
+    up0: [&[f32]; 3],
+    up1: [&[f32]; 3],
+    weights: [f32; 4],
+    s: f32,
+) {
+    let nb = out.len();
+    assert!(sigma_row.len() == nb && j_row.len() == nb);
+    assert!(up0.iter().chain(&up1).all(|v| v.len() == nb + 1));
+    let [l0, s0, j0] = up0;
+    let [l1, s1, j1] = up1;
+    let bilinear = |v0: &[f32], v1: &[f32], i: usize| {
+        weights[0] * v0[i] + weights[1] * v0[i + 1] + weights[2] * v1[i] + weights[3] * v1[i + 1]
+    };
+    // In chunks, each in two simple loops the compiler vectorises: the upstream values,
+    // then the step's weights.
+    const CHUNK: usize = 16;
+    let (mut l_up, mut tau, mut source_c, mut source_up) = (
+        [0.0f32; CHUNK],
+        [0.0f32; CHUNK],
+        [0.0f32; CHUNK],
+        [0.0f32; CHUNK],
+    );
+    for start in (0..nb).step_by(CHUNK) {
+        let len = CHUNK.min(nb - start);
+        for k in 0..len {
+            let ib = start + k;
+            l_up[k] = bilinear(l0, l1, ib);
+            let sigma_up = bilinear(s0, s1, ib);
+            let sigma_c = sigma_row[ib];
+            source_c[k] = j_row[ib] / sigma_c.max(SIGMA_TINY);
+            source_up[k] = bilinear(j0, j1, ib) / sigma_up.max(SIGMA_TINY);
+            tau[k] = 0.5 * (sigma_c + sigma_up) * s;
+        }
+        // The source function runs linearly from this centre back upstream; an empty
+        // step (sigma 0) passes l_up on unchanged.
+        for k in 0..len {
+            let (absorbed, slope, transmittance) = linear_source_step(tau[k]);
+            out[start + k] = l_up[k] * transmittance
+                + source_c[k] * absorbed
+                + (source_up[k] - source_c[k]) * slope;
+        }
     }
 }
 
