@@ -21,8 +21,9 @@
 //! function j / sigma_t linear between them (`linear_source_step`). Interpolation
 //! spreads a beam sideways by up to a cell a step (numerical diffusion, harmless for a
 //! fluence); a finite set of directions can leave faint streaks behind small bright
-//! sources (ray effects); 64 directions change the benchmark image by under 0.1% relative
-//! RMSE from 128 (docs/ACCURACY.md). No light enters the box (Marshak's condition).
+//! sources (ray effects); on the benchmark cloud 64 directions are 0.4% relative RMSE
+//! from 128 (32: 1.0%), and all three 7.1% to 7.2% from the reference
+//! (docs/ACCURACY.md). No light enters the box (Marshak's condition).
 //!
 //! The sweeps run along rows of contiguous memory: directions that cross x fastest sweep
 //! a transposed copy of the grid. They run in parallel in fixed batches and each cell
