@@ -25,7 +25,7 @@
 //! light that has already spread through the cloud, where it is most nearly isotropic,
 //! instead of the strongly directional once-scattered light near the lit surface. On
 //! the benchmark cloud (albedo 0.99) this takes the error from 11.9% to 7.2% relative
-//! RMSE, and on the thick slab from -4.5% to -1.2%, for 0.15 s more (docs/ACCURACY.md).
+//! RMSE, and on the thick slab from -4.5% to -1.2%, for 0.12 s more (docs/ACCURACY.md).
 //! `p1_exact_orders = 1` is the paper's method as published; `p1_diffusion = false`
 //! drops the diffusion term and renders the two exact orders alone (tested against
 //! `path` with `max_depth = 2`).
@@ -166,7 +166,8 @@ pub struct P1 {
     pub sigma_floor: f32,
     /// Scattering orders computed without the diffusion approximation: 1, the paper's
     /// method (P1 carries every order from the second on), or 2, the second order too, by
-    /// marching rays on the P1 grid (`once_scattered.rs`; P1 carries the third on).
+    /// discrete-ordinates sweeps on the P1 grid (`once_scattered.rs`; P1 carries the
+    /// third on).
     pub exact_orders: usize,
     /// Directions of the second order's discrete-ordinates sweeps (`exact_orders = 2`).
     pub directions: usize,
