@@ -1,6 +1,10 @@
 //! The P1 (diffusion) integrator: solvers agree, it reports convergence, it adds light to
-//! single scattering, and in the diffusive regime (a thick slab at albedo 0.99) it lands
-//! within its known approximation error of the path-traced reference.
+//! single scattering, plain P1 matches the closed-form diffusion solution of a slab, the
+//! swept second order matches path tracing at two bounces, and in the diffusive regime
+//! (a thick slab at albedo 0.99) it lands within its known approximation error of the
+//! path-traced reference.
+
+mod common;
 
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
@@ -561,26 +565,11 @@ fn sparse_densities_get_a_p1_grid_in_proportion_to_their_bricks() {
     assert_eq!(explicit.solve(&scene, &pass).unwrap().dims(), [20, 24, 28]);
 }
 
-/// The blob of the path tracer's tests (`common::blob_medium`, albedo 0.9, sigma_t up to
-/// 18) with a chosen phase function, lit by a sun and a lamp beside it.
+/// The blob of the path tracer's tests with a chosen phase function, lit by a sun and
+/// a lamp beside it.
 fn blob_scene(phase: PhaseFunction) -> Scene {
-    let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
-    let g = DenseGrid::from_fn([24, 24, 24], bounds, |p| {
-        let r2 = (p - Vec3::splat(0.5)).length_squared();
-        (-r2 / 0.04).exp() * (1.0 + 0.5 * (9.0 * p.x).sin() * (7.0 * p.z).cos())
-    })
-    .unwrap();
-    let m = GridMedium::new(g.into(), 12.0, Vec3::splat(0.9), phase, None).unwrap();
-    let camera = Camera::new(
-        Vec3::new(0.5, -1.5, 0.5),
-        Vec3::splat(0.5),
-        Vec3::Z,
-        Projection::Perspective { fov_y: 0.6 },
-        1.0,
-    )
-    .unwrap();
     Scene {
-        media: vec![Medium::Grid(m)],
+        media: vec![common::blob_medium_with(phase)],
         lights: vec![
             Light::Directional(DirectionalLight {
                 direction: Vec3::new(0.714, 0.0, 0.7),
@@ -591,7 +580,7 @@ fn blob_scene(phase: PhaseFunction) -> Scene {
                 intensity: Vec3::splat(0.3),
             }),
         ],
-        camera,
+        camera: common::blob_camera(),
         background: Vec3::ZERO,
         surfaces: Default::default(),
     }

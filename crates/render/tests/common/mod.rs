@@ -6,22 +6,21 @@ use voltrace_media::{Camera, GridMedium, Medium, Projection};
 
 /// A smooth heterogeneous blob in the unit cube: a Gaussian with a sinusoidal ripple,
 /// sigma_t up to about 18, albedo 0.9, Henyey-Greenstein g = 0.4.
+#[allow(dead_code)]
 pub fn blob_medium() -> Medium {
+    blob_medium_with(PhaseFunction::HenyeyGreenstein { g: 0.4 })
+}
+
+/// The blob with another phase function.
+#[allow(dead_code)]
+pub fn blob_medium_with(phase: PhaseFunction) -> Medium {
     let bounds = Bounds3::new(Vec3::ZERO, Vec3::ONE);
     let g = DenseGrid::from_fn([24, 24, 24], bounds, |p| {
         let r2 = (p - Vec3::splat(0.5)).length_squared();
         (-r2 / 0.04).exp() * (1.0 + 0.5 * (9.0 * p.x).sin() * (7.0 * p.z).cos())
     })
     .unwrap();
-    let m = GridMedium::new(
-        g.into(),
-        12.0,
-        Vec3::splat(0.9),
-        PhaseFunction::HenyeyGreenstein { g: 0.4 },
-        None,
-    )
-    .unwrap();
-    Medium::Grid(m)
+    Medium::Grid(GridMedium::new(g.into(), 12.0, Vec3::splat(0.9), phase, None).unwrap())
 }
 
 /// A camera looking at the blob from the side.
