@@ -51,8 +51,9 @@
 //! crosses them. The floor is a free parameter of this treatment and matters on porous
 //! clouds: on the benchmark cloud against a converged reference, 2 / L, 3 / L, 4.5 / L,
 //! 6 / L give 32%, 24%, 14%, 16% relative RMSE with the Levermore-Pomraning limiter and
-//! 18%, 12%, 18%, 33% with the sum limiter (docs/ACCURACY.md); 3 / L is kept as the
-//! default. Letting the limiter alone bound D in empty cells (free streaming, no floor
+//! 18%, 12%, 18%, 33% with the sum limiter (the paper's method, `p1_exact_orders = 1`);
+//! with the exact second order 2 / L, 3 / L, 4.5 / L give 9.2%, 7.2%, 13.4%
+//! (docs/ACCURACY.md). 3 / L is kept as the default. Letting the limiter alone bound D in empty cells (free streaming, no floor
 //! on sigma) was measured worse (33%): empty space then drains light at |F| = phi.
 //!
 //! Flux limiting (default): plain P1 lets light diffuse faster than it can travel where
@@ -63,9 +64,10 @@
 //! only set the lagged coefficients). Measured on the benchmark cloud against a
 //! converged reference: relative RMSE 24% against plain P1's 37% (docs/ACCURACY.md).
 //! The sum limiter 1 / (3 + R) (default) limits harder at intermediate R: 12% there,
-//! 13% on a second cloud (LP 28%), -4.5% on the thick slab (LP -6.2%); it is a
-//! measured choice among published limiters, and sensitive to the floor
-//! (docs/ACCURACY.md).
+//! 13% on a second cloud (LP 28%), -4.5% on the thick slab (LP -6.2%), all with the
+//! paper's method; with the exact second order 7.2%, 9.3%, -1.2% (LP 15.5%, 15.6%,
+//! -3.6%). It is a measured choice among published limiters, and sensitive to the
+//! floor (docs/ACCURACY.md).
 //!
 //! Perturbation series (option, METHOD.md §4): with beta = 1 - w the system is
 //! (K + beta B) phi = (1 - beta) S, K the conservative (w = 1) operator, B = sigma_t;
