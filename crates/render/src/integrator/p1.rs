@@ -53,8 +53,9 @@
 //! 6 / L give 32%, 24%, 14%, 16% relative RMSE with the Levermore-Pomraning limiter and
 //! 18%, 12%, 18%, 33% with the sum limiter (the paper's method, `p1_exact_orders = 1`);
 //! with the exact second order 2 / L, 3 / L, 4.5 / L give 9.2%, 7.2%, 13.4%
-//! (docs/ACCURACY.md). 3 / L is kept as the default. Letting the limiter alone bound D in empty cells (free streaming, no floor
-//! on sigma) was measured worse (33%): empty space then drains light at |F| = phi.
+//! (docs/ACCURACY.md). 3 / L is kept as the default. Letting the limiter alone bound D
+//! in empty cells (free streaming, no floor on sigma) was measured worse (33%): empty
+//! space then drains light at |F| = phi.
 //!
 //! Flux limiting (default): plain P1 lets light diffuse faster than it can travel where
 //! the field changes within a mean free path (thin, porous parts of a cloud). The
@@ -417,8 +418,8 @@ impl P1 {
                 }
             })
             .collect();
-        // The second order by ray marching: (phi1, E1) of the once-scattered light, whose
-        // scattering becomes P1's source.
+        // The second order by discrete-ordinates sweeps: (phi1, E1) of the once-scattered
+        // light, whose scattering becomes P1's source.
         let once_scattered = match self.exact_orders {
             1 => None,
             2 => Some(self.once_scattered(scene, pass, m, dims, cell)),
