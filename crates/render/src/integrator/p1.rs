@@ -392,12 +392,19 @@ impl P1 {
                 let sigma_s = w * sigma_t;
                 let pw = m.world_from_medium().transform_point3(p);
                 let (mut q0, mut q1) = (0.0f64, Vec3::ZERO);
-                if m.emits() {
+                // With the second order exact, its sweeps set the sources instead (below).
+                let first_scattered = self.exact_orders == 1;
+                if first_scattered && m.emits() {
                     // Isotropic emission j_e = sigma_a Le feeds the fluence with 4 pi j_e.
                     let le = m.le_at(p).dot(Vec3::splat(1.0 / 3.0)) as f64;
                     q0 += 4.0 * std::f64::consts::PI * (1.0 - w) * sigma_t * le;
                 }
-                for (li, light) in scene.lights.iter().enumerate() {
+                let lights = if first_scattered {
+                    &scene.lights[..]
+                } else {
+                    &[]
+                };
+                for (li, light) in lights.iter().enumerate() {
                     let ls = light.sample(pw);
                     let e = ls.irradiance.dot(Vec3::splat(1.0 / 3.0))
                         * pass.grids[0][li].transmittance(p);
