@@ -71,7 +71,7 @@ pub struct RenderArgs {
 
 /// Checks `--layers` before anything is rendered.
 fn check_layers(a: &RenderArgs) -> Result<()> {
-    let known = Film::layer_names();
+    let known = voltrace_render::LAYER_NAMES;
     if let Some(bad) = a.layers.iter().find(|l| !known.contains(&l.as_str())) {
         anyhow::bail!("--layers {bad}: expected some of {}", known.join(", "));
     }
@@ -87,8 +87,14 @@ fn add_layers(a: &RenderArgs, film: &mut Film, loaded: &LoadedScene) -> Result<(
         return Ok(());
     }
     let names: Vec<&str> = a.layers.iter().map(String::as_str).collect();
-    film.add_layers(&names, &loaded.integrator, &loaded.scene, &loaded.settings)
-        .context("computing the EXR layers failed")
+    voltrace_render::add_layers(
+        film,
+        &names,
+        &loaded.integrator,
+        &loaded.scene,
+        &loaded.settings,
+    )
+    .context("computing the EXR layers failed")
 }
 
 /// The pixel window of `--tile I/N` or `--window x0,y0,x1,y1` for a `width` x `height`

@@ -606,7 +606,7 @@ fn render<'py>(
     }
     settings.window = pixel_window(window, tile, settings.width, settings.height)?;
     if let Some(names) = &layers {
-        let known = voltrace_render::Film::layer_names();
+        let known = voltrace_render::LAYER_NAMES;
         if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
             return Err(PyValueError::new_err(format!(
                 "layers: \"{bad}\": expected some of {}",
@@ -631,7 +631,7 @@ fn render<'py>(
                 let mut film = method.render(&loaded.scene, &settings, &|_| {})?;
                 if let Some(names) = layers.as_ref().filter(|n| !n.is_empty()) {
                     let names: Vec<&str> = names.iter().map(String::as_str).collect();
-                    film.add_layers(&names, &method, &loaded.scene, &settings)?;
+                    voltrace_render::add_layers(&mut film, &names, &method, &loaded.scene, &settings)?;
                 }
                 Ok(film)
             };

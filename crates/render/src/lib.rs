@@ -32,7 +32,9 @@
 
 mod film;
 pub mod integrator;
+mod layers;
 mod light_grid;
+mod march;
 mod pixels;
 pub mod reference;
 mod scene;
@@ -45,15 +47,15 @@ pub use integrator::{
     medium_step, step_length, FluxLimiter, Integrator, P1Solution, P1Solver, PathTracer,
     RenderStats, SingleScatter, P1, SPARSE_P1_CELLS_FLOOR,
 };
+pub use layers::{add_layers, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass, NodeGrid};
+pub use march::{analytic_optical_depth, nonempty_runs, optical_depth, Media};
 pub use scene::Scene;
 pub use settings::{
     LightGridMethod, LightGridSettings, RenderSettings, MAX_IMAGE_SIDE, MAX_SPP, MIN_STEP_CELLS,
 };
 pub use surfaces::Surfaces;
-pub use tracking::{
-    analytic_optical_depth, majorant_segments, nonempty_runs, optical_depth, Media,
-};
+pub use tracking::majorant_segments;
 
 /// Errors from rendering.
 #[derive(Debug, thiserror::Error)]

@@ -23,8 +23,8 @@
 //! `light_grid_resolution` (cells `[nx, ny, nz]` of the medium's box); the columns grid
 //! uses the same spacing, measured along each of its axes.
 
+use crate::march::{optical_depth, Media};
 use crate::settings::{LightGridMethod, LightGridSettings};
-use crate::tracking::{optical_depth, Media};
 use crate::{RenderError, Scene};
 use glam::{Affine3A, Mat3, Vec3};
 use rayon::prelude::*;

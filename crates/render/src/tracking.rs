@@ -1,110 +1,27 @@
-//! Marching extinction along rays (paper §3.2: "sampling the density along the ray"),
-//! shared by both passes. Empty blocks of each medium's majorant grid are skipped.
-//! Analytic media contribute their exact optical depth instead of samples.
+//! Tracking: the free-flight sampling of the path tracer against a majorant (docs/THEORY.md
+//! §7). The media's extinction is bounded by a piecewise-constant majorant along the
+//! ray (each grid medium's block maxima times kappa, walked by 3D DDA as in pbrt-v4, and
+//! each analytic medium's own bound); tentative collisions are exponential steps of
+//! rate sigma_maj in each piece ([`walk_majorant`], pbrt-v4's `SampleT_maj`), which
+//!
+//! - delta tracking (Woodcock et al. 1965) accepts with probability sigma_t / sigma_maj
+//!   to find the next real collision, and
+//! - ratio tracking (Novák et al. 2014) weights by 1 - sigma_t / sigma_maj for an
+//!   unbiased transmittance estimate.
 
-use voltrace_core::Ray;
+use crate::march::{analytic_optical_depth, grid_sigma_t, Media};
+use crate::Scene;
+use glam::Vec3;
+use rand::Rng as _;
+use voltrace_core::{rng::Rng, Ray};
 use voltrace_media::Medium;
 
-/// Which media a query covers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Media {
-    /// Every medium.
-    All,
-    /// Grid media only (analytic ones are handled in closed form by the caller).
-    Grids,
-}
-
-impl Media {
-    #[inline]
-    fn covers(self, m: &Medium) -> bool {
-        self == Media::All || matches!(m, Medium::Grid(_))
-    }
-}
-
-/// Collects into `out` the sorted intervals of `[t0, t1]` where some medium may have
-/// non-zero density along `ray` (world space). Every medium's entry and exit is an
-/// interval end, so no interval holds a jump of sigma_t from a box face inside it.
-pub fn nonempty_runs(
-    media: &[Medium],
-    which: Media,
-    ray: &Ray,
-    t0: f32,
-    t1: f32,
-    out: &mut Vec<(f32, f32)>,
-) {
-    out.clear();
-    let mut covered = 0;
-    for medium in media.iter().filter(|m| which.covers(m)) {
-        covered += 1;
-        match medium {
-            Medium::Grid(m) => {
-                let Some((a, b)) = m.interval(ray, t0, t1) else {
-                    continue;
-                };
-                if m.kappa == 0.0 {
-                    continue;
-                }
-                let first = out.len();
-                let mray = m.to_medium_ray(ray);
-                for seg in m.density.majorant().segments(&mray, a, b) {
-                    if seg.max <= 0.0 {
-                        continue;
-                    }
-                    let len = out.len();
-                    match out.last_mut() {
-                        Some(last) if len > first && seg.t0 <= last.1 => {
-                            last.1 = last.1.max(seg.t1)
-                        }
-                        _ => out.push((seg.t0, seg.t1)),
-                    }
-                }
-            }
-            Medium::Analytic(m) => {
-                if let Some((a, b)) = m.interval(ray, t0, t1) {
-                    if b > a && m.sigma0 > 0.0 {
-                        out.push((a, b));
-                    }
-                }
-            }
-        }
-    }
-    if covered > 1 && out.len() > 1 {
-        // Split the union of all runs at every run end.
-        let mut cuts: Vec<f32> = out.iter().flat_map(|&(a, b)| [a, b]).collect();
-        cuts.sort_by(f32::total_cmp);
-        cuts.dedup();
-        let runs = std::mem::take(out);
-        for w in cuts.windows(2) {
-            let mid = 0.5 * (w[0] + w[1]);
-            if w[1] > w[0] && runs.iter().any(|&(a, b)| a <= mid && mid <= b) {
-                out.push((w[0], w[1]));
-            }
-        }
-    }
-}
-
-/// Exact optical depth of the analytic media along `ray` over `[t0, t1]`.
-#[inline]
-pub fn analytic_optical_depth(media: &[Medium], ray: &Ray, t0: f32, t1: f32) -> f32 {
-    media
-        .iter()
-        .filter_map(Medium::as_analytic)
-        .map(|m| m.tau(ray, t0, t1))
-        .sum()
-}
-
-/// The `k`-th of `n + 1` sample positions on `[a, b]`; the two ends are pulled inside by
-/// a thousandth of a step so that they see the one-sided value at a box face.
-#[inline]
-pub(crate) fn sample_t(a: f32, b: f32, n: usize, k: usize) -> f32 {
-    let dt = (b - a) / n as f32;
-    if k == 0 {
-        a + 1e-3 * dt
-    } else if k == n {
-        b - 1e-3 * dt
-    } else {
-        a + dt * k as f32
-    }
+/// A real collision: where, and in which medium.
+pub(crate) struct Collision {
+    /// Distance along the ray.
+    pub(crate) t: f32,
+    /// Index of the medium in the scene.
+    pub(crate) medium: usize,
 }
 
 /// Collects into `out` the majorant along `ray` over `[t0, t1]` as pieces
@@ -160,79 +77,103 @@ pub fn majorant_segments(
     }
 }
 
-/// Total extinction of the grid media at a world point.
-#[inline]
-pub(crate) fn grid_sigma_t(media: &[Medium], p: glam::Vec3) -> f32 {
-    media
-        .iter()
-        .filter_map(Medium::as_grid)
-        .map(|m| m.sigma_t(p))
-        .sum()
-}
-
-/// Optical depth tau = integral of sigma_t along `ray` over `[t0, t1]`: the grid
-/// media by the composite trapezoid rule with steps no longer than `h` (world units,
-/// error O(h^2)), the analytic media exactly (`Media::All`) or not at all
-/// (`Media::Grids`).
-pub fn optical_depth(media: &[Medium], which: Media, ray: &Ray, t0: f32, t1: f32, h: f32) -> f32 {
-    let mut runs = Vec::new();
-    nonempty_runs(media, Media::Grids, ray, t0, t1, &mut runs);
-    let mut tau = match which {
-        Media::All => analytic_optical_depth(media, ray, t0, t1) as f64,
-        Media::Grids => 0.0f64,
-    };
-    for (a, b) in runs {
-        let n = ((b - a) / h).ceil().max(1.0) as usize;
-        let dt = (b - a) / n as f32;
-        let at = |k| grid_sigma_t(media, ray.at(sample_t(a, b, n, k))) as f64;
-        let mut sum = 0.5 * (at(0) + at(n));
-        for k in 1..n {
-            sum += at(k);
+/// Walks the tentative collisions of `ray` over `[0, t_max]` against the media's
+/// piecewise-constant majorant (exponential steps of rate sigma_maj in each piece),
+/// calling `visit(t, p, sigma_maj, rng)` at each until it returns `false`. Shared by
+/// delta and ratio tracking, as pbrt-v4's `SampleT_maj`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn walk_majorant(
+    scene: &Scene,
+    which: Media,
+    ray: &Ray,
+    t_max: f32,
+    rng: &mut Rng,
+    segments: &mut Vec<(f32, f32, f32)>,
+    mut visit: impl FnMut(f32, Vec3, f32, &mut Rng) -> bool,
+) {
+    majorant_segments(&scene.media, which, ray, 0.0, t_max, segments);
+    for &(a, b, sigma_maj) in segments.iter() {
+        let mut t = a;
+        loop {
+            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            if t >= b {
+                break;
+            }
+            if !visit(t, ray.at(t), sigma_maj, rng) {
+                return;
+            }
         }
-        tau += sum * dt as f64;
     }
-    tau as f32
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use glam::Vec3;
-    use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
-    use voltrace_media::GridMedium;
+/// Delta tracking: samples the distance to the next real collision along `ray` before
+/// `t_max`, and the medium it happens in (chosen in proportion to its sigma_t).
+pub(crate) fn delta_track(
+    scene: &Scene,
+    ray: &Ray,
+    t_max: f32,
+    rng: &mut Rng,
+    segments: &mut Vec<(f32, f32, f32)>,
+    density_lookups: &mut u64,
+) -> Option<Collision> {
+    let mut hit = None;
+    walk_majorant(
+        scene,
+        Media::All,
+        ray,
+        t_max,
+        rng,
+        segments,
+        |t, p, sigma_maj, rng| {
+            // Real collision if u falls under the cumulative extinction of the media.
+            let u = rng.gen::<f32>() * sigma_maj;
+            let mut acc = 0.0;
+            for (i, medium) in scene.media.iter().enumerate() {
+                acc += medium.sigma_t(p);
+                *density_lookups += 1;
+                if u < acc {
+                    hit = Some(Collision { t, medium: i });
+                    return false;
+                }
+            }
+            true
+        },
+    );
+    hit
+}
 
-    fn boxed(sigma: f32, min: Vec3, max: Vec3) -> Medium {
-        let g = DenseGrid::constant(1.0, Bounds3::new(min, max)).unwrap();
-        Medium::Grid(
-            GridMedium::new(g.into(), sigma, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap(),
-        )
-    }
-
-    #[test]
-    fn transmittance_of_homogeneous_box_is_exp_minus_sigma_d() {
-        let media = [boxed(3.0, Vec3::ZERO, Vec3::ONE)];
-        let dir = Vec3::new(0.3, 0.2, 1.0).normalize();
-        let ray = Ray::new(Vec3::new(0.2, 0.3, -1.0), dir);
-        let (a, b) = media[0]
-            .world_bounds()
-            .intersect(&ray, 0.0, f32::INFINITY)
-            .unwrap();
-        let tau = optical_depth(&media, Media::All, &ray, 0.0, 10.0, 0.01);
-        let want = (-3.0 * (b - a)).exp();
-        let got = (-tau).exp();
-        assert!(
-            ((got - want) / want).abs() < 1e-4,
-            "T = {got}, exp(-sigma d) = {want}"
-        );
-    }
-
-    #[test]
-    fn overlapping_media_add() {
-        let a = boxed(1.0, Vec3::ZERO, Vec3::ONE);
-        let b = boxed(2.0, Vec3::new(0.5, 0.0, 0.0), Vec3::new(1.5, 1.0, 1.0));
-        let ray = Ray::new(Vec3::new(-1.0, 0.5, 0.5), Vec3::X);
-        // 0.5 of sigma 1, 0.5 of sigma 3, 0.5 of sigma 2.
-        let tau = optical_depth(&[a, b], Media::All, &ray, 0.0, 10.0, 0.01);
-        assert!((tau - 3.0).abs() < 1e-4, "{tau}");
-    }
+/// Ratio tracking: an unbiased transmittance estimate along `ray` over `[0, t_max]`,
+/// with Russian roulette once it falls below 0.05. Analytic media enter exactly, as the
+/// factor exp(-tau) they start it at; the walk covers the grid media.
+pub(crate) fn ratio_track(
+    scene: &Scene,
+    ray: &Ray,
+    t_max: f32,
+    rng: &mut Rng,
+    segments: &mut Vec<(f32, f32, f32)>,
+    density_lookups: &mut u64,
+) -> f32 {
+    let mut tr = (-analytic_optical_depth(&scene.media, ray, 0.0, t_max)).exp();
+    walk_majorant(
+        scene,
+        Media::Grids,
+        ray,
+        t_max,
+        rng,
+        segments,
+        |_, p, sigma_maj, rng| {
+            let sigma_t = grid_sigma_t(&scene.media, p);
+            *density_lookups += scene.media.len() as u64;
+            tr *= (1.0 - sigma_t / sigma_maj).max(0.0);
+            if tr < 0.05 {
+                if rng.gen::<f32>() < 0.75 {
+                    tr = 0.0;
+                    return false;
+                }
+                tr /= 0.25;
+            }
+            true
+        },
+    );
+    tr
 }

@@ -1,10 +1,10 @@
-//! Optional film layers (`Film::add_layers`, written as EXR layers by the CLI): the
+//! Optional film layers (`voltrace_render::add_layers`, written as EXR layers by the CLI): the
 //! depth of the first collision against its closed form in a homogeneous slab and at a
 //! surface, transmittance, and the split of the image into single and multiple
 //! scattering for every integrator.
 
 use std::path::Path;
-use voltrace_render::{Film, Integrator, PathTracer, SingleScatter};
+use voltrace_render::{add_layers, Film, Integrator, PathTracer, SingleScatter};
 use voltrace_scene::{load_str, LoadedScene};
 
 /// A slab z in [0, 1] of sigma_t = 2 seen straight down from z = 3, an orthographic
@@ -58,7 +58,8 @@ fn slab_depth(d0: f64, l: f64, sigma: f64) -> f64 {
 fn depth_is_the_expected_distance_to_the_first_collision() {
     let s = slab("single_scatter", "");
     let mut film = render(&s);
-    film.add_layers(
+    add_layers(
+        &mut film,
         &["depth", "transmittance"],
         &s.integrator,
         &s.scene,
@@ -99,8 +100,7 @@ point = [0, 0, -1]
 normal = [0, 0, 1]"#,
     );
     let mut film = render(&s);
-    film.add_layers(&["depth"], &s.integrator, &s.scene, &s.settings)
-        .unwrap();
+    add_layers(&mut film, &["depth"], &s.integrator, &s.scene, &s.settings).unwrap();
     let z = film.layer("Z").unwrap();
     // Outside the slab the floor is 4 away; through it, a collision with probability
     // 1 - exp(-2) at the slab's conditional mean, else the floor.
@@ -116,8 +116,14 @@ fn scattering_splits_the_image_in_every_integrator() {
     for integrator in ["single_scatter", "path", "p1"] {
         let s = slab(integrator, "");
         let mut film = render(&s);
-        film.add_layers(&["scattering"], &s.integrator, &s.scene, &s.settings)
-            .unwrap();
+        add_layers(
+            &mut film,
+            &["scattering"],
+            &s.integrator,
+            &s.scene,
+            &s.settings,
+        )
+        .unwrap();
         let single: Vec<&[f32]> = ["single.R", "single.G", "single.B"]
             .iter()
             .map(|c| film.layer(c).unwrap())
@@ -168,9 +174,14 @@ fn scattering_splits_the_image_in_every_integrator() {
 fn unknown_layers_are_errors() {
     let s = slab("single_scatter", "");
     let mut film = render(&s);
-    let e = film
-        .add_layers(&["depth", "normals"], &s.integrator, &s.scene, &s.settings)
-        .unwrap_err();
+    let e = add_layers(
+        &mut film,
+        &["depth", "normals"],
+        &s.integrator,
+        &s.scene,
+        &s.settings,
+    )
+    .unwrap_err();
     assert_eq!(
         e.to_string(),
         "layers: \"normals\": expected \"depth\", \"transmittance\", \"scattering\""

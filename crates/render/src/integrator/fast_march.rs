@@ -20,10 +20,10 @@
 
 use super::p1::{multiple_scattering, P1Solution};
 use crate::light_grid::{LightGrid, LightPass, NodeGrid};
-use crate::tracking::sample_t;
+use crate::march::{march, MarchSamples, Samples};
 use crate::Scene;
 use glam::{Affine3A, Vec3};
-use voltrace_core::exp::{exp_neg, linear_source_step};
+use voltrace_core::exp::exp_neg;
 use voltrace_core::{DensityGrid, Ray, Rgb};
 use voltrace_media::{GridMedium, Light, Medium};
 
@@ -154,14 +154,15 @@ impl<'a> FastMarch<'a> {
         let lights = &lights[..self.lights.len()];
         let u0 = self.lattice_from_world.transform_point3(ray.o);
         let du = self.lattice_from_world.transform_vector3(ray.d);
-        let (mut density_lookups, mut light_lookups) = (0u64, 0u64);
-        let (l, tr) = match &m.density {
+        let step = |_: f32, _: f32| h;
+        let (marched, density_lookups, light_lookups) = match &m.density {
             DensityGrid::Dense(g) => {
                 let density =
                     |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out);
-                let fill = self.separate_lookups::<C>(density, u0, du, lights, ray);
-                let mut counted = counted(fill, &mut density_lookups, &mut light_lookups);
-                quadrature(runs, h, min_transmittance, &mut counted)
+                let mut samples =
+                    Counted::new(self.separate_lookups::<C>(density, u0, du, lights, ray));
+                let marched = march(runs, step, min_transmittance, &mut samples);
+                (marched, samples.density_lookups, samples.light_lookups)
             }
             DensityGrid::Sparse(g) => {
                 let density = |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| {
@@ -169,12 +170,13 @@ impl<'a> FastMarch<'a> {
                         *out = g.sample_lattice(Vec3::new(u[0][i], u[1][i], u[2][i]));
                     }
                 };
-                let fill = self.separate_lookups::<C>(density, u0, du, lights, ray);
-                let mut counted = counted(fill, &mut density_lookups, &mut light_lookups);
-                quadrature(runs, h, min_transmittance, &mut counted)
+                let mut samples =
+                    Counted::new(self.separate_lookups::<C>(density, u0, du, lights, ray));
+                let marched = march(runs, step, min_transmittance, &mut samples);
+                (marched, samples.density_lookups, samples.light_lookups)
             }
         };
-        (l, tr, density_lookups, light_lookups)
+        (marched.rgb(), marched.tr, density_lookups, light_lookups)
     }
 
     /// Fills a chunk's extinction and source function by a density lookup per sample
@@ -187,7 +189,7 @@ impl<'a> FastMarch<'a> {
         du: Vec3,
         lights: &'s [RayLight],
         ray: &Ray,
-    ) -> impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]) -> (u64, u64) + 's {
+    ) -> impl FnMut(&[f32], &mut Samples<SLOTS, C>) -> (u64, u64) + 's {
         let m = self.medium;
         let kappa = m.kappa;
         // The ray in medium space, for the P1 field.
@@ -197,7 +199,8 @@ impl<'a> FastMarch<'a> {
             let d = medium_from_world.transform_vector3(ray.d);
             (o, d, (-d).normalize_or_zero())
         });
-        move |ts, sigma_t, j| {
+        move |ts, out| {
+            let Samples { sigma_t, j, .. } = out;
             // The chunk's positions; lanes past the last sample repeat it.
             let mut t_lanes = [ts[ts.len() - 1]; CHUNK];
             t_lanes[..ts.len()].copy_from_slice(ts);
@@ -255,93 +258,43 @@ impl<'a> FastMarch<'a> {
     }
 }
 
-/// Extinction at a chunk's samples, slot 0 holding the sample before the chunk.
-type Chunk = [f32; CHUNK + 1];
+/// The march's sample slots: a chunk's samples and the one before it.
+const SLOTS: usize = CHUNK + 1;
+
+/// A chunk's fill and the lookups it reports, as the march's samples.
+struct Counted<F> {
+    fill: F,
+    density_lookups: u64,
+    light_lookups: u64,
+}
+
+impl<F> Counted<F> {
+    #[inline(always)]
+    fn new(fill: F) -> Self {
+        Self {
+            fill,
+            density_lookups: 0,
+            light_lookups: 0,
+        }
+    }
+}
+
+impl<const C: usize, F> MarchSamples<SLOTS, C> for Counted<F>
+where
+    F: FnMut(&[f32], &mut Samples<SLOTS, C>) -> (u64, u64),
+{
+    #[inline(always)]
+    fn fill(&mut self, ts: &[f32], out: &mut Samples<SLOTS, C>) {
+        let (density, light) = (self.fill)(ts, out);
+        self.density_lookups += density;
+        self.light_lookups += light;
+    }
+}
+
 /// The first `C` channels of a colour.
 #[inline(always)]
 fn channels<const C: usize>(v: Rgb) -> [f32; C] {
     std::array::from_fn(|c| v[c])
-}
-
-/// Adds the lookups a fill reports to the counters.
-#[inline(always)]
-fn counted<'c, const C: usize>(
-    mut fill: impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]) -> (u64, u64) + 'c,
-    density_lookups: &'c mut u64,
-    light_lookups: &'c mut u64,
-) -> impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]) + 'c {
-    move |ts, sigma_t, j| {
-        let (d, l) = fill(ts, sigma_t, j);
-        *density_lookups += d;
-        *light_lookups += l;
-    }
-}
-
-/// The march proper: over each run, samples `CHUNK` at a time, `fill(ts, sigma_t, j)`
-/// writing extinction and source function at the positions `ts` into slots 1.. of its
-/// buffers; the steps between samples by [`linear_source_step`]. The transmittance is
-/// accumulated step by step, so the march stops at the same step as the general one.
-#[inline(always)]
-fn quadrature<const C: usize>(
-    runs: &[(f32, f32)],
-    h: f32,
-    min_transmittance: f32,
-    mut fill: impl FnMut(&[f32], &mut Chunk, &mut [Chunk; C]),
-) -> (Rgb, f32) {
-    let mut sigma_t: Chunk = [0.0; CHUNK + 1];
-    let mut j: [Chunk; C] = [[0.0; CHUNK + 1]; C];
-    let mut ts = [0.0f32; CHUNK];
-    let mut tr = 1.0f32;
-    let mut l = [0.0f32; C];
-    'runs: for &(a, b) in runs {
-        let n = ((b - a) / h).ceil().max(1.0) as usize;
-        let dt = (b - a) / n as f32;
-        // Samples k0.. go to slots 1..; the run's first chunk has no step into slot 1.
-        let mut k0 = 0;
-        while k0 <= n {
-            let count = (n + 1 - k0).min(CHUNK);
-            for (i, t) in ts[..count].iter_mut().enumerate() {
-                *t = sample_t(a, b, n, k0 + i);
-            }
-            fill(&ts[..count], &mut sigma_t, &mut j);
-            // Step i runs from sample i - 1 to sample i. This loop vectorizes; the
-            // accumulation after it is serial.
-            let mut absorbed: Chunk = [0.0; CHUNK + 1];
-            let mut slope: Chunk = [0.0; CHUNK + 1];
-            let mut e: Chunk = [1.0; CHUNK + 1];
-            for i in 1..CHUNK + 1 {
-                let dtau = 0.5 * (sigma_t[i - 1] + sigma_t[i]) * dt;
-                (absorbed[i], slope[i], e[i]) = linear_source_step(dtau);
-            }
-            for i in (if k0 == 0 { 2 } else { 1 })..=count {
-                // A step with medium (not e < 1: a thin step's e rounds to 1 in f32, its
-                // in-scattering does not vanish).
-                if absorbed[i] > 0.0 {
-                    for (c, l) in l.iter_mut().enumerate() {
-                        // Where one end has no medium, J is taken from the other end.
-                        let (j0, j1) = (j[c][i - 1], j[c][i]);
-                        let ja = if sigma_t[i - 1] > 0.0 { j0 } else { j1 };
-                        let jb = if sigma_t[i] > 0.0 { j1 } else { j0 };
-                        *l += tr * (ja * absorbed[i] + (jb - ja) * slope[i]);
-                    }
-                    tr *= e[i];
-                    if tr < min_transmittance {
-                        break 'runs;
-                    }
-                }
-            }
-            sigma_t[0] = sigma_t[count];
-            for c in &mut j {
-                c[0] = c[count];
-            }
-            k0 += count;
-        }
-    }
-    // One channel stands for all three.
-    (
-        Vec3::from_array(std::array::from_fn(|c| l[c.min(C - 1)])),
-        tr,
-    )
 }
 
 /// Node coordinates of `grid` from world points.

@@ -21,7 +21,7 @@
 
 use super::RenderStats;
 use crate::pixels::render_pixels;
-use crate::tracking::{analytic_optical_depth, grid_sigma_t, majorant_segments, Media};
+use crate::tracking::{delta_track, ratio_track};
 use crate::{Film, RenderSettings, Scene};
 use glam::Vec3;
 use rand::Rng as _;
@@ -63,12 +63,6 @@ impl std::ops::AddAssign for Counts {
     fn add_assign(&mut self, o: Self) {
         self.density += o.density;
     }
-}
-
-/// A real collision: where, and in which medium.
-struct Collision {
-    t: f32,
-    medium: usize,
 }
 
 impl PathTracer {
@@ -123,19 +117,20 @@ impl PathTracer {
             let surface = geometry.intersect(&ray, f32::INFINITY);
             let t_max = surface.map_or(f32::INFINITY, |h| h.t);
             let wo = -ray.d;
-            let (p, phase_or_surface) = match delta_track(scene, &ray, t_max, rng, s, c) {
-                Some(hit) => (ray.at(hit.t), Ok(hit.medium)),
-                None => match surface {
-                    None => {
-                        if depth == 0 && specular == 0 {
-                            escaped_first = 1.0;
+            let (p, phase_or_surface) =
+                match delta_track(scene, &ray, t_max, rng, &mut s.segments, &mut c.density) {
+                    Some(hit) => (ray.at(hit.t), Ok(hit.medium)),
+                    None => match surface {
+                        None => {
+                            if depth == 0 && specular == 0 {
+                                escaped_first = 1.0;
+                            }
+                            l += beta * scene.background;
+                            break;
                         }
-                        l += beta * scene.background;
-                        break;
-                    }
-                    Some(h) => (h.p, Err(h)),
-                },
-            };
+                        Some(h) => (h.p, Err(h)),
+                    },
+                };
             match phase_or_surface {
                 Ok(mi) => {
                     let m = &scene.media[mi];
@@ -157,7 +152,14 @@ impl PathTracer {
                         if geometry.occluded(&shadow, ls.distance) {
                             continue;
                         }
-                        let tr = ratio_track(scene, &shadow, ls.distance, rng, s, c);
+                        let tr = ratio_track(
+                            scene,
+                            &shadow,
+                            ls.distance,
+                            rng,
+                            &mut s.segments,
+                            &mut c.density,
+                        );
                         l += beta * ls.irradiance * (phase * tr);
                     }
                     if self.max_depth.is_some_and(|d| depth >= d)
@@ -193,7 +195,14 @@ impl PathTracer {
                             if geometry.occluded(&shadow, ls.distance) {
                                 continue;
                             }
-                            let tr = ratio_track(scene, &shadow, ls.distance, rng, s, c);
+                            let tr = ratio_track(
+                                scene,
+                                &shadow,
+                                ls.distance,
+                                rng,
+                                &mut s.segments,
+                                &mut c.density,
+                            );
                             l += beta * f * ls.irradiance * tr;
                         }
                         if self.max_depth.is_some_and(|d| depth >= d)
@@ -231,107 +240,6 @@ impl PathTracer {
         *beta /= q;
         true
     }
-}
-
-/// Walks the tentative collisions of `ray` over `[0, t_max]` against the media's
-/// piecewise-constant majorant (exponential steps of rate sigma_maj in each piece),
-/// calling `visit(t, p, sigma_maj, rng)` at each until it returns `false`. Shared by
-/// delta and ratio tracking, as pbrt-v4's `SampleT_maj`.
-#[allow(clippy::too_many_arguments)]
-fn walk_majorant(
-    scene: &Scene,
-    which: Media,
-    ray: &Ray,
-    t_max: f32,
-    rng: &mut Rng,
-    segments: &mut Vec<(f32, f32, f32)>,
-    mut visit: impl FnMut(f32, Vec3, f32, &mut Rng) -> bool,
-) {
-    majorant_segments(&scene.media, which, ray, 0.0, t_max, segments);
-    for &(a, b, sigma_maj) in segments.iter() {
-        let mut t = a;
-        loop {
-            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
-            if t >= b {
-                break;
-            }
-            if !visit(t, ray.at(t), sigma_maj, rng) {
-                return;
-            }
-        }
-    }
-}
-
-/// Delta tracking: samples the distance to the next real collision along `ray` before
-/// `t_max`, and the medium it happens in (chosen in proportion to its sigma_t).
-fn delta_track(
-    scene: &Scene,
-    ray: &Ray,
-    t_max: f32,
-    rng: &mut Rng,
-    s: &mut Scratch,
-    c: &mut Counts,
-) -> Option<Collision> {
-    let mut hit = None;
-    walk_majorant(
-        scene,
-        Media::All,
-        ray,
-        t_max,
-        rng,
-        &mut s.segments,
-        |t, p, sigma_maj, rng| {
-            // Real collision if u falls under the cumulative extinction of the media.
-            let u = rng.gen::<f32>() * sigma_maj;
-            let mut acc = 0.0;
-            for (i, medium) in scene.media.iter().enumerate() {
-                acc += medium.sigma_t(p);
-                c.density += 1;
-                if u < acc {
-                    hit = Some(Collision { t, medium: i });
-                    return false;
-                }
-            }
-            true
-        },
-    );
-    hit
-}
-
-/// Ratio tracking: an unbiased transmittance estimate along `ray` over `[0, t_max]`,
-/// with Russian roulette once it falls below 0.05. Analytic media enter exactly, as the
-/// factor exp(-tau) they start it at; the walk covers the grid media.
-fn ratio_track(
-    scene: &Scene,
-    ray: &Ray,
-    t_max: f32,
-    rng: &mut Rng,
-    s: &mut Scratch,
-    c: &mut Counts,
-) -> f32 {
-    let mut tr = (-analytic_optical_depth(&scene.media, ray, 0.0, t_max)).exp();
-    walk_majorant(
-        scene,
-        Media::Grids,
-        ray,
-        t_max,
-        rng,
-        &mut s.segments,
-        |_, p, sigma_maj, rng| {
-            let sigma_t = grid_sigma_t(&scene.media, p);
-            c.density += scene.media.len() as u64;
-            tr *= (1.0 - sigma_t / sigma_maj).max(0.0);
-            if tr < 0.05 {
-                if rng.gen::<f32>() < 0.75 {
-                    tr = 0.0;
-                    return false;
-                }
-                tr /= 0.25;
-            }
-            true
-        },
-    );
-    tr
 }
 
 #[cfg(test)]
@@ -389,8 +297,14 @@ mod tests {
         for _ in 0..n {
             let mut ray = Ray::new(Vec3::new(0.0, 0.0, 1e-4), d0);
             loop {
-                let Some(hit) = delta_track(scene, &ray, f32::INFINITY, &mut rng, &mut s, &mut c)
-                else {
+                let Some(hit) = delta_track(
+                    scene,
+                    &ray,
+                    f32::INFINITY,
+                    &mut rng,
+                    &mut s.segments,
+                    &mut c.density,
+                ) else {
                     if ray.d.z > 0.0 {
                         up += 1
                     } else {

@@ -22,13 +22,14 @@ use super::fast_march::FastMarch;
 use super::p1::{multiple_scattering, P1Solution, P1};
 use super::RenderStats;
 use crate::light_grid::LightPass;
+use crate::march::{
+    analytic_optical_depth, march, nonempty_runs, optical_depth, MarchSamples, Media, Samples,
+};
 use crate::pixels::render_pixels;
-use crate::tracking::{analytic_optical_depth, nonempty_runs, sample_t, Media};
 use crate::{Film, RenderError, RenderSettings, Scene, MIN_STEP_CELLS};
 use glam::Vec3;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
-use voltrace_core::exp::linear_source_step;
 use voltrace_core::{Ray, Rgb};
 use voltrace_media::{Light, Medium};
 
@@ -284,14 +285,7 @@ impl<'a> EyeRays<'a> {
         let analytic = analytic_optical_depth(&scene.media, ray, 0.0, distance);
         let Some(mi) = self.single_grid else {
             return analytic
-                + crate::tracking::optical_depth(
-                    &scene.media,
-                    Media::Grids,
-                    ray,
-                    0.0,
-                    distance,
-                    self.h,
-                );
+                + optical_depth(&scene.media, Media::Grids, ray, 0.0, distance, self.h);
         };
         let Medium::Grid(m) = &scene.media[mi] else {
             return analytic;
@@ -328,89 +322,93 @@ impl<'a> EyeRays<'a> {
             counts.light += light;
             return (l, tr);
         }
-        let mut tr = 1.0f32;
-        let mut l = Vec3::ZERO;
-        if !runs.is_empty() {
-            let wo = -ray.d;
-            let analytic = scene.media.iter().any(|m| m.as_analytic().is_some());
-            // The phase function toward each directional light is constant along the ray.
-            phase.clear();
-            for medium in &scene.media {
-                phase.extend(scene.lights.iter().map(|light| match light {
-                    Light::Directional(d) => medium.phase().eval(wo, d.direction),
-                    Light::Point(_) => f32::NAN,
-                }));
-            }
-            let phase = &phase[..];
-            'runs: for &(a, b) in runs.iter() {
-                // The finest step of the media present on this run.
-                let mid = ray.at(0.5 * (a + b));
-                let h = scene
-                    .media
-                    .iter()
-                    .zip(steps)
-                    .filter(|(m, _)| m.world_bounds().contains(mid))
-                    .map(|(_, &h)| h)
-                    .fold(f32::INFINITY, f32::min);
-                let h = if h.is_finite() {
-                    h
-                } else {
-                    steps.iter().copied().fold(f32::INFINITY, f32::min)
-                };
-                let n = ((b - a) / h).ceil().max(1.0) as usize;
-                let dt = (b - a) / n as f32;
-                let (mut g0, mut s0, mut j0) = source(
-                    scene,
-                    pass,
-                    p1,
-                    ray.at(sample_t(a, b, n, 0)),
-                    wo,
-                    phase,
-                    counts,
-                );
-                for k in 1..=n {
-                    let (g1, s1, j1) = source(
-                        scene,
-                        pass,
-                        p1,
-                        ray.at(sample_t(a, b, n, k)),
-                        wo,
-                        phase,
-                        counts,
-                    );
-                    // Grid media by the trapezoid rule, analytic media exactly.
-                    let mut dtau = 0.5 * (g0 + g1) * dt;
-                    if analytic {
-                        let t = a + dt * (k - 1) as f32;
-                        dtau += analytic_optical_depth(&scene.media, ray, t, t + dt);
-                    }
-                    if dtau > 0.0 {
-                        let (dl, e) = quadrature_step(dtau, s0, j0, s1, j1);
-                        l += tr * dl;
-                        tr *= e;
-                        if tr < settings.min_transmittance {
-                            break 'runs;
-                        }
-                    }
-                    (g0, s0, j0) = (g1, s1, j1);
-                }
-            }
+        if runs.is_empty() {
+            return (Vec3::ZERO, 1.0);
         }
-        (l, tr)
+        let wo = -ray.d;
+        // The phase function toward each directional light is constant along the ray.
+        phase.clear();
+        for medium in &scene.media {
+            phase.extend(scene.lights.iter().map(|light| match light {
+                Light::Directional(d) => medium.phase().eval(wo, d.direction),
+                Light::Point(_) => f32::NAN,
+            }));
+        }
+        let mut samples = EyeSamples {
+            scene,
+            pass,
+            p1,
+            ray,
+            wo,
+            phase: &phase[..],
+            analytic: scene.media.iter().any(|m| m.as_analytic().is_some()),
+            counts,
+        };
+        // The finest step of the media present on a run.
+        let step = |a: f32, b: f32| {
+            let mid = ray.at(0.5 * (a + b));
+            let h = scene
+                .media
+                .iter()
+                .zip(steps)
+                .filter(|(m, _)| m.world_bounds().contains(mid))
+                .map(|(_, &h)| h)
+                .fold(f32::INFINITY, f32::min);
+            if h.is_finite() {
+                h
+            } else {
+                steps.iter().copied().fold(f32::INFINITY, f32::min)
+            }
+        };
+        let marched = march::<2, 3, _>(runs, step, settings.min_transmittance, &mut samples);
+        (marched.rgb(), marched.tr)
     }
 }
 
-/// One step of the march: the radiance a step of optical depth `dtau` adds (before
-/// the transmittance up to it) and its transmittance `e^-dtau`, for the source function
-/// `j0`, `j1` linear between the step's ends, where `s0`, `s1` are the extinctions
-/// there: `J0 (1 - e^-a) + (J1 - J0) ((1 - e^-a)/a - e^-a)`, exact for linear J.
-#[inline(always)]
-fn quadrature_step(dtau: f32, s0: f32, j0: Rgb, s1: f32, j1: Rgb) -> (Rgb, f32) {
-    // Where one end has no medium, J is taken from the other end.
-    let ja = if s0 > 0.0 { j0 } else { j1 };
-    let jb = if s1 > 0.0 { j1 } else { j0 };
-    let (absorbed, slope, e) = linear_source_step(dtau);
-    (ja * absorbed + (jb - ja) * slope, e)
+/// The general eye march's samples, one at a time: [`source`] at each position; the
+/// analytic media's optical depth over each step exactly.
+struct EyeSamples<'a, 'c> {
+    scene: &'a Scene,
+    pass: &'a LightPass,
+    p1: Option<&'a P1Solution>,
+    ray: &'a Ray,
+    wo: Vec3,
+    phase: &'a [f32],
+    analytic: bool,
+    counts: &'c mut Counts,
+}
+
+impl MarchSamples<2, 3> for EyeSamples<'_, '_> {
+    const EXACT_TAU: bool = true;
+
+    #[inline(always)]
+    fn fill(&mut self, ts: &[f32], out: &mut Samples<2, 3>) {
+        for (i, &t) in ts.iter().enumerate() {
+            let (sigma_grid, sigma_t, j) = source(
+                self.scene,
+                self.pass,
+                self.p1,
+                self.ray.at(t),
+                self.wo,
+                self.phase,
+                self.counts,
+            );
+            out.sigma_t[i + 1] = sigma_grid;
+            out.sigma_total[i + 1] = sigma_t;
+            for c in 0..3 {
+                out.j[c][i + 1] = j[c];
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn exact_tau(&mut self, t0: f32, t1: f32) -> f32 {
+        if self.analytic {
+            analytic_optical_depth(&self.scene.media, self.ray, t0, t1)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The finest march step in scene units over all media (see [`medium_step`]): the
