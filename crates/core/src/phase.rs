@@ -1,4 +1,4 @@
-//! Phase functions: the angular distribution of scattered light (paper §2, METHOD.md §2).
+//! Phase functions: the angular distribution of scattered light (paper §2, docs/THEORY.md §3).
 //!
 //! Normalised so that the integral over the sphere is 1 (the paper writes p/(4 pi) with
 //! p integrating to 4 pi). Directions follow pbrt: `wo` points from the scattering point

@@ -1,5 +1,5 @@
-//! 1/f noise by 3D FFT (Voss 1985, as used in Kajiya & Von Herzen 1984 §5; METHOD.md
-//! §5): white Gaussian noise, transformed, filtered by |k|^(-beta/2) so the power
+//! 1/f noise by 3D FFT (Voss 1985, as used in Kajiya & Von Herzen 1984 §5; docs/THEORY.md
+//! §8.1): white Gaussian noise, transformed, filtered by |k|^(-beta/2) so the power
 //! spectrum falls as |k|^(-beta), transformed back. Frequencies are per sample along
 //! each axis (numpy's `fftfreq`), so anisotropic grids like the paper's 128 x 128 x 16
 //! keep isotropic structure per voxel. The spectral exponent beta sets the roughness:

@@ -1,4 +1,4 @@
-//! Pass 1 of the two-pass method (Kajiya & Von Herzen 1984, §3.2; METHOD.md §3): for
+//! Pass 1 of the two-pass method (Kajiya & Von Herzen 1984, §3.2; docs/THEORY.md §4.1): for
 //! each light i and each medium, a grid of the optical depth tau_i(x) from the grid's
 //! nodes to the light, so that pass 2 finds the light reaching any point,
 //! `I_i(x) = L_i(x) exp(-tau_i(x))`, by one trilinear lookup.

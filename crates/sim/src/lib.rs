@@ -1,7 +1,7 @@
 //! # voltrace-sim
 //!
 //! The cumulus-convection model of Kajiya & Von Herzen (1984, section 5.1; the
-//! equations in `METHOD.md` section 5) as a physical simulation evolving in time, whose
+//! equations in docs/THEORY.md §8.3) as a physical simulation evolving in time, whose
 //! cloud water `q_l` becomes the density frames voltrace renders. `docs/CUMULUS.md`
 //! gives the equations as implemented, units, parameters, presets and what was
 //! checked.

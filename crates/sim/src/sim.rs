@@ -1,4 +1,4 @@
-//! The cumulus model of Kajiya & Von Herzen (1984, section 5.1; `METHOD.md` section 5),
+//! The cumulus model of Kajiya & Von Herzen (1984, section 5.1; docs/THEORY.md §8.3),
 //! one time step at a time.
 //!
 //! State on the MAC grid: the wind `V = (u, v, w)` (m/s, on faces), the potential

@@ -1,4 +1,4 @@
-//! A multigrid V-cycle for the P1 diffusion system (METHOD.md §4), used as the
+//! A multigrid V-cycle for the P1 diffusion system (docs/THEORY.md §5.6), used as the
 //! preconditioner of conjugate gradients (`p1_solver = "mg"`).
 //!
 //! Coarsening by aggregation: every 2 x 2 x 2 block of cells is one coarse cell, the

@@ -1,7 +1,7 @@
 //! The fluence and flux of light scattered exactly once (or emitted and not yet
 //! scattered), on the P1 grid: the second scattering order of the high-albedo method
 //! computed without the diffusion approximation (Kajiya & Von Herzen 1984, §4;
-//! METHOD.md §4, and §3 for the transfer along a ray).
+//! docs/THEORY.md §6, and §4.3 for the step along a ray).
 //!
 //! With j(x, w) = sigma_a Le + sigma_s sum_i E_i T_i(x) p(omega_i . w) the radiance that
 //! the unscattered light of pass 1 (and emission) puts into direction w per unit length,

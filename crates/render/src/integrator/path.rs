@@ -1,5 +1,5 @@
 //! Volumetric path tracing: an unbiased Monte Carlo solution of the transfer equation
-//! (METHOD.md §2) with all orders of scattering, the reference that measures the paper's
+//! (docs/THEORY.md §2, §7) with all orders of scattering, the reference that measures the paper's
 //! approximations (§3.2 single scattering, §4 high albedo).
 //!
 //! - Free flights by delta tracking (Woodcock et al. 1965) against the piecewise-constant
