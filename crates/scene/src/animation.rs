@@ -4,7 +4,7 @@
 //! every keyframe, velocity continuous), the field of view is linear; frames before the
 //! first or after the last keyframe hold it.
 
-use crate::build::{finite, vec3};
+use crate::checks::{finite, vec3};
 use crate::desc::CameraDesc;
 use crate::error::{SceneError, Source};
 use glam::Vec3;

@@ -1,7 +1,8 @@
 //! The scene file as plain data (serde), one struct per TOML table. Every struct
 //! rejects unknown keys. `docs/SCENES.md` documents each key with units and defaults.
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
+use voltrace_render::{FluxLimiter, LightGridMethod, P1Solver};
 
 /// A whole scene file.
 #[derive(Clone, Debug, Deserialize)]
@@ -119,8 +120,9 @@ pub struct RenderDesc {
     pub step_length: Option<f32>,
     /// Rays stop below this transmittance.
     pub min_transmittance: f32,
-    /// `"columns"` or `"march"`.
-    pub light_grid_method: String,
+    /// How the light grid is filled.
+    #[serde(with = "LightGridMethodName")]
+    pub light_grid_method: LightGridMethod,
     /// Light grid cells per density voxel.
     pub light_grid_scale: f32,
     /// Explicit light grid cells.
@@ -129,8 +131,9 @@ pub struct RenderDesc {
     pub max_depth: i64,
     /// Path tracer: Russian roulette starts after this many scattering events.
     pub rr_depth: u32,
-    /// P1: `"cg"` or `"sor"`.
-    pub p1_solver: String,
+    /// P1: the linear solver.
+    #[serde(with = "P1SolverName")]
+    pub p1_solver: P1Solver,
     /// P1: relative residual tolerance.
     pub p1_tolerance: f64,
     /// P1: iteration limit.
@@ -139,8 +142,9 @@ pub struct RenderDesc {
     pub p1_grid_scale: f32,
     /// P1: explicit cells.
     pub p1_resolution: Option<[usize; 3]>,
-    /// P1: `"sum"` (default), `"levermore_pomraning"` or `"none"`.
-    pub p1_flux_limiter: String,
+    /// P1: the flux limiter.
+    #[serde(with = "FluxLimiterName")]
+    pub p1_flux_limiter: FluxLimiter,
     /// P1: solve by the perturbation series in 1 - albedo to this order.
     pub p1_series_order: Option<usize>,
     /// P1: floor of sigma_t' in units of 1 / box diagonal.
@@ -168,17 +172,17 @@ impl Default for RenderDesc {
             step: s.step,
             step_length: None,
             min_transmittance: s.min_transmittance,
-            light_grid_method: "columns".into(),
+            light_grid_method: LightGridMethod::Columns,
             light_grid_scale: s.light_grid.scale,
             light_grid_resolution: None,
             max_depth: -1,
             rr_depth: 5,
-            p1_solver: "mg".into(),
+            p1_solver: P1Solver::Multigrid,
             p1_tolerance: 1e-5,
             p1_max_iterations: 5000,
             p1_grid_scale: 0.5,
             p1_resolution: None,
-            p1_flux_limiter: "sum".into(),
+            p1_flux_limiter: FluxLimiter::Sum,
             p1_series_order: None,
             p1_sigma_floor: p1.sigma_floor,
             p1_exact_orders: p1.exact_orders,
@@ -189,21 +193,60 @@ impl Default for RenderDesc {
     }
 }
 
+/// `light_grid_method = "columns" | "march"`.
+#[derive(Deserialize)]
+#[serde(remote = "LightGridMethod", rename_all = "snake_case")]
+enum LightGridMethodName {
+    Columns,
+    March,
+}
+
+/// `p1_solver = "cg" | "mg" | "sor"`.
+#[derive(Deserialize)]
+#[serde(remote = "P1Solver")]
+enum P1SolverName {
+    #[serde(rename = "cg")]
+    ConjugateGradient,
+    #[serde(rename = "mg")]
+    Multigrid,
+    #[serde(rename = "sor")]
+    Sor,
+}
+
+/// `p1_flux_limiter = "none" | "levermore_pomraning" | "sum"`.
+#[derive(Deserialize)]
+#[serde(remote = "FluxLimiter", rename_all = "snake_case")]
+enum FluxLimiterName {
+    None,
+    LevermorePomraning,
+    Sum,
+}
+
+/// The PNG display curve (`tonemap = "filmic" | "clamp"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ToneCurve {
+    /// Clip at 1.
+    Clamp,
+    /// ACES filmic fit.
+    Filmic,
+}
+
 /// `[output]`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputDesc {
     /// Exposure in stops.
     pub exposure: f32,
-    /// `"filmic"` or `"clamp"`.
-    pub tonemap: String,
+    /// The display curve.
+    pub tonemap: ToneCurve,
 }
 
 impl Default for OutputDesc {
     fn default() -> Self {
         Self {
             exposure: 0.0,
-            tonemap: "filmic".into(),
+            tonemap: ToneCurve::Filmic,
         }
     }
 }
@@ -362,52 +405,167 @@ impl Default for PhaseDesc {
     }
 }
 
-/// `density = { type = ..., ... }`.
-#[derive(Clone, Debug, Deserialize)]
+/// `density = { type = ..., ... }`: where a density (or a medium's side grid) comes
+/// from. The `type` key names the variant, the other keys are the variant's own; keys
+/// of another type are unknown keys.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DensityDesc {
+    /// `"npy"`: a NumPy array of float32 over the medium's `bounds` (default: longest
+    /// side 1, cubic voxels, corner at the origin).
+    Npy(FileDensity),
+    /// `"vol"`: a Mitsuba `.vol` grid over its own box (or `bounds`).
+    Vol(FileDensity),
+    /// `"vdb"`: a float grid of an OpenVDB file, placed by the file's transform.
+    Vdb {
+        /// The file, relative to the scene file.
+        file: String,
+        /// The grid's name in the file. Default `"density"`, else the first float grid.
+        grid: Option<String>,
+        /// How the grid is stored.
+        #[serde(default)]
+        layout: Layout,
+    },
+    /// `"noise"`: a procedural cloud (voltrace-gen).
+    Noise(NoiseDesc),
+    /// `"constant"`: one value over the box.
+    Constant {
+        /// The density. Default 1.
+        #[serde(default = "one")]
+        value: f32,
+        /// How the grid is stored.
+        #[serde(default)]
+        layout: Layout,
+    },
+    /// `"particles"`: a frame of a particle file, simulated and splatted.
+    Particles {
+        /// The particle file, relative to the scene file.
+        file: String,
+        /// Frame of the particle system to splat. Default 0.
+        #[serde(default)]
+        frame: usize,
+        /// Which splatted field. Default the density.
+        #[serde(default)]
+        field: ParticleField,
+        /// How the grid is stored.
+        #[serde(default)]
+        layout: Layout,
+    },
+    /// `"homogeneous"`: sigma_t = kappa over the medium's `bounds` (analytic, no grid).
+    Homogeneous,
+    /// `"height_fog"`: sigma_t = kappa exp(-(z - base) / H) over the medium's `bounds`
+    /// (analytic, no grid).
+    HeightFog {
+        /// e-folding height H of the extinction, scene units.
+        scale_height: f32,
+        /// Height at which sigma_t = kappa. Default: the box's floor.
+        base: Option<f32>,
+    },
+}
+
+impl voltrace_toml::ByType for DensityDesc {
+    fn deserialize_variant<'de, D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        DensityDesc::deserialize(d)
+    }
+}
+
+impl<'de> Deserialize<'de> for DensityDesc {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        voltrace_toml::by_type(d)
+    }
+}
+
+impl DensityDesc {
+    /// The `type` name, for messages.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Self::Npy(_) => "npy",
+            Self::Vol(_) => "vol",
+            Self::Vdb { .. } => "vdb",
+            Self::Noise(_) => "noise",
+            Self::Constant { .. } => "constant",
+            Self::Particles { .. } => "particles",
+            Self::Homogeneous => "homogeneous",
+            Self::HeightFog { .. } => "height_fog",
+        }
+    }
+}
+
+/// A density read from a file (`npy`, `vol`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DensityDesc {
-    /// `"npy"`, `"vol"`, `"vdb"`, `"noise"`, `"constant"`, `"particles"` (grids), `"homogeneous"` or
-    /// `"height_fog"` (analytic, no grid).
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// File path, relative to the scene file (npy, vol, vdb, particles).
-    pub file: Option<String>,
-    /// Value (constant).
-    pub value: Option<f32>,
-    /// Resolution (noise).
+pub struct FileDensity {
+    /// The file, relative to the scene file.
+    pub file: String,
+    /// How the grid is stored.
+    #[serde(default)]
+    pub layout: Layout,
+}
+
+/// `type = "noise"`: the parameters of voltrace-gen's cloud; each defaults to
+/// `CloudParams::default()`'s.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseDesc {
+    /// Resolution.
     pub dims: Option<[usize; 3]>,
-    /// Spectral exponent (noise).
+    /// Spectral exponent.
     pub beta: Option<f32>,
-    /// Seed (noise).
+    /// Seed.
     pub seed: Option<u64>,
-    /// `"ellipsoid"` or `"none"` (noise).
-    pub envelope: Option<String>,
-    /// Envelope radii (noise).
+    /// The large-scale shape.
+    pub envelope: Option<EnvelopeDesc>,
+    /// Envelope radii.
     pub envelope_radii: Option<[f32; 3]>,
-    /// Envelope weight (noise).
+    /// Envelope weight.
     pub envelope_weight: Option<f32>,
-    /// Noise weight (noise).
+    /// Noise weight.
     pub noise_weight: Option<f32>,
-    /// Threshold (noise).
+    /// Threshold.
     pub threshold: Option<f32>,
-    /// Gain (noise).
+    /// Gain.
     pub gain: Option<f32>,
-    /// Normalise to the maximum (noise).
+    /// Normalise to the maximum.
     pub normalize: Option<bool>,
-    /// Fade at the box faces (noise).
+    /// Fade at the box faces.
     pub edge_fade: Option<f32>,
-    /// e-folding height H of the extinction, scene units (height_fog).
-    pub scale_height: Option<f32>,
-    /// Height at which sigma_t = kappa (height_fog). Default: the box's floor.
-    pub base: Option<f32>,
-    /// Frame of the particle system to splat (particles).
-    pub frame: Option<usize>,
-    /// `"density"` (default) or `"temperature"` (particles).
-    pub field: Option<String>,
-    /// The grid's name in the file (vdb). Default `"density"`, else the first float grid.
-    pub grid: Option<String>,
-    /// How the grid is stored: `"auto"` (default), `"dense"` or `"sparse"` (any grid).
-    pub layout: Option<String>,
+    /// How the grid is stored.
+    #[serde(default)]
+    pub layout: Layout,
+}
+
+/// `envelope = "ellipsoid" | "none"` of a noise density.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvelopeDesc {
+    /// A soft ellipsoid filling the grid.
+    Ellipsoid,
+    /// The noise alone.
+    None,
+}
+
+/// `field = "density" | "temperature"` of a particle density.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParticleField {
+    /// The splatted density.
+    #[default]
+    Density,
+    /// The splatted temperature, kelvin.
+    Temperature,
+}
+
+/// How a grid is stored (`layout = "auto" | "dense" | "sparse"`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Layout {
+    /// OpenVDB grids: sparse when large and mostly empty; other sources: dense.
+    #[default]
+    Auto,
+    /// Every voxel stored.
+    Dense,
+    /// 8³ bricks where there is something.
+    Sparse,
 }
 
 /// `bounds = { min = [...], max = [...] }`.

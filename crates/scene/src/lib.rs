@@ -32,64 +32,21 @@
 
 pub mod animation;
 mod build;
+mod checks;
 pub mod desc;
 mod error;
 pub mod particles;
-mod surfaces;
 
-pub use build::{build, LoadedScene, OutputSettings, ToneCurve};
-pub use desc::SceneDesc;
+pub use build::{build, LoadedScene, OutputSettings};
+pub use desc::{SceneDesc, ToneCurve};
 pub use error::{SceneError, Source};
+pub use voltrace_toml::{deserialize_toml, locate_key, TomlErrorAt};
 
 use std::path::Path;
 
 /// Reads and parses a scene file into its description.
 pub fn parse(text: &str, file: &Path) -> Result<SceneDesc, SceneError> {
     parse_toml(text, file)
-}
-
-/// A TOML deserialization error located in its text: the dotted key path (the unknown
-/// key itself for unknown fields) and the 1-based line, where known.
-#[derive(Debug, Clone)]
-pub struct TomlErrorAt {
-    /// `a.b[2].c`, or `None` for the document itself.
-    pub key: Option<String>,
-    /// 1-based line in the text.
-    pub line: Option<usize>,
-    /// What is wrong (one line).
-    pub message: String,
-}
-
-/// Deserializes TOML text into any serde type and locates an error by key and line, as
-/// scene files report theirs (also used by the cumulus set-up files of voltrace-sim).
-pub fn deserialize_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, TomlErrorAt> {
-    let de = toml::Deserializer::new(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let message = inner.message().trim().replace('\n', "; ");
-        let mut key = (path != "." && !path.is_empty()).then_some(path);
-        // Name the unknown key itself, not only its table.
-        if let Some(rest) = message.strip_prefix("unknown field `") {
-            if let Some(field) = rest.split('`').next() {
-                key = Some(match key {
-                    Some(k) if k == field || k.ends_with(&format!(".{field}")) => k,
-                    Some(k) => format!("{k}.{field}"),
-                    None => field.to_string(),
-                });
-            }
-        }
-        let line = inner
-            .span()
-            .map(|s| error::line_of(text, s.start))
-            .or_else(|| key.as_deref().and_then(|k| locate_key(text, k)));
-        TomlErrorAt { key, line, message }
-    })
-}
-
-/// The line of the deepest part of the key path `a.b[2].c` present in the TOML `text`.
-pub fn locate_key(text: &str, path: &str) -> Option<usize> {
-    error::locate(text, path)
 }
 
 /// [`deserialize_toml`] for scene and particle files: errors as `file:line: key: message`.

@@ -115,7 +115,7 @@ fn bad_values_name_key_and_line() {
             "type = \"constant\", value = 1.0",
             "type = \"constant\", value = 1.0, beta = 2",
         )),
-        "s.toml:20: medium[0].density.beta: does not apply",
+        "s.toml:20: medium[0].density.beta: unknown field `beta`, expected `value` or `layout`",
     );
     assert_starts(
         &err(&GOOD.replace("\"directional\"", "\"spot\"")),
@@ -327,11 +327,11 @@ fn analytic_fog_builds_and_its_mistakes_are_located() {
     );
     assert_starts(
         &err(&fog.replace(", scale_height = 0.5", "")),
-        "s.toml:20: medium[0].density: height_fog needs scale_height",
+        "s.toml:20: medium[0].density: missing field `scale_height`",
     );
     assert_starts(
         &err(&fog.replace("scale_height = 0.5", "scale_height = 0.5, file = \"x.npy\"")),
-        "s.toml:20: medium[0].density.file: does not apply to density type \"height_fog\"",
+        "s.toml:20: medium[0].density.file: unknown field `file`, expected `scale_height` or `base`",
     );
     let no_box = fog.replace(
         "bounds = { min = [-4.0, -4.0, 0.0], max = [4.0, 4.0, 2.0] }",
@@ -352,7 +352,7 @@ fn analytic_fog_builds_and_its_mistakes_are_located() {
     );
     assert!(
         err(&homogeneous.replace("\"homogeneous\"", "\"homogeneous\", base = 1.0"))
-            .contains("medium[0].density.base: does not apply to density type \"homogeneous\"")
+            .contains("medium[0].density.base: unknown field `base`, there are no fields")
     );
 }
 

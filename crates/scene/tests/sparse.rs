@@ -250,7 +250,7 @@ fn bad_layouts_are_located_errors() {
     .unwrap_err();
     assert!(
         e.starts_with(
-            "s.toml:23: medium[0].density.layout: \"bricks\": expected \"auto\", \"dense\" or \"sparse\""
+            "s.toml:23: medium[0].density.layout: unknown variant `bricks`, expected one of `auto`, `dense`, `sparse`"
         ),
         "{e}"
     );
@@ -265,7 +265,7 @@ bounds = { min = [0, 0, 0], max = [1, 1, 1] }"#,
     .unwrap_err();
     assert!(
         e.starts_with(
-            "s.toml:23: medium[0].density.layout: does not apply to density type \"homogeneous\""
+            "s.toml:23: medium[0].density.layout: unknown field `layout`, there are no fields"
         ),
         "{e}"
     );

@@ -190,21 +190,21 @@ fn bad_keys_and_files_are_located_errors() {
     // No file key, a key of another type, bounds, a missing file
     assert_starts(
         &err(&scene(r#"density = { type = "vdb" }"#), base),
-        "s.toml:17: medium[0].density: density type \"vdb\" needs file",
+        "s.toml:17: medium[0].density: missing field `file`",
     );
     assert_starts(
         &err(
             &scene(r#"density = { type = "vdb", file = "a.vdb", dims = [2, 2, 2] }"#),
             base,
         ),
-        "s.toml:17: medium[0].density.dims: does not apply to density type \"vdb\"",
+        "s.toml:17: medium[0].density.dims: unknown field `dims`, expected one of `file`, `grid`, `layout`",
     );
     assert_starts(
         &err(
             &scene(r#"density = { type = "npy", file = "a.npy", grid = "density" }"#),
             base,
         ),
-        "s.toml:17: medium[0].density.grid: does not apply to density type \"npy\"",
+        "s.toml:17: medium[0].density.grid: unknown field `grid`, expected `file` or `layout`",
     );
     assert_starts(
         &err(
@@ -214,7 +214,7 @@ bounds = { min = [0, 0, 0], max = [1, 1, 1] }"#,
             ),
             base,
         ),
-        "s.toml:17: medium[0].density.grid: does not apply to density type \"homogeneous\"",
+        "s.toml:17: medium[0].density.grid: unknown field `grid`, there are no fields",
     );
     let e = err(
         &scene(r#"density = { type = "vdb", file = "missing.vdb" }"#),

@@ -356,7 +356,7 @@ impl SimConfig {
         let cfg: SimConfig = parse_toml(text, file)?;
         cfg.validate().map_err(|(key, message)| SimError::Config {
             file: Some(file.to_owned()),
-            line: voltrace_scene::locate_key(text, &key),
+            line: voltrace_toml::locate_key(text, &key),
             key: Some(key),
             message,
         })?;
@@ -573,7 +573,7 @@ fn profile_ok(
 /// Deserializes TOML text, reporting errors as `file:line: key: message`, located the
 /// way scene files locate theirs.
 fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T, SimError> {
-    voltrace_scene::deserialize_toml(text).map_err(|e| SimError::Config {
+    voltrace_toml::deserialize_toml(text).map_err(|e| SimError::Config {
         file: Some(file.to_owned()),
         line: e.line,
         key: e.key,

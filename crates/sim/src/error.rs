@@ -117,11 +117,11 @@ mod tests {
     fn locates_nested_keys() {
         let text = "[grid]\ndims = [4, 4, 4]\n\n[heat_source]\ntype = \"hot_spot\"\nradius = -1\n";
         assert_eq!(
-            voltrace_scene::locate_key(text, "heat_source.radius"),
+            voltrace_toml::locate_key(text, "heat_source.radius"),
             Some(6)
         );
-        assert_eq!(voltrace_scene::locate_key(text, "grid.dims[1]"), Some(2));
-        assert_eq!(voltrace_scene::locate_key(text, "grid.cell_size"), Some(1));
-        assert_eq!(voltrace_scene::locate_key(text, "nothing"), None);
+        assert_eq!(voltrace_toml::locate_key(text, "grid.dims[1]"), Some(2));
+        assert_eq!(voltrace_toml::locate_key(text, "grid.cell_size"), Some(1));
+        assert_eq!(voltrace_toml::locate_key(text, "nothing"), None);
     }
 }

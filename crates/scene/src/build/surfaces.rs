@@ -1,7 +1,8 @@
 //! `[[surface]]` tables into [`Surfaces`]: shapes (sphere, plane, box, OBJ mesh,
 //! generated terrain), one material each, gathered into one BVH.
 
-use crate::build::{colour, finite, transform, vec3};
+use super::transform::transform;
+use crate::checks::{colour, finite, vec3};
 use crate::desc::{MaterialDesc, SceneDesc, SurfaceDesc};
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, Vec3};

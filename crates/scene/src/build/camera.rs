@@ -1,0 +1,138 @@
+//! `[camera]`: a perspective or orthographic camera.
+
+use crate::checks::{finite, vec3};
+use crate::desc::CameraDesc;
+use crate::error::{SceneError, Source};
+use voltrace_media::{Camera, CameraError, Projection};
+
+/// The still camera of `[camera]` for an image of `aspect` = width / height; without
+/// `position` or `look_at`, the first keyframe's.
+pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera, SceneError> {
+    let first = c.keyframes.first();
+    let position = c
+        .position
+        .or(first.map(|k| k.position))
+        .ok_or_else(|| src.error("camera", "missing field `position` (or give keyframes)"))?;
+    let look_at = c
+        .look_at
+        .or(first.map(|k| k.look_at))
+        .ok_or_else(|| src.error("camera", "missing field `look_at` (or give keyframes)"))?;
+    finite(src, "camera.position", &position)?;
+    finite(src, "camera.look_at", &look_at)?;
+    finite(src, "camera.up", &c.up)?;
+    let projection = match c.kind.as_str() {
+        "perspective" => {
+            if c.height.is_some() {
+                return Err(src.error(
+                    "camera.height",
+                    "applies to orthographic cameras only; use fov",
+                ));
+            }
+            Projection::Perspective {
+                fov_y: c.fov.unwrap_or(40.0).to_radians(),
+            }
+        }
+        "orthographic" => {
+            if c.fov.is_some() {
+                return Err(src.error(
+                    "camera.fov",
+                    "applies to perspective cameras only; use height",
+                ));
+            }
+            let Some(height) = c.height else {
+                return Err(src.error(
+                    "camera",
+                    "an orthographic camera needs height (scene units)",
+                ));
+            };
+            Projection::Orthographic { height }
+        }
+        other => {
+            return Err(src.error(
+                "camera.type",
+                format!("\"{other}\": expected \"perspective\" or \"orthographic\""),
+            ))
+        }
+    };
+    Camera::new(
+        vec3(position),
+        vec3(look_at),
+        vec3(c.up),
+        projection,
+        aspect,
+    )
+    .map_err(|e| {
+        let key = match e {
+            CameraError::Fov(_) => "camera.fov",
+            CameraError::Height(_) => "camera.height",
+            CameraError::UpParallel => "camera.up",
+            _ => "camera.look_at",
+        };
+        src.error(key, e.to_string())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::tests::{desc_of, source};
+
+    fn camera_of(table: &str) -> Result<Camera, String> {
+        let text = format!("[camera]\n{table}\n");
+        let desc = desc_of(&text);
+        camera(&desc.camera, &source(&text), 2.0).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn perspective_and_orthographic_cameras_build() {
+        let c = camera_of("position = [0, -2, 0]\nlook_at = [0, 0, 0]\nfov = 30").unwrap();
+        assert_eq!(c.position, glam::Vec3::new(0.0, -2.0, 0.0));
+        assert_eq!(
+            c.projection,
+            Projection::Perspective {
+                fov_y: 30f32.to_radians()
+            }
+        );
+        let c = camera_of(
+            "type = \"orthographic\"\nposition = [0, -2, 0]\nlook_at = [0, 0, 0]\nheight = 3",
+        )
+        .unwrap();
+        assert_eq!(c.projection, Projection::Orthographic { height: 3.0 });
+        // Without position and look_at: the first keyframe's
+        let c =
+            camera_of("keyframes = [{ frame = 0, position = [1, -2, 0], look_at = [1, 0, 0] }]")
+                .unwrap();
+        assert_eq!(c.position, glam::Vec3::new(1.0, -2.0, 0.0));
+    }
+
+    #[test]
+    fn mistakes_name_their_key_and_line() {
+        let at = "position = [0, -2, 0]\nlook_at = [0, 0, 0]";
+        let e = camera_of(&format!("{at}\nheight = 2")).unwrap_err();
+        assert_eq!(
+            e,
+            "s.toml:4: camera.height: applies to orthographic cameras only; use fov"
+        );
+        let e = camera_of(&format!("type = \"orthographic\"\n{at}")).unwrap_err();
+        assert_eq!(
+            e,
+            "s.toml:1: camera: an orthographic camera needs height (scene units)"
+        );
+        let e = camera_of(&format!("type = \"fisheye\"\n{at}")).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:2: camera.type: \"fisheye\": expected"),
+            "{e}"
+        );
+        let e = camera_of(&format!("{at}\nfov = 190")).unwrap_err();
+        assert!(e.starts_with("s.toml:4: camera.fov: "), "{e}");
+        let e = camera_of(&format!("{at}\nup = [0, 1, 0]")).unwrap_err();
+        assert!(e.starts_with("s.toml:4: camera.up: "), "{e}");
+        let e = camera_of("look_at = [0, 0, 0]").unwrap_err();
+        assert!(
+            e.starts_with("s.toml:1: camera: missing field `position`"),
+            "{e}"
+        );
+        let e = camera_of("position = [0, nan, 0]\nlook_at = [0, 0, 0]").unwrap_err();
+        assert!(e.starts_with("s.toml:2: camera.position: "), "{e}");
+    }
+}

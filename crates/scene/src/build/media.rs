@@ -1,0 +1,263 @@
+//! `[[medium]]`: a grid medium (a density source, optional albedo, emission and
+//! temperature grids, a placement) or an analytic one (homogeneous, height fog).
+
+use super::density::{density, Fill, GridSource};
+use super::transform::transform;
+use crate::checks::{colour, non_negative, vec3};
+use crate::desc::{BoundsDesc, DensityDesc, MediumDesc, PhaseDesc, Spectrum};
+use crate::error::{SceneError, Source};
+use glam::Vec3;
+use std::path::Path;
+use voltrace_core::{Bounds3, DensityGrid, PhaseFunction};
+use voltrace_media::{AnalyticMedium, GridMedium, Medium, MediumError, Profile};
+
+/// The medium `m`, whose table is at `at` (`medium[1]`); files are read from `base`.
+pub(crate) fn medium(
+    m: &MediumDesc,
+    src: &Source,
+    at: &str,
+    base: &Path,
+) -> Result<Medium, SceneError> {
+    let kappa = non_negative(src, &format!("{at}.kappa"), m.kappa)?;
+    let albedo = vec3(m.albedo.rgb());
+    if !(albedo.cmpge(Vec3::ZERO).all() && albedo.cmple(Vec3::ONE).all()) {
+        return Err(src.error(
+            &format!("{at}.albedo"),
+            format!("{:?}: each channel must lie in [0, 1]", m.albedo.rgb()),
+        ));
+    }
+    let phase = phase(&m.phase, src, &format!("{at}.phase"))?;
+    if matches!(
+        m.density,
+        DensityDesc::Homogeneous | DensityDesc::HeightFog { .. }
+    ) {
+        return analytic(m, src, at, kappa, albedo, phase).map(Medium::Analytic);
+    }
+    let GridSource {
+        grid,
+        medium_from_grid,
+        vdb,
+    } = density(
+        &m.density,
+        Fill::Medium(m.bounds.as_ref()),
+        src,
+        &format!("{at}.density"),
+        &format!("{at}.bounds"),
+        base,
+    )?;
+    let transform = m
+        .transform
+        .as_ref()
+        .map(|t| transform(t, src, &format!("{at}.transform")))
+        .transpose()?;
+    // An OpenVDB grid is placed by its file's transform first, then the medium's
+    let transform = match (transform, medium_from_grid) {
+        (t, None) => t,
+        (None, Some(g)) => Some(g),
+        (Some(t), Some(g)) => Some(t * g),
+    };
+    // Per-voxel albedo and emission grids fill the density's box
+    let b = grid.bounds();
+    let box_desc = BoundsDesc {
+        min: b.min.to_array(),
+        max: b.max.to_array(),
+    };
+    let side_grid = |d: &Option<DensityDesc>,
+                     name: &str|
+     -> Result<Option<(DensityGrid, String)>, SceneError> {
+        let Some(d) = d else { return Ok(None) };
+        let key = format!("{at}.{name}");
+        let fill = Fill::Side(&box_desc, vdb.as_ref());
+        Ok(Some((
+            density(d, fill, src, &key, &format!("{at}.bounds"), base)?.grid,
+            key,
+        )))
+    };
+    let albedo_grid = side_grid(&m.albedo_grid, "albedo_grid")?;
+    let emission_grid = side_grid(&m.emission_grid, "emission_grid")?.map(|(g, _)| g);
+    let temperature = side_grid(&m.temperature_grid, "temperature_grid")?;
+    if temperature.is_some() && (m.emission.is_some() || emission_grid.is_some()) {
+        return Err(src.error(
+            &format!("{at}.temperature_grid"),
+            "replaces emission and emission_grid: give one or the other",
+        ));
+    }
+    if m.blackbody_scale.is_some() && temperature.is_none() {
+        return Err(src.error(
+            &format!("{at}.blackbody_scale"),
+            "applies with a temperature_grid only",
+        ));
+    }
+    let mut medium = GridMedium::new(grid, kappa, albedo, phase, transform)
+        .map_err(|e| src.error(at, e.to_string()))?;
+    if let Some((g, key)) = albedo_grid {
+        medium = medium
+            .with_albedo_grid(g)
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    if m.emission.is_some() || emission_grid.is_some() {
+        let key = format!("{at}.emission");
+        let le = colour(src, &key, m.emission.unwrap_or(Spectrum::Scalar(1.0)))?;
+        medium = medium
+            .with_emission(le, emission_grid)
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    if let Some((t, key)) = temperature {
+        medium = medium
+            .with_temperature(t, m.blackbody_scale.unwrap_or(1e-3))
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    Ok(Medium::Grid(medium))
+}
+
+/// The phase function of `phase = { type, g }` at `at`.
+fn phase(p: &PhaseDesc, src: &Source, at: &str) -> Result<PhaseFunction, SceneError> {
+    match (p.kind.as_str(), p.g) {
+        ("isotropic", None) => Ok(PhaseFunction::Isotropic),
+        ("rayleigh", None) => Ok(PhaseFunction::Rayleigh),
+        ("hg", g) => PhaseFunction::henyey_greenstein(g.unwrap_or(0.8))
+            .map_err(|e| src.error(&format!("{at}.g"), e)),
+        ("isotropic" | "rayleigh", Some(_)) => {
+            Err(src.error(&format!("{at}.g"), "applies to type = \"hg\" only"))
+        }
+        (other, _) => Err(src.error(
+            &format!("{at}.type"),
+            format!("\"{other}\": expected \"isotropic\", \"rayleigh\" or \"hg\""),
+        )),
+    }
+}
+
+/// A homogeneous or height-fog medium: no grid, `kappa` is sigma0, `bounds` its box.
+fn analytic(
+    m: &MediumDesc,
+    src: &Source,
+    at: &str,
+    kappa: f32,
+    albedo: Vec3,
+    phase: PhaseFunction,
+) -> Result<AnalyticMedium, SceneError> {
+    let kind = m.density.type_name();
+    let grid_only = [
+        ("albedo_grid", m.albedo_grid.is_some()),
+        ("emission_grid", m.emission_grid.is_some()),
+        ("temperature_grid", m.temperature_grid.is_some()),
+        ("blackbody_scale", m.blackbody_scale.is_some()),
+        ("transform", m.transform.is_some()),
+    ];
+    if let Some((key, _)) = grid_only.iter().find(|(_, p)| *p) {
+        return Err(src.error(
+            &format!("{at}.{key}"),
+            format!("does not apply to an analytic medium (density type \"{kind}\")"),
+        ));
+    }
+    let Some(b) = m.bounds else {
+        return Err(src.error(
+            &format!("{at}.bounds"),
+            format!("density type \"{kind}\" needs bounds = {{ min = [..], max = [..] }}: the box it fills"),
+        ));
+    };
+    let bounds = Bounds3::new(vec3(b.min), vec3(b.max));
+    let profile = match m.density {
+        DensityDesc::HeightFog { scale_height, base } => Profile::Exponential {
+            base: base.unwrap_or(b.min[2]),
+            scale_height,
+        },
+        _ => Profile::Constant,
+    };
+    let key = match profile {
+        Profile::Constant => format!("{at}.bounds"),
+        Profile::Exponential { .. } => format!("{at}.density"),
+    };
+    let mut medium = AnalyticMedium::new(bounds, kappa, profile, albedo, phase).map_err(|e| {
+        let key = if matches!(e, MediumError::Bounds(..)) {
+            format!("{at}.bounds")
+        } else {
+            key.clone()
+        };
+        src.error(&key, e.to_string())
+    })?;
+    if let Some(e) = m.emission {
+        let key = format!("{at}.emission");
+        let le = colour(src, &key, e)?;
+        medium = medium
+            .with_emission(le)
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    Ok(medium)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::tests::{desc_of, source, MINIMAL};
+
+    fn medium_of(table: &str) -> Result<Medium, String> {
+        let text = format!("{MINIMAL}[[medium]]\n{table}\n");
+        let desc = desc_of(&text);
+        medium(&desc.media[0], &source(&text), "medium[0]", Path::new("."))
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn grid_media_take_kappa_albedo_phase_and_side_grids() {
+        let m = medium_of("kappa = 3\nalbedo = [0.5, 0.6, 0.7]\nphase = { type = \"hg\", g = 0.3 }\ndensity = { type = \"constant\", value = 2 }\nemission = 0.5").unwrap();
+        let Medium::Grid(g) = &m else {
+            panic!("a grid medium")
+        };
+        assert_eq!((g.kappa, g.albedo), (3.0, Vec3::new(0.5, 0.6, 0.7)));
+        assert_eq!(g.phase, PhaseFunction::henyey_greenstein(0.3).unwrap());
+        assert_eq!(m.sigma_t(Vec3::splat(0.5)), 6.0);
+        assert_eq!(g.emission, Vec3::splat(0.5));
+        let m = medium_of(
+            "density = { type = \"constant\" }\nalbedo_grid = { type = \"constant\", value = 0.5 }",
+        )
+        .unwrap();
+        let Medium::Grid(g) = &m else {
+            panic!("a grid medium")
+        };
+        assert!(g.albedo_grid.is_some());
+    }
+
+    #[test]
+    fn analytic_media_fill_their_bounds() {
+        let b = "bounds = { min = [0, 0, 0], max = [1, 1, 2] }";
+        let m = medium_of(&format!(
+            "kappa = 2\ndensity = {{ type = \"homogeneous\" }}\n{b}"
+        ))
+        .unwrap();
+        assert_eq!(m.sigma_t(Vec3::new(0.5, 0.5, 1.5)), 2.0);
+        let m = medium_of(&format!(
+            "density = {{ type = \"height_fog\", scale_height = 0.5, base = 1 }}\n{b}"
+        ))
+        .unwrap();
+        let Medium::Analytic(a) = &m else {
+            panic!("an analytic medium")
+        };
+        assert_eq!(
+            a.profile,
+            Profile::Exponential {
+                base: 1.0,
+                scale_height: 0.5
+            }
+        );
+    }
+
+    #[test]
+    fn mistakes_name_their_key_and_line() {
+        let d = "density = { type = \"constant\" }";
+        for (table, want) in [
+            (format!("kappa = -1\n{d}"), "s.toml:5: medium[0].kappa: -1: must be finite and >= 0"),
+            (format!("albedo = 1.5\n{d}"), "s.toml:5: medium[0].albedo: [1.5, 1.5, 1.5]: each channel must lie in [0, 1]"),
+            (format!("phase = {{ type = \"rayleigh\", g = 0.2 }}\n{d}"), "s.toml:5: medium[0].phase.g: applies to type = \"hg\" only"),
+            (format!("phase = {{ type = \"mie\" }}\n{d}"), "s.toml:5: medium[0].phase.type: \"mie\": expected"),
+            (format!("{d}\nblackbody_scale = 1"), "s.toml:6: medium[0].blackbody_scale: applies with a temperature_grid only"),
+            (format!("{d}\ntemperature_grid = {{ type = \"constant\", value = 1000 }}\nemission = 1"), "s.toml:6: medium[0].temperature_grid: replaces emission"),
+            ("density = { type = \"homogeneous\" }".into(), "s.toml:4: medium[0].bounds: density type \"homogeneous\" needs bounds"),
+            ("density = { type = \"homogeneous\" }\nbounds = { min = [0, 0, 0], max = [1, 1, 1] }\nalbedo_grid = { type = \"constant\" }".into(), "s.toml:7: medium[0].albedo_grid: does not apply to an analytic medium (density type \"homogeneous\")"),
+            ("density = { type = \"height_fog\", scale_height = -1 }\nbounds = { min = [0, 0, 0], max = [1, 1, 1] }".into(), "s.toml:5: medium[0].density: scale_height = -1: must be finite and > 0"),
+        ] {
+            let e = medium_of(&table).unwrap_err();
+            assert!(e.starts_with(want), "{table}:\n{e}\nshould start with\n{want}");
+        }
+    }
+}

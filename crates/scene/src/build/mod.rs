@@ -1,0 +1,132 @@
+//! From [`SceneDesc`] to the runtime scene: each part of the description validated
+//! with located errors and built, one file per concept.
+
+mod camera;
+mod density;
+mod lights;
+mod media;
+mod p1;
+mod settings;
+mod surfaces;
+mod transform;
+mod vdb;
+
+pub use settings::OutputSettings;
+
+use crate::checks::vec3;
+use crate::desc::SceneDesc;
+use crate::error::{SceneError, Source};
+use glam::Vec3;
+use std::path::Path;
+use voltrace_render::{Integrator, RenderSettings, Scene};
+
+/// A built scene, ready to render.
+#[derive(Debug)]
+pub struct LoadedScene {
+    /// What to render.
+    pub scene: Scene,
+    /// How to render it.
+    pub settings: RenderSettings,
+    /// With which method.
+    pub integrator: Integrator,
+    /// How to display it.
+    pub output: OutputSettings,
+    /// The camera's animation, when the scene has keyframes.
+    pub camera_path: Option<crate::animation::CameraPath>,
+}
+
+/// Validates `desc` and builds the scene; relative paths are taken from `base`.
+pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene, SceneError> {
+    let settings = settings::render_settings(&desc.render, src)?;
+    let integrator = settings::integrator(&desc.render, src)?;
+    let output = settings::output_settings(&desc.output, src)?;
+    let aspect = settings.width as f32 / settings.height as f32;
+    let camera = camera::camera(&desc.camera, src, aspect)?;
+    let camera_path = crate::animation::camera_path(&desc.camera, &camera, src, aspect)?;
+    let background = background(desc, src)?;
+    let lights = desc
+        .lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| lights::light(l, src, &format!("light[{i}]")))
+        .collect::<Result<_, _>>()?;
+    let media = desc
+        .media
+        .iter()
+        .enumerate()
+        .map(|(i, m)| media::medium(m, src, &format!("medium[{i}]"), base))
+        .collect::<Result<_, _>>()?;
+    Ok(LoadedScene {
+        scene: Scene {
+            media,
+            lights,
+            camera,
+            background,
+            surfaces: surfaces::surfaces(desc, src, base)?,
+        },
+        settings,
+        integrator,
+        output,
+        camera_path,
+    })
+}
+
+/// The constant radiance of `[background]`.
+fn background(desc: &SceneDesc, src: &Source) -> Result<Vec3, SceneError> {
+    let background = vec3(desc.background.color);
+    if !(background.is_finite() && background.cmpge(Vec3::ZERO).all()) {
+        return Err(src.error(
+            "background.color",
+            format!("{background:?}: must be finite and >= 0"),
+        ));
+    }
+    Ok(background)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// The smallest scene: a camera (three lines).
+    pub(crate) const MINIMAL: &str =
+        "[camera]\nposition = [0.5, -2.0, 0.5]\nlook_at = [0.5, 0.5, 0.5]\n";
+
+    /// The description of scene text that must parse.
+    pub(crate) fn desc_of(text: &str) -> SceneDesc {
+        crate::parse(text, Path::new("s.toml")).unwrap_or_else(|e| panic!("{e}\n{text}"))
+    }
+
+    /// Scene text as the source of `s.toml`.
+    pub(crate) fn source(text: &str) -> Source<'_> {
+        Source {
+            file: Path::new("s.toml"),
+            text,
+        }
+    }
+
+    fn build_of(text: &str) -> Result<LoadedScene, String> {
+        build(&desc_of(text), &source(text), Path::new(".")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn a_scene_builds_every_part() {
+        let text = format!(
+            "{MINIMAL}[render]\nwidth = 8\nheight = 4\n[background]\ncolor = [0.1, 0.2, 0.3]\n\
+             [[light]]\ntype = \"point\"\nposition = [0, 0, 2]\n\
+             [[medium]]\ndensity = {{ type = \"constant\" }}\n"
+        );
+        let s = build_of(&text).unwrap();
+        assert_eq!((s.settings.width, s.settings.height), (8, 4));
+        assert_eq!(s.scene.background, Vec3::new(0.1, 0.2, 0.3));
+        assert_eq!((s.scene.lights.len(), s.scene.media.len()), (1, 1));
+        assert_eq!(s.integrator.name(), "single_scatter");
+        assert!(s.camera_path.is_none());
+    }
+
+    #[test]
+    fn a_bad_background_names_its_key_and_line() {
+        let text = format!("{MINIMAL}[background]\ncolor = [0, -1, 0]\n");
+        let e = build_of(&text).unwrap_err();
+        assert!(e.starts_with("s.toml:5: background.color: "), "{e}");
+    }
+}

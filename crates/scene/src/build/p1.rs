@@ -1,0 +1,175 @@
+//! The `p1_*` keys of `[render]` as the P1 integrator (diffusion with exact low
+//! orders), range checks included.
+
+use crate::desc::RenderDesc;
+use crate::error::{SceneError, Source};
+use voltrace_render::{Integrator, P1};
+
+/// The P1 integrator of `[render]`'s `p1_*` keys.
+pub(crate) fn p1_integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, SceneError> {
+    if !(r.p1_tolerance > 0.0 && r.p1_tolerance < 1.0) {
+        return Err(src.error(
+            "render.p1_tolerance",
+            format!("{}: must lie in (0, 1)", r.p1_tolerance),
+        ));
+    }
+    if !(1..=1_000_000).contains(&r.p1_max_iterations) {
+        return Err(src.error(
+            "render.p1_max_iterations",
+            format!("{}: must lie in 1..=1000000", r.p1_max_iterations),
+        ));
+    }
+    if !(r.p1_grid_scale > 0.0 && r.p1_grid_scale <= 4.0) {
+        return Err(src.error(
+            "render.p1_grid_scale",
+            format!("{}: must lie in (0, 4]", r.p1_grid_scale),
+        ));
+    }
+    if let Some(order) = r.p1_series_order {
+        if !(1..=200).contains(&order) {
+            return Err(src.error(
+                "render.p1_series_order",
+                format!("{order}: must lie in 1..=200"),
+            ));
+        }
+    }
+    if !(r.p1_sigma_floor.is_finite() && r.p1_sigma_floor > 0.0 && r.p1_sigma_floor <= 1e4) {
+        return Err(src.error(
+            "render.p1_sigma_floor",
+            format!("{}: must lie in (0, 10000]", r.p1_sigma_floor),
+        ));
+    }
+    if !(1..=2).contains(&r.p1_exact_orders) {
+        return Err(src.error(
+            "render.p1_exact_orders",
+            format!("{}: must be 1 or 2", r.p1_exact_orders),
+        ));
+    }
+    if !(4..=4096).contains(&r.p1_directions) {
+        return Err(src.error(
+            "render.p1_directions",
+            format!("{}: must lie in 4..=4096", r.p1_directions),
+        ));
+    }
+    if !r.p1_diffusion && r.p1_exact_orders < 2 {
+        return Err(src.error(
+            "render.p1_diffusion",
+            "false needs p1_exact_orders = 2 (there would be nothing to render)",
+        ));
+    }
+    Ok(Integrator::P1(P1 {
+        sigma_floor: r.p1_sigma_floor,
+        exact_orders: r.p1_exact_orders,
+        directions: r.p1_directions,
+        diffusion: r.p1_diffusion,
+        flux_limiter: r.p1_flux_limiter,
+        series_order: r.p1_series_order,
+        solver: r.p1_solver,
+        tolerance: r.p1_tolerance,
+        max_iterations: r.p1_max_iterations,
+        grid_scale: r.p1_grid_scale,
+        resolution: match r.p1_resolution {
+            Some(res) if res.iter().any(|n| !(2..=2048).contains(n)) => {
+                return Err(src.error(
+                    "render.p1_resolution",
+                    format!("{res:?}: each must lie in 2..=2048"),
+                ))
+            }
+            other => other,
+        },
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::tests::{desc_of, source, MINIMAL};
+    use voltrace_render::{FluxLimiter, P1Solver};
+
+    fn p1_of(keys: &str) -> Result<P1, String> {
+        let t = format!("{MINIMAL}[render]\nintegrator = \"p1\"\n{keys}\n");
+        match p1_integrator(&desc_of(&t).render, &source(&t)) {
+            Ok(Integrator::P1(p)) => Ok(p),
+            Ok(other) => panic!("{other:?}"),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    #[test]
+    fn defaults_and_scene_values() {
+        let d = P1::default();
+        let p = p1_of("").unwrap();
+        assert_eq!(
+            (p.exact_orders, p.directions, p.diffusion),
+            (d.exact_orders, d.directions, d.diffusion)
+        );
+        assert_eq!(
+            (p.solver, p.flux_limiter),
+            (P1Solver::Multigrid, FluxLimiter::Sum)
+        );
+        let p = p1_of("p1_solver = \"cg\"\np1_flux_limiter = \"levermore_pomraning\"\np1_tolerance = 1e-3\np1_resolution = [8, 8, 4]\np1_series_order = 3").unwrap();
+        assert_eq!(
+            (p.solver, p.flux_limiter),
+            (P1Solver::ConjugateGradient, FluxLimiter::LevermorePomraning)
+        );
+        assert_eq!(
+            (p.tolerance, p.resolution, p.series_order),
+            (1e-3, Some([8, 8, 4]), Some(3))
+        );
+    }
+
+    #[test]
+    fn out_of_range_keys_name_their_key_and_line() {
+        for (keys, want) in [
+            (
+                "p1_tolerance = 2.0",
+                "s.toml:6: render.p1_tolerance: 2: must lie in (0, 1)",
+            ),
+            (
+                "p1_max_iterations = 0",
+                "s.toml:6: render.p1_max_iterations: 0: must lie in 1..=1000000",
+            ),
+            (
+                "p1_grid_scale = 5.0",
+                "s.toml:6: render.p1_grid_scale: 5: must lie in (0, 4]",
+            ),
+            (
+                "p1_series_order = 0",
+                "s.toml:6: render.p1_series_order: 0: must lie in 1..=200",
+            ),
+            (
+                "p1_sigma_floor = 0.0",
+                "s.toml:6: render.p1_sigma_floor: 0: must lie in (0, 10000]",
+            ),
+            (
+                "p1_exact_orders = 3",
+                "s.toml:6: render.p1_exact_orders: 3: must be 1 or 2",
+            ),
+            (
+                "p1_directions = 2",
+                "s.toml:6: render.p1_directions: 2: must lie in 4..=4096",
+            ),
+            (
+                "p1_resolution = [1, 8, 8]",
+                "s.toml:6: render.p1_resolution: [1, 8, 8]: each must lie in 2..=2048",
+            ),
+            (
+                "p1_exact_orders = 1\np1_diffusion = false",
+                "s.toml:7: render.p1_diffusion: false needs p1_exact_orders = 2",
+            ),
+        ] {
+            let e = p1_of(keys).unwrap_err();
+            assert!(e.starts_with(want), "{keys}: {e}");
+        }
+    }
+
+    #[test]
+    fn unknown_solver_and_limiter_names_are_parse_errors() {
+        let t = format!("{MINIMAL}[render]\np1_solver = \"jacobi\"\n");
+        let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
+        assert_eq!(e, "s.toml:5: render.p1_solver: unknown variant `jacobi`, expected one of `cg`, `mg`, `sor`");
+        let t = format!("{MINIMAL}[render]\np1_flux_limiter = \"minmod\"\n");
+        let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
+        assert_eq!(e, "s.toml:5: render.p1_flux_limiter: unknown variant `minmod`, expected one of `none`, `levermore_pomraning`, `sum`");
+    }
+}

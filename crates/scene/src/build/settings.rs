@@ -1,0 +1,184 @@
+//! `[render]` and `[output]`: image and march settings, the integrator, the display
+//! transform.
+
+use super::p1::p1_integrator;
+use crate::checks::finite;
+use crate::desc::{OutputDesc, RenderDesc};
+use crate::error::{SceneError, Source};
+use voltrace_render::{
+    Integrator, LightGridSettings, PathTracer, RenderError, RenderSettings, SingleScatter,
+};
+
+/// `[output]` settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OutputSettings {
+    /// Exposure, stops.
+    pub exposure: f32,
+    /// Display curve.
+    pub tonemap: crate::desc::ToneCurve,
+}
+
+/// The image, sampling and march settings of `[render]`.
+pub(crate) fn render_settings(r: &RenderDesc, src: &Source) -> Result<RenderSettings, SceneError> {
+    let settings = RenderSettings {
+        width: r.width,
+        height: r.height,
+        spp: r.spp,
+        seed: r.seed,
+        step: r.step,
+        step_length: r.step_length,
+        min_transmittance: r.min_transmittance,
+        light_grid: LightGridSettings {
+            method: r.light_grid_method,
+            scale: r.light_grid_scale,
+            resolution: r.light_grid_resolution,
+            ..LightGridSettings::default()
+        },
+        specular_depth: r.specular_depth,
+        window: None,
+        fast_march: true,
+    };
+    settings.validate().map_err(|e| match e {
+        RenderError::Settings { key, message } => src.error(key, message),
+        other => src.error("render", other.to_string()),
+    })?;
+    Ok(settings)
+}
+
+/// The integrator `[render] integrator` names, with its own keys.
+pub(crate) fn integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, SceneError> {
+    let max_depth = match r.max_depth {
+        -1 => None,
+        d if d >= 1 => {
+            voltrace_core::limits::DEPTH
+                .check(d as u64)
+                .map_err(|m| src.error("render.max_depth", m))?;
+            Some(d.min(u32::MAX as i64) as u32)
+        }
+        d => {
+            return Err(src.error(
+                "render.max_depth",
+                format!("{d}: must be -1 (unlimited) or at least 1"),
+            ))
+        }
+    };
+    // A name, not an enum: command-line and Python overrides set it after parsing
+    Ok(match r.integrator.as_str() {
+        "single_scatter" => Integrator::SingleScatter(SingleScatter),
+        "path" => Integrator::Path(PathTracer {
+            max_depth,
+            rr_depth: r.rr_depth,
+        }),
+        "p1" => p1_integrator(r, src)?,
+        other => return Err(src.error(
+            "render.integrator",
+            format!(
+                "unknown integrator \"{other}\"; available: \"single_scatter\", \"path\", \"p1\""
+            ),
+        )),
+    })
+}
+
+/// The display transform of `[output]`.
+pub(crate) fn output_settings(o: &OutputDesc, src: &Source) -> Result<OutputSettings, SceneError> {
+    finite(src, "output.exposure", &[o.exposure])?;
+    Ok(OutputSettings {
+        exposure: o.exposure,
+        tonemap: o.tonemap,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::tests::{desc_of, source, MINIMAL};
+    use crate::desc::ToneCurve;
+    use voltrace_render::LightGridMethod;
+
+    /// The scene text with `render` as its `[render]` table.
+    fn text(render: &str) -> String {
+        format!("{MINIMAL}[render]\n{render}\n")
+    }
+
+    fn settings_of(render: &str) -> Result<RenderSettings, String> {
+        let t = text(render);
+        render_settings(&desc_of(&t).render, &source(&t)).map_err(|e| e.to_string())
+    }
+
+    fn integrator_of(render: &str) -> Result<Integrator, String> {
+        let t = text(render);
+        integrator(&desc_of(&t).render, &source(&t)).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn settings_take_the_scene_values() {
+        let s =
+            settings_of("width = 16\nheight = 8\nspp = 3\nlight_grid_method = \"march\"").unwrap();
+        assert_eq!((s.width, s.height, s.spp), (16, 8, 3));
+        assert_eq!(s.light_grid.method, LightGridMethod::March);
+        assert_eq!(
+            settings_of("").unwrap().light_grid.method,
+            LightGridMethod::Columns
+        );
+    }
+
+    #[test]
+    fn bad_settings_name_their_key_and_line() {
+        let e = settings_of("width = 0").unwrap_err();
+        assert!(e.starts_with("s.toml:5: render.width: 0 pixels"), "{e}");
+        let t = text("light_grid_method = \"rays\"");
+        let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "s.toml:5: render.light_grid_method: unknown variant `rays`, expected `columns` or `march`"
+        );
+    }
+
+    #[test]
+    fn integrators_by_name() {
+        assert_eq!(integrator_of("").unwrap().name(), "single_scatter");
+        let Integrator::Path(p) =
+            integrator_of("integrator = \"path\"\nmax_depth = 4\nrr_depth = 2").unwrap()
+        else {
+            panic!("a path tracer")
+        };
+        assert_eq!((p.max_depth, p.rr_depth), (Some(4), 2));
+        let Integrator::Path(p) = integrator_of("integrator = \"path\"").unwrap() else {
+            panic!("a path tracer")
+        };
+        assert_eq!(p.max_depth, None);
+        assert_eq!(integrator_of("integrator = \"p1\"").unwrap().name(), "p1");
+    }
+
+    #[test]
+    fn bad_integrator_keys_name_their_key_and_line() {
+        let e = integrator_of("integrator = \"p2\"").unwrap_err();
+        assert!(
+            e.starts_with("s.toml:5: render.integrator: unknown integrator \"p2\""),
+            "{e}"
+        );
+        let e = integrator_of("integrator = \"path\"\nmax_depth = 0").unwrap_err();
+        assert_eq!(
+            e,
+            "s.toml:6: render.max_depth: 0: must be -1 (unlimited) or at least 1"
+        );
+    }
+
+    #[test]
+    fn output_settings_and_tone_curves() {
+        let t = format!("{MINIMAL}[output]\nexposure = 1.5\ntonemap = \"clamp\"\n");
+        let o = output_settings(&desc_of(&t).output, &source(&t)).unwrap();
+        assert_eq!((o.exposure, o.tonemap), (1.5, ToneCurve::Clamp));
+        let t = format!("{MINIMAL}[output]\ntonemap = \"aces\"\n");
+        let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "s.toml:5: output.tonemap: unknown variant `aces`, expected `clamp` or `filmic`"
+        );
+        let t = format!("{MINIMAL}[output]\nexposure = nan\n");
+        let e = output_settings(&desc_of(&t).output, &source(&t))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("s.toml:5: output.exposure: "), "{e}");
+    }
+}

@@ -1,0 +1,89 @@
+//! `transform = { scale, rotate, translate }`: a placement in the world.
+
+use crate::checks::{finite, vec3};
+use crate::desc::TransformDesc;
+use crate::error::{SceneError, Source};
+use glam::{Affine3A, Quat, Vec3};
+
+/// The transform at `key`: scale, then rotate, then translate.
+pub(crate) fn transform(
+    t: &TransformDesc,
+    src: &Source,
+    key: &str,
+) -> Result<Affine3A, SceneError> {
+    let scale = match t.scale {
+        None => Vec3::ONE,
+        Some(s) => vec3(s.rgb()),
+    };
+    if !(scale.is_finite() && scale.abs().cmpgt(Vec3::splat(1e-12)).all()) {
+        return Err(src.error(
+            &format!("{key}.scale"),
+            format!("{scale:?}: must be finite and non-zero"),
+        ));
+    }
+    let rotation = match t.rotate {
+        None => Quat::IDENTITY,
+        Some(r) => {
+            let axis = vec3(r.axis).normalize_or_zero();
+            if axis == Vec3::ZERO || !r.degrees.is_finite() {
+                return Err(src.error(
+                    &format!("{key}.rotate"),
+                    "axis must be non-zero and degrees finite",
+                ));
+            }
+            Quat::from_axis_angle(axis, r.degrees.to_radians())
+        }
+    };
+    let translate = vec3(t.translate.unwrap_or([0.0; 3]));
+    finite(src, &format!("{key}.translate"), &translate.to_array())?;
+    Ok(Affine3A::from_scale_rotation_translation(
+        scale, rotation, translate,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::tests::{desc_of, source};
+
+    fn transform_of(t: &str) -> Result<Affine3A, String> {
+        let text = format!(
+            "{}\n[[medium]]\ndensity = {{ type = \"constant\" }}\ntransform = {t}\n",
+            crate::build::tests::MINIMAL
+        );
+        let desc = desc_of(&text);
+        let t = desc.media[0].transform.as_ref().unwrap();
+        transform(t, &source(&text), "medium[0].transform").map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn scale_then_rotate_then_translate() {
+        let m = transform_of(
+            "{ scale = 2.0, rotate = { axis = [0, 0, 1], degrees = 90 }, translate = [10, 0, 0] }",
+        )
+        .unwrap();
+        // (x, y, z) -> (10 - 2y, 2x, 2z)
+        let p = m.transform_point3(Vec3::new(1.0, 1.0, 1.0));
+        assert!((p - Vec3::new(8.0, 2.0, 2.0)).length() < 1e-5, "{p}");
+        assert_eq!(transform_of("{}").unwrap(), Affine3A::IDENTITY);
+    }
+
+    #[test]
+    fn bad_parts_name_their_key() {
+        let e = transform_of("{ scale = [1, 0, 1] }").unwrap_err();
+        assert!(
+            e.contains(":7: medium[0].transform.scale: ") && e.contains("non-zero"),
+            "{e}"
+        );
+        let e = transform_of("{ rotate = { axis = [0, 0, 0], degrees = 3 } }").unwrap_err();
+        assert!(
+            e.contains("medium[0].transform.rotate: axis must be non-zero"),
+            "{e}"
+        );
+        let e = transform_of("{ translate = [1, nan, 0] }").unwrap_err();
+        assert!(
+            e.contains("medium[0].transform.translate: ") && e.contains("finite"),
+            "{e}"
+        );
+    }
+}
