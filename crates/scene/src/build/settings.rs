@@ -70,12 +70,14 @@ pub(crate) fn integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, Sce
             rr_depth: r.rr_depth,
         }),
         "p1" => p1_integrator(r, src)?,
-        other => return Err(src.error(
-            "render.integrator",
-            format!(
+        other => {
+            return Err(src.error(
+                "render.integrator",
+                format!(
                 "unknown integrator \"{other}\"; available: \"single_scatter\", \"path\", \"p1\""
             ),
-        )),
+            ))
+        }
     })
 }
 

@@ -213,3 +213,54 @@ fn shape(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::tests::{desc_of, source, MINIMAL};
+
+    fn surfaces_of(tables: &str) -> Result<Surfaces, String> {
+        let text = format!("{MINIMAL}{tables}\n");
+        surfaces(&desc_of(&text), &source(&text), Path::new(".")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn shapes_and_materials_build() {
+        let s = surfaces_of(
+            "[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 2\n\
+             [[surface]]\ntype = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"glass\", ior = 1.33 }\n\
+             [[surface]]\ntype = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nmaterial = { type = \"mirror\" }",
+        )
+        .unwrap();
+        assert_eq!(
+            s.materials,
+            [
+                Material::Diffuse {
+                    albedo: Vec3::splat(0.8)
+                },
+                Material::Glass {
+                    ior: 1.33,
+                    tint: Vec3::ONE
+                },
+                Material::Mirror {
+                    reflectance: Vec3::ONE
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn mistakes_name_their_key_and_line() {
+        for (table, want) in [
+            ("type = \"sphere\"", "s.toml:4: surface[0]: surface type \"sphere\" needs center"),
+            ("type = \"sphere\"\ncenter = [0, 0, 0]\nmin = [0, 0, 0]", "s.toml:7: surface[0].min: does not apply to surface type \"sphere\""),
+            ("type = \"cone\"", "s.toml:5: surface[0].type: \"cone\": expected"),
+            ("type = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nmaterial = { type = \"mirror\", albedo = 2 }", "s.toml:8: surface[0].material.albedo: "),
+            ("type = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nmaterial = { type = \"diffuse\", ior = 2 }", "s.toml:8: surface[0].material.ior: does not apply to material type \"diffuse\""),
+            ("type = \"mesh\"", "s.toml:4: surface[0]: surface type \"mesh\" needs file"),
+        ] {
+            let e = surfaces_of(&format!("[[surface]]\n{table}")).err().unwrap();
+            assert!(e.starts_with(want), "{table}:\n{e}\nshould start with\n{want}");
+        }
+    }
+}

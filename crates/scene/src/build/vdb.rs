@@ -348,3 +348,62 @@ fn default_vdb_grid(f: &VdbFile) -> Option<String> {
         .or_else(|| f.grids.iter().find(|g| float(&g.grid_type)))
         .map(|g| g.name.clone())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DQuat, Vec3};
+
+    /// Voxels 0..=1 on each axis: the box runs from -0.5 to 1.5 in index space.
+    const VOXELS: IndexBounds = IndexBounds {
+        min: [0, 0, 0],
+        max: [1, 1, 1],
+    };
+
+    fn close(a: Vec3, b: Vec3) -> bool {
+        (a - b).length() < 1e-5
+    }
+
+    #[test]
+    fn scale_translate_maps_put_the_box_in_medium_space() {
+        let map = DAffine3::from_scale_rotation_translation(
+            DVec3::splat(2.0),
+            DQuat::IDENTITY,
+            DVec3::new(1.0, 0.0, 0.0),
+        );
+        let (b, rest) = vdb_box(&VOXELS, &map);
+        assert!(rest.is_none());
+        assert!(
+            close(b.min, Vec3::new(0.0, -1.0, -1.0)) && close(b.max, Vec3::new(4.0, 3.0, 3.0)),
+            "{b:?}"
+        );
+    }
+
+    #[test]
+    fn rotated_maps_keep_the_rotation_and_sheared_maps_the_whole_map() {
+        let rotation = DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2);
+        let map =
+            DAffine3::from_scale_rotation_translation(DVec3::splat(0.5), rotation, DVec3::ZERO);
+        let (b, rest) = vdb_box(&VOXELS, &map);
+        assert!(
+            close(b.min, Vec3::splat(-0.25)) && close(b.max, Vec3::splat(0.75)),
+            "{b:?}"
+        );
+        let rest = rest.expect("a rotation left over");
+        // The voxel centre (1, 0, 0) lands where the file puts it: (0, 0.5, 0)
+        let centre = rest.transform_point3(Vec3::new(0.5, 0.0, 0.0));
+        assert!(close(centre, Vec3::new(0.0, 0.5, 0.0)), "{centre}");
+        let shear = DAffine3::from_cols_array(&[
+            1.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+        ]);
+        let (b, rest) = vdb_box(&VOXELS, &shear);
+        assert!(
+            close(b.min, Vec3::splat(-0.5)) && close(b.max, Vec3::splat(1.5)),
+            "{b:?}"
+        );
+        let p = rest
+            .expect("the whole map")
+            .transform_point3(Vec3::new(0.0, 1.0, 0.0));
+        assert!(close(p, Vec3::new(0.5, 1.0, 0.0)), "{p}");
+    }
+}
