@@ -1,5 +1,10 @@
 //! The scene file as plain data (serde), one struct per TOML table. Every struct
-//! rejects unknown keys. `docs/SCENES.md` documents each key with units and defaults.
+//! rejects unknown keys. A table whose `type` key picks among shapes of table (a
+//! density source) is an enum with one variant per type, read by
+//! [`voltrace_toml::by_type`], so each type's keys are its variant's fields and a key
+//! of another type is an unknown key; named choices (solvers, limiters, tone curves,
+//! layouts) are unit enums. `docs/SCENES.md` documents each key with units and
+//! defaults.
 
 use serde::{Deserialize, Deserializer};
 use voltrace_render::{FluxLimiter, LightGridMethod, P1Solver};
