@@ -6,7 +6,7 @@
 //! layouts) are unit enums. `docs/SCENES.md` documents each key with units and
 //! defaults.
 
-use serde::{Deserialize, Deserializer};
+use serde::Deserialize;
 use voltrace_render::{FluxLimiter, LightGridMethod, P1Solver};
 
 /// A whole scene file.
@@ -35,44 +35,89 @@ pub struct SceneDesc {
     pub surfaces: Vec<SurfaceDesc>,
 }
 
-/// `[[surface]]`: a shape and its material.
-#[derive(Clone, Debug, Deserialize)]
+/// `[[surface]]`: a shape (its `type` and keys) and its material.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfaceDesc {
+    /// `"sphere"`.
+    Sphere {
+        /// Centre.
+        center: [f32; 3],
+        /// Radius. Default 1.
+        #[serde(default = "one")]
+        radius: f32,
+        /// The material.
+        #[serde(default)]
+        material: MaterialDesc,
+    },
+    /// `"plane"`: infinite.
+    Plane {
+        /// A point on the plane.
+        point: [f32; 3],
+        /// Normal.
+        normal: [f32; 3],
+        /// The material.
+        #[serde(default)]
+        material: MaterialDesc,
+    },
+    /// `"box"`: axis-aligned.
+    Box {
+        /// Lower corner.
+        min: [f32; 3],
+        /// Upper corner.
+        max: [f32; 3],
+        /// The material.
+        #[serde(default)]
+        material: MaterialDesc,
+    },
+    /// `"mesh"`: the triangles of an OBJ file.
+    Mesh {
+        /// OBJ file, relative to the scene file.
+        file: String,
+        /// Placement.
+        transform: Option<TransformDesc>,
+        /// The material.
+        #[serde(default)]
+        material: MaterialDesc,
+    },
+    /// `"terrain"`: a generated height field.
+    Terrain(TerrainDesc),
+}
+voltrace_toml::impl_by_type!(SurfaceDesc);
+
+impl SurfaceDesc {
+    /// The surface's material.
+    pub fn material(&self) -> &MaterialDesc {
+        match self {
+            Self::Sphere { material, .. }
+            | Self::Plane { material, .. }
+            | Self::Box { material, .. }
+            | Self::Mesh { material, .. } => material,
+            Self::Terrain(t) => &t.material,
+        }
+    }
+}
+
+/// `type = "terrain"`: voltrace-gen's terrain; each key defaults to
+/// `TerrainParams::default()`'s.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SurfaceDesc {
-    /// `"sphere"`, `"plane"`, `"box"`, `"mesh"` or `"terrain"`.
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// Centre (sphere).
-    pub center: Option<[f32; 3]>,
-    /// Radius (sphere).
-    pub radius: Option<f32>,
-    /// A point on the plane (plane).
-    pub point: Option<[f32; 3]>,
-    /// Normal (plane).
-    pub normal: Option<[f32; 3]>,
-    /// Lower corner (box).
-    pub min: Option<[f32; 3]>,
-    /// Upper corner (box).
-    pub max: Option<[f32; 3]>,
-    /// OBJ file, relative to the scene file (mesh).
-    pub file: Option<String>,
-    /// Placement (mesh).
-    pub transform: Option<TransformDesc>,
-    /// Samples per side (terrain).
+pub struct TerrainDesc {
+    /// Samples per side.
     pub size: Option<usize>,
-    /// `[x0, y0, x1, y1]` (terrain).
+    /// `[x0, y0, x1, y1]`.
     pub extent: Option<[f32; 4]>,
-    /// Peak height, scene units (terrain).
+    /// Peak height, scene units.
     pub height: Option<f32>,
-    /// Hurst exponent in (0, 1) (terrain).
+    /// Hurst exponent in (0, 1).
     pub roughness: Option<f32>,
-    /// Seed (terrain).
+    /// Seed.
     pub seed: Option<u64>,
-    /// Heights below are raised to it (terrain).
+    /// Heights below are raised to it.
     pub sea_level: Option<f32>,
-    /// Radial falloff toward the edges (terrain).
+    /// Radial falloff toward the edges.
     pub falloff: Option<f32>,
-    /// Height of the terrain's base plane (terrain). Default 0.
+    /// Height of the terrain's base plane. Default 0.
     pub base: Option<f32>,
     /// The material.
     #[serde(default)]
@@ -80,28 +125,32 @@ pub struct SurfaceDesc {
 }
 
 /// `material = { type = ..., ... }`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MaterialDesc {
-    /// `"diffuse"` (default), `"mirror"` or `"glass"`.
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// Reflectance (diffuse albedo, mirror reflectance). Default 0.8 / 1.
-    pub albedo: Option<Spectrum>,
-    /// Index of refraction (glass). Default 1.5.
-    pub ior: Option<f32>,
-    /// Transmission colour (glass). Default 1.
-    pub tint: Option<Spectrum>,
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MaterialDesc {
+    /// `"diffuse"` (Lambertian).
+    Diffuse {
+        /// Albedo in [0, 1]. Default 0.8.
+        albedo: Option<Spectrum>,
+    },
+    /// `"mirror"`.
+    Mirror {
+        /// Reflectance in [0, 1]. Default 1.
+        albedo: Option<Spectrum>,
+    },
+    /// `"glass"`: a dielectric interface.
+    Glass {
+        /// Index of refraction in [1, 4]. Default 1.5.
+        ior: Option<f32>,
+        /// Transmission colour in [0, 1]. Default 1.
+        tint: Option<Spectrum>,
+    },
 }
+voltrace_toml::impl_by_type!(MaterialDesc);
 
 impl Default for MaterialDesc {
     fn default() -> Self {
-        Self {
-            kind: "diffuse".into(),
-            albedo: None,
-            ior: None,
-            tint: None,
-        }
+        Self::Diffuse { albedo: None }
     }
 }
 
@@ -309,7 +358,7 @@ pub struct BackgroundDesc {
 }
 
 /// A scalar or an RGB triple.
-#[derive(Clone, Copy, Debug, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(untagged)]
 pub enum Spectrum {
     /// Grey.
@@ -329,24 +378,33 @@ impl Spectrum {
 }
 
 /// `[[light]]`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LightDesc {
-    /// `"directional"` or `"point"`.
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// Toward the light (directional).
-    pub direction: Option<[f32; 3]>,
-    /// Irradiance facing the light (directional). Default 1.
-    pub irradiance: Option<f32>,
-    /// Position (point).
-    pub position: Option<[f32; 3]>,
-    /// Radiant intensity (point). Default 1.
-    pub intensity: Option<f32>,
-    /// Colour multiplier. Default white.
-    #[serde(default = "white")]
-    pub color: Spectrum,
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LightDesc {
+    /// `"directional"`: a distant light such as the sun.
+    Directional {
+        /// Toward the light.
+        direction: [f32; 3],
+        /// Irradiance facing the light. Default 1.
+        #[serde(default = "one")]
+        irradiance: f32,
+        /// Colour multiplier. Default white.
+        #[serde(default = "white")]
+        color: Spectrum,
+    },
+    /// `"point"`.
+    Point {
+        /// Position.
+        position: [f32; 3],
+        /// Radiant intensity. Default 1.
+        #[serde(default = "one")]
+        intensity: f32,
+        /// Colour multiplier. Default white.
+        #[serde(default = "white")]
+        color: Spectrum,
+    },
 }
+voltrace_toml::impl_by_type!(LightDesc);
 
 fn white() -> Spectrum {
     Spectrum::Scalar(1.0)
@@ -390,24 +448,26 @@ fn albedo() -> Spectrum {
     Spectrum::Scalar(0.9)
 }
 
-/// `phase = { type = ..., g = ... }`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PhaseDesc {
-    /// `"isotropic"`, `"rayleigh"` or `"hg"`.
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// Henyey-Greenstein asymmetry.
-    pub g: Option<f32>,
+/// `phase = { type = ..., ... }`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PhaseDesc {
+    /// `"isotropic"`.
+    #[default]
+    Isotropic,
+    /// `"rayleigh"`.
+    Rayleigh,
+    /// `"hg"`: Henyey-Greenstein.
+    Hg {
+        /// Asymmetry in (-1, 1). Default 0.8.
+        #[serde(default = "forward")]
+        g: f32,
+    },
 }
+voltrace_toml::impl_by_type!(PhaseDesc);
 
-impl Default for PhaseDesc {
-    fn default() -> Self {
-        Self {
-            kind: "isotropic".into(),
-            g: None,
-        }
-    }
+fn forward() -> f32 {
+    0.8
 }
 
 /// `density = { type = ..., ... }`: where a density (or a medium's side grid) comes
@@ -468,17 +528,7 @@ pub enum DensityDesc {
     },
 }
 
-impl voltrace_toml::ByType for DensityDesc {
-    fn deserialize_variant<'de, D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        DensityDesc::deserialize(d)
-    }
-}
-
-impl<'de> Deserialize<'de> for DensityDesc {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        voltrace_toml::by_type(d)
-    }
-}
+voltrace_toml::impl_by_type!(DensityDesc);
 
 impl DensityDesc {
     /// The `type` name, for messages.
@@ -585,7 +635,7 @@ pub struct BoundsDesc {
 
 /// `transform = { translate = ..., rotate = ..., scale = ... }`, applied as
 /// scale, then rotate, then translate.
-#[derive(Clone, Debug, Default, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TransformDesc {
     /// Offset.
@@ -597,7 +647,7 @@ pub struct TransformDesc {
 }
 
 /// `rotate = { axis = [...], degrees = ... }`.
-#[derive(Clone, Copy, Debug, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotateDesc {
     /// Rotation axis.

@@ -119,7 +119,7 @@ fn bad_values_name_key_and_line() {
     );
     assert_starts(
         &err(&GOOD.replace("\"directional\"", "\"spot\"")),
-        "s.toml:12: light[0].type: \"spot\"",
+        "s.toml:12: light[0].type: unknown variant `spot`, expected `directional` or `point`",
     );
 }
 
@@ -443,7 +443,7 @@ fn surface_mistakes_name_the_key_and_obj_problems_the_file_and_line() {
         "type = \"sphere\"\ncenter = [0, 0, 0]\nnormal = [0, 0, 1]",
     ));
     assert!(
-        e.contains("surface[0].normal: does not apply to surface type \"sphere\""),
+        e.contains("surface[0].normal: unknown field `normal`, expected one of `center`, `radius`, `material`"),
         "{e}"
     );
     let e = write_and_load(with_surface(

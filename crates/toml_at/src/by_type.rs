@@ -63,6 +63,46 @@ use std::marker::PhantomData;
 /// The key that names the variant.
 pub const TAG: &str = "type";
 
+/// Implements [`ByType`] and `Deserialize` (by [`by_type`]) for an enum that derives
+/// `Deserialize` with `#[serde(remote = "Self")]`.
+///
+/// ```
+/// #[derive(Debug, PartialEq, serde::Deserialize)]
+/// #[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+/// enum Light {
+///     Point { position: [f32; 3] },
+///     Sky,
+/// }
+/// voltrace_toml::impl_by_type!(Light);
+///
+/// #[derive(serde::Deserialize)]
+/// struct File {
+///     light: Light,
+/// }
+/// let f: File = voltrace_toml::deserialize_toml("light = { type = \"sky\" }").unwrap();
+/// assert_eq!(f.light, Light::Sky);
+/// ```
+#[macro_export]
+macro_rules! impl_by_type {
+    ($t:ty) => {
+        impl $crate::ByType for $t {
+            fn deserialize_variant<'de, D: $crate::__serde::Deserializer<'de>>(
+                d: D,
+            ) -> ::std::result::Result<Self, D::Error> {
+                <$t>::deserialize(d)
+            }
+        }
+
+        impl<'de> $crate::__serde::Deserialize<'de> for $t {
+            fn deserialize<D: $crate::__serde::Deserializer<'de>>(
+                d: D,
+            ) -> ::std::result::Result<Self, D::Error> {
+                $crate::by_type(d)
+            }
+        }
+    };
+}
+
 /// An enum read by [`by_type`].
 pub trait ByType: Sized {
     /// Deserializes the enum in serde's default, externally tagged form (the function

@@ -30,7 +30,10 @@ pub mod by_type;
 mod locate;
 
 pub use by_type::{by_type, ByType};
+
 pub use locate::{line_of, locate_key};
+#[doc(hidden)]
+pub use serde as __serde;
 
 /// A TOML deserialization error located in its text: the dotted key path (the unknown
 /// key itself for unknown fields) and the 1-based line, where known.

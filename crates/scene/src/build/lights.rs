@@ -8,64 +8,37 @@ use voltrace_media::{DirectionalLight, Light, PointLight};
 
 /// The light `l`, whose table is at `at` (`light[2]`).
 pub(crate) fn light(l: &LightDesc, src: &Source, at: &str) -> Result<Light, SceneError> {
-    let color = colour(src, &format!("{at}.color"), l.color)?;
-    let only = |present: bool, key: &str, kind: &str| {
-        if present {
-            Err(src.error(
-                &format!("{at}.{key}"),
-                format!("does not apply to a {kind} light"),
-            ))
-        } else {
-            Ok(())
-        }
-    };
-    match l.kind.as_str() {
-        "directional" => {
-            only(l.position.is_some(), "position", "directional")?;
-            only(
-                l.intensity.is_some(),
-                "intensity",
-                "directional (use irradiance)",
-            )?;
-            let Some(d) = l.direction else {
-                return Err(src.error(at, "a directional light needs direction (toward the light)"));
-            };
-            finite(src, &format!("{at}.direction"), &d)?;
-            let direction = vec3(d).normalize_or_zero();
+    match *l {
+        LightDesc::Directional {
+            direction,
+            irradiance,
+            color,
+        } => {
+            let color = colour(src, &format!("{at}.color"), color)?;
+            finite(src, &format!("{at}.direction"), &direction)?;
+            let direction = vec3(direction).normalize_or_zero();
             if direction == Vec3::ZERO {
                 return Err(src.error(&format!("{at}.direction"), "must not be zero"));
             }
-            let e = non_negative(
-                src,
-                &format!("{at}.irradiance"),
-                l.irradiance.unwrap_or(1.0),
-            )?;
+            let e = non_negative(src, &format!("{at}.irradiance"), irradiance)?;
             Ok(Light::Directional(DirectionalLight {
                 direction,
                 irradiance: color * e,
             }))
         }
-        "point" => {
-            only(l.direction.is_some(), "direction", "point")?;
-            only(
-                l.irradiance.is_some(),
-                "irradiance",
-                "point (use intensity)",
-            )?;
-            let Some(p) = l.position else {
-                return Err(src.error(at, "a point light needs position"));
-            };
-            finite(src, &format!("{at}.position"), &p)?;
-            let i = non_negative(src, &format!("{at}.intensity"), l.intensity.unwrap_or(1.0))?;
+        LightDesc::Point {
+            position,
+            intensity,
+            color,
+        } => {
+            let color = colour(src, &format!("{at}.color"), color)?;
+            finite(src, &format!("{at}.position"), &position)?;
+            let i = non_negative(src, &format!("{at}.intensity"), intensity)?;
             Ok(Light::Point(PointLight {
-                position: vec3(p),
+                position: vec3(position),
                 intensity: color * i,
             }))
         }
-        other => Err(src.error(
-            &format!("{at}.type"),
-            format!("\"{other}\": expected \"directional\" or \"point\""),
-        )),
     }
 }
 
@@ -104,24 +77,24 @@ mod tests {
     }
 
     #[test]
+    fn wrong_keys_are_parse_errors_at_their_line() {
+        for (table, want) in [
+            ("type = \"directional\"\ndirection = [0, 0, 1]\nintensity = 2", "s.toml:7: light[0].intensity: unknown field `intensity`, expected one of `direction`, `irradiance`, `color`"),
+            ("type = \"point\"", "s.toml:4: light[0]: missing field `position`"),
+            ("type = \"spot\"", "s.toml:5: light[0].type: unknown variant `spot`, expected `directional` or `point`"),
+        ] {
+            let text = format!("{MINIMAL}[[light]]\n{table}\n");
+            let e = crate::parse(&text, "s.toml".as_ref()).unwrap_err().to_string();
+            assert_eq!(e, want, "{table}");
+        }
+    }
+
+    #[test]
     fn mistakes_name_their_key_and_line() {
         let e = light_of("type = \"directional\"\ndirection = [0, 0, 0]").unwrap_err();
         assert_eq!(e, "s.toml:6: light[0].direction: must not be zero");
-        let e =
-            light_of("type = \"directional\"\ndirection = [0, 0, 1]\nintensity = 2").unwrap_err();
-        assert!(
-            e.starts_with("s.toml:7: light[0].intensity: does not apply to a directional"),
-            "{e}"
-        );
-        let e = light_of("type = \"point\"").unwrap_err();
-        assert_eq!(e, "s.toml:4: light[0]: a point light needs position");
         let e = light_of("type = \"point\"\nposition = [0, 0, 0]\nintensity = -1").unwrap_err();
         assert!(e.starts_with("s.toml:7: light[0].intensity: -1"), "{e}");
-        let e = light_of("type = \"spot\"").unwrap_err();
-        assert!(
-            e.starts_with("s.toml:5: light[0].type: \"spot\": expected"),
-            "{e}"
-        );
         let e = light_of("type = \"point\"\nposition = [0, 0, 0]\ncolor = -1").unwrap_err();
         assert!(e.starts_with("s.toml:7: light[0].color: "), "{e}");
     }

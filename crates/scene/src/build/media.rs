@@ -110,20 +110,14 @@ pub(crate) fn medium(
     Ok(Medium::Grid(medium))
 }
 
-/// The phase function of `phase = { type, g }` at `at`.
+/// The phase function of `phase = { type, ... }` at `at`.
 fn phase(p: &PhaseDesc, src: &Source, at: &str) -> Result<PhaseFunction, SceneError> {
-    match (p.kind.as_str(), p.g) {
-        ("isotropic", None) => Ok(PhaseFunction::Isotropic),
-        ("rayleigh", None) => Ok(PhaseFunction::Rayleigh),
-        ("hg", g) => PhaseFunction::henyey_greenstein(g.unwrap_or(0.8))
-            .map_err(|e| src.error(&format!("{at}.g"), e)),
-        ("isotropic" | "rayleigh", Some(_)) => {
-            Err(src.error(&format!("{at}.g"), "applies to type = \"hg\" only"))
+    match *p {
+        PhaseDesc::Isotropic => Ok(PhaseFunction::Isotropic),
+        PhaseDesc::Rayleigh => Ok(PhaseFunction::Rayleigh),
+        PhaseDesc::Hg { g } => {
+            PhaseFunction::henyey_greenstein(g).map_err(|e| src.error(&format!("{at}.g"), e))
         }
-        (other, _) => Err(src.error(
-            &format!("{at}.type"),
-            format!("\"{other}\": expected \"isotropic\", \"rayleigh\" or \"hg\""),
-        )),
     }
 }
 
@@ -243,13 +237,24 @@ mod tests {
     }
 
     #[test]
+    fn wrong_phase_keys_are_parse_errors_at_their_line() {
+        for (phase, want) in [
+            ("{ type = \"rayleigh\", g = 0.2 }", "s.toml:5: medium[0].phase.g: unknown field `g`, there are no fields"),
+            ("{ type = \"mie\" }", "s.toml:5: medium[0].phase.type: unknown variant `mie`, expected one of `isotropic`, `rayleigh`, `hg`"),
+        ] {
+            let text = format!("{MINIMAL}[[medium]]\nphase = {phase}\ndensity = {{ type = \"constant\" }}\n");
+            let e = crate::parse(&text, "s.toml".as_ref()).unwrap_err().to_string();
+            assert_eq!(e, want, "{phase}");
+        }
+    }
+
+    #[test]
     fn mistakes_name_their_key_and_line() {
         let d = "density = { type = \"constant\" }";
         for (table, want) in [
             (format!("kappa = -1\n{d}"), "s.toml:5: medium[0].kappa: -1: must be finite and >= 0"),
             (format!("albedo = 1.5\n{d}"), "s.toml:5: medium[0].albedo: [1.5, 1.5, 1.5]: each channel must lie in [0, 1]"),
-            (format!("phase = {{ type = \"rayleigh\", g = 0.2 }}\n{d}"), "s.toml:5: medium[0].phase.g: applies to type = \"hg\" only"),
-            (format!("phase = {{ type = \"mie\" }}\n{d}"), "s.toml:5: medium[0].phase.type: \"mie\": expected"),
+            (format!("phase = {{ type = \"hg\", g = 1 }}\n{d}"), "s.toml:5: medium[0].phase.g: "),
             (format!("{d}\nblackbody_scale = 1"), "s.toml:6: medium[0].blackbody_scale: applies with a temperature_grid only"),
             (format!("{d}\ntemperature_grid = {{ type = \"constant\", value = 1000 }}\nemission = 1"), "s.toml:6: medium[0].temperature_grid: replaces emission"),
             ("density = { type = \"homogeneous\" }".into(), "s.toml:4: medium[0].bounds: density type \"homogeneous\" needs bounds"),

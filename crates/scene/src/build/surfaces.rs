@@ -3,7 +3,7 @@
 
 use super::transform::transform;
 use crate::checks::{colour, finite, vec3};
-use crate::desc::{MaterialDesc, SceneDesc, SurfaceDesc};
+use crate::desc::{MaterialDesc, SceneDesc, Spectrum, SurfaceDesc};
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, Vec3};
 use std::path::Path;
@@ -20,7 +20,7 @@ pub(crate) fn surfaces(
     let mut materials = Vec::with_capacity(desc.surfaces.len());
     for (i, s) in desc.surfaces.iter().enumerate() {
         let at = format!("surface[{i}]");
-        materials.push(material(&s.material, src, &format!("{at}.material"))?);
+        materials.push(material(s.material(), src, &format!("{at}.material"))?);
         shape(s, src, &at, base, i as u32, &mut builder)?;
     }
     Ok(Surfaces {
@@ -29,60 +29,42 @@ pub(crate) fn surfaces(
     })
 }
 
+/// The material `m` at `at` (`surface[0].material`).
 fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneError> {
-    let unit = |key: &str, v: Vec3| -> Result<Vec3, SceneError> {
+    // A colour in [0, 1] at `key`, else `default`
+    let unit = |key: &str, c: Option<Spectrum>, default: f32| -> Result<Vec3, SceneError> {
+        let key = format!("{at}.{key}");
+        let Some(c) = c else {
+            return Ok(Vec3::splat(default));
+        };
+        let v = colour(src, &key, c)?;
         if v.cmple(Vec3::ONE).all() {
             Ok(v)
         } else {
-            Err(src.error(key, format!("{v:?}: each channel must lie in [0, 1]")))
+            Err(src.error(&key, format!("{v:?}: each channel must lie in [0, 1]")))
         }
     };
-    let albedo_key = format!("{at}.albedo");
-    let not_for = |key: &str, present: bool| -> Result<(), SceneError> {
-        if present {
-            Err(src.error(
-                &format!("{at}.{key}"),
-                format!("does not apply to material type \"{}\"", m.kind),
-            ))
-        } else {
-            Ok(())
-        }
-    };
-    match m.kind.as_str() {
-        "diffuse" | "mirror" => {
-            not_for("ior", m.ior.is_some())?;
-            not_for("tint", m.tint.is_some())?;
-            let default = if m.kind == "diffuse" { 0.8 } else { 1.0 };
-            let a = match m.albedo {
-                Some(a) => unit(&albedo_key, colour(src, &albedo_key, a)?)?,
-                None => Vec3::splat(default),
-            };
-            Ok(if m.kind == "diffuse" {
-                Material::Diffuse { albedo: a }
-            } else {
-                Material::Mirror { reflectance: a }
-            })
-        }
-        "glass" => {
-            not_for("albedo", m.albedo.is_some())?;
-            let ior = m.ior.unwrap_or(1.5);
+    match *m {
+        MaterialDesc::Diffuse { albedo } => Ok(Material::Diffuse {
+            albedo: unit("albedo", albedo, 0.8)?,
+        }),
+        MaterialDesc::Mirror { albedo } => Ok(Material::Mirror {
+            reflectance: unit("albedo", albedo, 1.0)?,
+        }),
+        MaterialDesc::Glass { ior, tint } => {
+            let ior = ior.unwrap_or(1.5);
             if !(ior.is_finite() && (1.0..=4.0).contains(&ior)) {
                 return Err(src.error(&format!("{at}.ior"), format!("{ior}: must lie in [1, 4]")));
             }
-            let key = format!("{at}.tint");
-            let tint = match m.tint {
-                Some(t) => unit(&key, colour(src, &key, t)?)?,
-                None => Vec3::ONE,
-            };
-            Ok(Material::Glass { ior, tint })
+            Ok(Material::Glass {
+                ior,
+                tint: unit("tint", tint, 1.0)?,
+            })
         }
-        other => Err(src.error(
-            &format!("{at}.type"),
-            format!("\"{other}\": expected \"diffuse\", \"mirror\" or \"glass\""),
-        )),
     }
 }
 
+/// Adds the shape of surface `s` (number `surface`, at `at`) to `b`.
 fn shape(
     s: &SurfaceDesc,
     src: &Source,
@@ -91,89 +73,37 @@ fn shape(
     surface: u32,
     b: &mut GeometryBuilder,
 ) -> Result<(), SceneError> {
-    // Keys of other shape types are mistakes, not silently ignored.
-    let used: &[&str] = match s.kind.as_str() {
-        "sphere" => &["center", "radius"],
-        "plane" => &["point", "normal"],
-        "box" => &["min", "max"],
-        "mesh" => &["file", "transform"],
-        "terrain" => &[
-            "size",
-            "extent",
-            "height",
-            "roughness",
-            "seed",
-            "sea_level",
-            "falloff",
-            "base",
-        ],
-        other => {
-            return Err(src.error(
-                &format!("{at}.type"),
-                format!(
-                    "\"{other}\": expected \"sphere\", \"plane\", \"box\", \"mesh\" or \"terrain\""
-                ),
-            ))
-        }
-    };
-    let present = [
-        ("center", s.center.is_some()),
-        ("radius", s.radius.is_some()),
-        ("point", s.point.is_some()),
-        ("normal", s.normal.is_some()),
-        ("min", s.min.is_some()),
-        ("max", s.max.is_some()),
-        ("file", s.file.is_some()),
-        ("transform", s.transform.is_some()),
-        ("size", s.size.is_some()),
-        ("extent", s.extent.is_some()),
-        ("height", s.height.is_some()),
-        ("roughness", s.roughness.is_some()),
-        ("seed", s.seed.is_some()),
-        ("sea_level", s.sea_level.is_some()),
-        ("falloff", s.falloff.is_some()),
-        ("base", s.base.is_some()),
-    ];
-    if let Some((key, _)) = present.iter().find(|(k, p)| *p && !used.contains(k)) {
-        return Err(src.error(
-            &format!("{at}.{key}"),
-            format!("does not apply to surface type \"{}\"", s.kind),
-        ));
-    }
-    let need = |v: Option<[f32; 3]>, key: &str| -> Result<Vec3, SceneError> {
-        let v =
-            v.ok_or_else(|| src.error(at, format!("surface type \"{}\" needs {key}", s.kind)))?;
+    let point = |v: [f32; 3], key: &str| -> Result<Vec3, SceneError> {
         finite(src, &format!("{at}.{key}"), &v)?;
         Ok(vec3(v))
     };
     let invalid = |key: &str, e: voltrace_geometry::GeometryError| {
         src.error(&format!("{at}.{key}"), e.to_string())
     };
-    match s.kind.as_str() {
-        "sphere" => {
-            let center = need(s.center, "center")?;
-            let radius = s.radius.unwrap_or(1.0);
-            b.sphere(center, radius, surface)
+    match s {
+        SurfaceDesc::Sphere { center, radius, .. } => {
+            let center = point(*center, "center")?;
+            b.sphere(center, *radius, surface)
                 .map_err(|e| invalid("radius", e))
         }
-        "plane" => {
-            let point = need(s.point, "point")?;
-            let normal = need(s.normal, "normal")?;
-            b.plane(point, normal, surface)
+        SurfaceDesc::Plane {
+            point: p, normal, ..
+        } => {
+            let p = point(*p, "point")?;
+            let normal = point(*normal, "normal")?;
+            b.plane(p, normal, surface)
                 .map_err(|e| invalid("normal", e))
         }
-        "box" => {
-            let (min, max) = (need(s.min, "min")?, need(s.max, "max")?);
+        SurfaceDesc::Box { min, max, .. } => {
+            let (min, max) = (point(*min, "min")?, point(*max, "max")?);
             b.cuboid(min, max, surface).map_err(|e| invalid("max", e))
         }
-        "mesh" => {
-            let Some(file) = &s.file else {
-                return Err(src.error(at, "surface type \"mesh\" needs file (an OBJ file)"));
-            };
+        SurfaceDesc::Mesh {
+            file, transform: t, ..
+        } => {
             let mesh = TriangleMesh::load_obj(&base.join(file))
                 .map_err(|e| src.error(&format!("{at}.file"), e.to_string()))?;
-            let place = s
-                .transform
+            let place = t
                 .as_ref()
                 .map(|t| transform(t, src, &format!("{at}.transform")))
                 .transpose()?
@@ -181,16 +111,16 @@ fn shape(
             b.mesh(&mesh, &place, surface)
                 .map_err(|e| invalid("file", e))
         }
-        _ => {
+        SurfaceDesc::Terrain(t) => {
             let d = voltrace_gen::TerrainParams::default();
             let params = voltrace_gen::TerrainParams {
-                size: s.size.unwrap_or(d.size),
-                extent: s.extent.unwrap_or(d.extent),
-                height: s.height.unwrap_or(d.height),
-                roughness: s.roughness.unwrap_or(d.roughness),
-                seed: s.seed.unwrap_or(d.seed),
-                sea_level: s.sea_level.or(d.sea_level),
-                falloff: s.falloff.or(d.falloff),
+                size: t.size.unwrap_or(d.size),
+                extent: t.extent.unwrap_or(d.extent),
+                height: t.height.unwrap_or(d.height),
+                roughness: t.roughness.unwrap_or(d.roughness),
+                seed: t.seed.unwrap_or(d.seed),
+                sea_level: t.sea_level.or(d.sea_level),
+                falloff: t.falloff.or(d.falloff),
             };
             let heights = voltrace_gen::terrain(&params).map_err(|e| match e {
                 voltrace_gen::GenError::Param { key, message } => {
@@ -198,7 +128,7 @@ fn shape(
                 }
                 other => src.error(at, other.to_string()),
             })?;
-            let z0 = s.base.unwrap_or(0.0);
+            let z0 = t.base.unwrap_or(0.0);
             finite(src, &format!("{at}.base"), &[z0])?;
             let n = params.size;
             let e = params.extent;
@@ -252,15 +182,29 @@ mod tests {
     #[test]
     fn mistakes_name_their_key_and_line() {
         for (table, want) in [
-            ("type = \"sphere\"", "s.toml:4: surface[0]: surface type \"sphere\" needs center"),
-            ("type = \"sphere\"\ncenter = [0, 0, 0]\nmin = [0, 0, 0]", "s.toml:7: surface[0].min: does not apply to surface type \"sphere\""),
-            ("type = \"cone\"", "s.toml:5: surface[0].type: \"cone\": expected"),
-            ("type = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nmaterial = { type = \"mirror\", albedo = 2 }", "s.toml:8: surface[0].material.albedo: "),
-            ("type = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nmaterial = { type = \"diffuse\", ior = 2 }", "s.toml:8: surface[0].material.ior: does not apply to material type \"diffuse\""),
-            ("type = \"mesh\"", "s.toml:4: surface[0]: surface type \"mesh\" needs file"),
+            ("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1", "s.toml:7: surface[0].radius: "),
+            ("type = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nmaterial = { type = \"mirror\", albedo = 2 }", "s.toml:8: surface[0].material.albedo: Vec3(2.0, 2.0, 2.0): each channel must lie in [0, 1]"),
+            ("type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"glass\", ior = 0.5 }", "s.toml:8: surface[0].material.ior: 0.5: must lie in [1, 4]"),
+            ("type = \"mesh\"\nfile = \"none.obj\"", "s.toml:6: surface[0].file: "),
+            ("type = \"terrain\"\nroughness = 1.5", "s.toml:6: surface[0].roughness: "),
         ] {
             let e = surfaces_of(&format!("[[surface]]\n{table}")).err().unwrap();
             assert!(e.starts_with(want), "{table}:\n{e}\nshould start with\n{want}");
+        }
+    }
+
+    #[test]
+    fn wrong_keys_are_parse_errors_at_their_line() {
+        for (table, want) in [
+            ("type = \"sphere\"", "s.toml:4: surface[0]: missing field `center`"),
+            ("type = \"sphere\"\ncenter = [0, 0, 0]\nmin = [0, 0, 0]", "s.toml:7: surface[0].min: unknown field `min`, expected one of `center`, `radius`, `material`"),
+            ("type = \"cone\"", "s.toml:5: surface[0].type: unknown variant `cone`, expected one of `sphere`, `plane`, `box`, `mesh`, `terrain`"),
+            ("type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"diffuse\", ior = 2 }", "s.toml:8: surface[0].material.ior: unknown field `ior`, expected `albedo`"),
+            ("type = \"mesh\"", "s.toml:4: surface[0]: missing field `file`"),
+        ] {
+            let text = format!("{MINIMAL}[[surface]]\n{table}\n");
+            let e = crate::parse(&text, "s.toml".as_ref()).unwrap_err().to_string();
+            assert_eq!(e, want, "{table}");
         }
     }
 }
