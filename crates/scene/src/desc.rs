@@ -309,9 +309,9 @@ impl Default for OutputDesc {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
-    /// `"perspective"` (default) or `"orthographic"`.
-    #[serde(default = "perspective", rename = "type")]
-    pub kind: String,
+    /// The projection.
+    #[serde(default, rename = "type")]
+    pub kind: CameraType,
     /// Eye position (default: the first keyframe's).
     pub position: Option<[f32; 3]>,
     /// Point looked at (default: the first keyframe's).
@@ -342,9 +342,17 @@ pub struct KeyframeDesc {
     pub fov: Option<f32>,
 }
 
-fn perspective() -> String {
-    "perspective".into()
+/// `[camera] type = "perspective" | "orthographic"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraType {
+    /// A pinhole camera with a vertical field of view (`fov`).
+    #[default]
+    Perspective,
+    /// Parallel rays over a view `height`.
+    Orthographic,
 }
+
 fn z_up() -> [f32; 3] {
     [0.0, 0.0, 1.0]
 }

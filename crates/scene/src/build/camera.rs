@@ -1,7 +1,7 @@
 //! `[camera]`: a perspective or orthographic camera.
 
 use crate::checks::{finite, vec3};
-use crate::desc::CameraDesc;
+use crate::desc::{CameraDesc, CameraType};
 use crate::error::{SceneError, Source};
 use voltrace_media::{Camera, CameraError, Projection};
 
@@ -20,8 +20,8 @@ pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera
     finite(src, "camera.position", &position)?;
     finite(src, "camera.look_at", &look_at)?;
     finite(src, "camera.up", &c.up)?;
-    let projection = match c.kind.as_str() {
-        "perspective" => {
+    let projection = match c.kind {
+        CameraType::Perspective => {
             if c.height.is_some() {
                 return Err(src.error(
                     "camera.height",
@@ -32,7 +32,7 @@ pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera
                 fov_y: c.fov.unwrap_or(40.0).to_radians(),
             }
         }
-        "orthographic" => {
+        CameraType::Orthographic => {
             if c.fov.is_some() {
                 return Err(src.error(
                     "camera.fov",
@@ -46,12 +46,6 @@ pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera
                 ));
             };
             Projection::Orthographic { height }
-        }
-        other => {
-            return Err(src.error(
-                "camera.type",
-                format!("\"{other}\": expected \"perspective\" or \"orthographic\""),
-            ))
         }
     };
     Camera::new(
@@ -118,10 +112,13 @@ mod tests {
             e,
             "s.toml:1: camera: an orthographic camera needs height (scene units)"
         );
-        let e = camera_of(&format!("type = \"fisheye\"\n{at}")).unwrap_err();
-        assert!(
-            e.starts_with("s.toml:2: camera.type: \"fisheye\": expected"),
-            "{e}"
+        let text = format!("[camera]\ntype = \"fisheye\"\n{at}\n");
+        let e = crate::parse(&text, "s.toml".as_ref())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "s.toml:2: camera.type: unknown variant `fisheye`, expected `perspective` or `orthographic`"
         );
         let e = camera_of(&format!("{at}\nfov = 190")).unwrap_err();
         assert!(e.starts_with("s.toml:4: camera.fov: "), "{e}");
