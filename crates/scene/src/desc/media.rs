@@ -1,0 +1,62 @@
+//! `[[medium]]`: extinction, albedo, phase function, emission, and where the density
+//! comes from.
+
+use super::{one, BoundsDesc, DensityDesc, Spectrum, TransformDesc};
+use serde::Deserialize;
+
+/// `[[medium]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumDesc {
+    /// Extinction per unit density, inverse scene units. Default 1.
+    #[serde(default = "one")]
+    pub kappa: f32,
+    /// Single-scattering albedo, scalar or RGB. Default 0.9.
+    #[serde(default = "albedo")]
+    pub albedo: Spectrum,
+    /// Phase function. Default isotropic.
+    #[serde(default)]
+    pub phase: PhaseDesc,
+    /// Where the density comes from.
+    pub density: DensityDesc,
+    /// Optional per-voxel albedo factor in [0, 1], any density source, over the same box.
+    pub albedo_grid: Option<DensityDesc>,
+    /// Emitted radiance Le (scalar or RGB): the medium emits sigma_a Le. Default 0.
+    pub emission: Option<Spectrum>,
+    /// Optional per-voxel factor (>= 0) multiplying `emission`, any density source.
+    pub emission_grid: Option<DensityDesc>,
+    /// Optional temperature grid (kelvin): blackbody emission, replacing `emission`.
+    pub temperature_grid: Option<DensityDesc>,
+    /// Radiance per W / (sr m^2) of blackbody radiance. Default 1e-3.
+    pub blackbody_scale: Option<f32>,
+    /// The box the grid fills (medium space). Default: the file's (.vol) or the unit cube.
+    pub bounds: Option<BoundsDesc>,
+    /// Placement in the world.
+    pub transform: Option<TransformDesc>,
+}
+
+fn albedo() -> Spectrum {
+    Spectrum::Scalar(0.9)
+}
+
+/// `phase = { type = ..., ... }`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PhaseDesc {
+    /// `"isotropic"`.
+    #[default]
+    Isotropic,
+    /// `"rayleigh"`.
+    Rayleigh,
+    /// `"hg"`: Henyey-Greenstein.
+    Hg {
+        /// Asymmetry in (-1, 1). Default 0.8.
+        #[serde(default = "forward")]
+        g: f32,
+    },
+}
+voltrace_toml::impl_by_type!(PhaseDesc);
+
+fn forward() -> f32 {
+    0.8
+}

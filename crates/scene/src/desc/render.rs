@@ -1,0 +1,156 @@
+//! `[render]` and `[output]`: image, sampling and integrator settings, and the display
+//! transform.
+
+use serde::Deserialize;
+use voltrace_render::{FluxLimiter, LightGridMethod, P1Solver};
+
+/// `[render]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderDesc {
+    /// Integrator name.
+    pub integrator: String,
+    /// Image width, pixels.
+    pub width: usize,
+    /// Image height, pixels.
+    pub height: usize,
+    /// Samples per pixel.
+    pub spp: usize,
+    /// Random seed.
+    pub seed: u64,
+    /// March step in voxels.
+    pub step: f32,
+    /// March step in scene units (overrides `step`).
+    pub step_length: Option<f32>,
+    /// Rays stop below this transmittance.
+    pub min_transmittance: f32,
+    /// How the light grid is filled.
+    #[serde(with = "LightGridMethodName")]
+    pub light_grid_method: LightGridMethod,
+    /// Light grid cells per density voxel.
+    pub light_grid_scale: f32,
+    /// Explicit light grid cells.
+    pub light_grid_resolution: Option<[usize; 3]>,
+    /// Path tracer: most scattering events (-1 unlimited).
+    pub max_depth: i64,
+    /// Path tracer: Russian roulette starts after this many scattering events.
+    pub rr_depth: u32,
+    /// P1: the linear solver.
+    #[serde(with = "P1SolverName")]
+    pub p1_solver: P1Solver,
+    /// P1: relative residual tolerance.
+    pub p1_tolerance: f64,
+    /// P1: iteration limit.
+    pub p1_max_iterations: usize,
+    /// P1: cells per density voxel.
+    pub p1_grid_scale: f32,
+    /// P1: explicit cells.
+    pub p1_resolution: Option<[usize; 3]>,
+    /// P1: the flux limiter.
+    #[serde(with = "FluxLimiterName")]
+    pub p1_flux_limiter: FluxLimiter,
+    /// P1: solve by the perturbation series in 1 - albedo to this order.
+    pub p1_series_order: Option<usize>,
+    /// P1: floor of sigma_t' in units of 1 / box diagonal.
+    pub p1_sigma_floor: f32,
+    /// P1: scattering orders computed without the diffusion approximation (1 or 2).
+    pub p1_exact_orders: usize,
+    /// P1: directions of the second order's sweeps.
+    pub p1_directions: usize,
+    /// P1: whether diffusion carries the orders after the exact ones.
+    pub p1_diffusion: bool,
+    /// Most mirror and glass bounces along a path.
+    pub specular_depth: u32,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        let s = voltrace_render::RenderSettings::default();
+        let p1 = voltrace_render::P1::default();
+        Self {
+            integrator: "single_scatter".into(),
+            width: s.width,
+            height: s.height,
+            spp: s.spp,
+            seed: s.seed,
+            step: s.step,
+            step_length: None,
+            min_transmittance: s.min_transmittance,
+            light_grid_method: LightGridMethod::Columns,
+            light_grid_scale: s.light_grid.scale,
+            light_grid_resolution: None,
+            max_depth: -1,
+            rr_depth: 5,
+            p1_solver: P1Solver::Multigrid,
+            p1_tolerance: 1e-5,
+            p1_max_iterations: 5000,
+            p1_grid_scale: 0.5,
+            p1_resolution: None,
+            p1_flux_limiter: FluxLimiter::Sum,
+            p1_series_order: None,
+            p1_sigma_floor: p1.sigma_floor,
+            p1_exact_orders: p1.exact_orders,
+            p1_directions: p1.directions,
+            p1_diffusion: p1.diffusion,
+            specular_depth: s.specular_depth,
+        }
+    }
+}
+
+/// `light_grid_method = "columns" | "march"`.
+#[derive(Deserialize)]
+#[serde(remote = "LightGridMethod", rename_all = "snake_case")]
+enum LightGridMethodName {
+    Columns,
+    March,
+}
+
+/// `p1_solver = "cg" | "mg" | "sor"`.
+#[derive(Deserialize)]
+#[serde(remote = "P1Solver")]
+enum P1SolverName {
+    #[serde(rename = "cg")]
+    ConjugateGradient,
+    #[serde(rename = "mg")]
+    Multigrid,
+    #[serde(rename = "sor")]
+    Sor,
+}
+
+/// `p1_flux_limiter = "none" | "levermore_pomraning" | "sum"`.
+#[derive(Deserialize)]
+#[serde(remote = "FluxLimiter", rename_all = "snake_case")]
+enum FluxLimiterName {
+    None,
+    LevermorePomraning,
+    Sum,
+}
+
+/// The PNG display curve (`tonemap = "filmic" | "clamp"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ToneCurve {
+    /// Clip at 1.
+    Clamp,
+    /// ACES filmic fit.
+    Filmic,
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputDesc {
+    /// Exposure in stops.
+    pub exposure: f32,
+    /// The display curve.
+    pub tonemap: ToneCurve,
+}
+
+impl Default for OutputDesc {
+    fn default() -> Self {
+        Self {
+            exposure: 0.0,
+            tonemap: ToneCurve::Filmic,
+        }
+    }
+}
