@@ -6,11 +6,12 @@
 //! inside the variant loses its key path and its line. [`by_type`] reads the variant
 //! from the table itself when `type` is its first key (as scene files write it), so a
 //! wrong value names its own key and line; only a table that gives `type` later is
-//! buffered, and its errors name the table.
+//! buffered, and its errors name the table (an unknown key still by its name).
 //!
 //! The enum derives serde's externally tagged form as an inherent function
 //! (`#[serde(remote = "Self")]`), which [`ByType::deserialize_variant`] forwards to, and
-//! implements `Deserialize` with [`by_type`]:
+//! implements `Deserialize` with [`by_type`] ([`impl_by_type!`](crate::impl_by_type)
+//! writes both impls):
 //!
 //! ```
 //! use serde::{Deserialize, Deserializer};
@@ -336,6 +337,16 @@ mod tests {
         assert!(
             message.starts_with("invalid type: integer `3`"),
             "{message}"
+        );
+    }
+
+    #[test]
+    fn a_value_that_is_not_a_table_says_what_is_expected() {
+        let (key, line, message) = err("\nshape = 3");
+        assert_eq!((key.as_str(), line), ("shape", Some(2)));
+        assert_eq!(
+            message,
+            "invalid type: integer `3`, expected a table with a `type` key"
         );
     }
 
