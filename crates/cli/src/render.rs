@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use voltrace_image::ToneMap;
 use voltrace_render::{Film, RenderStats};
+use voltrace_scene::job::{show_frame, Overrides, Tile};
 use voltrace_scene::{LoadedScene, ToneCurve};
 
 /// Render a scene file.
@@ -95,18 +96,13 @@ fn add_layers(a: &RenderArgs, film: &mut Film, loaded: &LoadedScene) -> Result<(
 /// image.
 fn window(a: &RenderArgs, width: usize, height: usize) -> Result<Option<[usize; 4]>> {
     if let Some(t) = &a.tile {
-        let parsed = t.split_once('/').and_then(|(i, n)| {
-            Some((
-                i.trim().parse::<usize>().ok()?,
-                n.trim().parse::<usize>().ok()?,
-            ))
-        });
-        let Some((i, n)) = parsed.filter(|&(i, n)| n >= 1 && i < n && n <= height) else {
-            anyhow::bail!(
+        let bad = || {
+            anyhow::anyhow!(
                 "--tile {t}: expected I/N with 0 <= I < N <= the image height ({height})"
-            );
+            )
         };
-        return Ok(Some([0, height * i / n, width, height * (i + 1) / n]));
+        let tile: Tile = t.parse().map_err(|_| bad())?;
+        return Ok(Some(tile.pixels(width, height).map_err(|_| bad())?));
     }
     match a.window.as_deref() {
         None => Ok(None),
@@ -116,27 +112,15 @@ fn window(a: &RenderArgs, width: usize, height: usize) -> Result<Option<[usize; 
 }
 
 /// The command-line overrides of scene keys.
-fn overrides(a: &RenderArgs, d: &mut voltrace_scene::SceneDesc) {
-    if let Some(v) = a.width {
-        d.render.width = v;
-    }
-    if let Some(v) = a.height {
-        d.render.height = v;
-    }
-    if let Some(v) = a.spp {
-        d.render.spp = v;
-    }
-    if let Some(v) = a.seed {
-        d.render.seed = v;
-    }
-    if let Some(v) = a.step {
-        d.render.step = v;
-    }
-    if let Some(v) = &a.integrator {
-        d.render.integrator = v.clone();
-    }
-    if let Some(v) = a.max_depth {
-        d.render.max_depth = v;
+fn overrides(a: &RenderArgs) -> Overrides {
+    Overrides {
+        width: a.width,
+        height: a.height,
+        spp: a.spp,
+        seed: a.seed,
+        step: a.step,
+        integrator: a.integrator.clone(),
+        max_depth: a.max_depth,
     }
 }
 
@@ -148,7 +132,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         let range = crate::frames::frame_range("--frames", range)?;
         return animate(&a, range);
     }
-    let mut loaded = load_scene(&a.scene, |d| overrides(&a, d))?;
+    let o = overrides(&a);
+    let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
     let (mut film, stats, seconds) = render(&loaded, a.quiet)?;
     if !stats.interrupted {
@@ -218,11 +203,12 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
     let text = std::fs::read_to_string(&a.scene)
         .with_context(|| format!("{}: cannot read scene file", a.scene.display()))?;
     let per_frame = voltrace_scene::has_frame_placeholder(&text);
+    let o = overrides(a);
     let load = |frame: usize| -> Result<LoadedScene> {
         Ok(voltrace_scene::load_frame_with(
             &a.scene,
             per_frame.then_some(frame),
-            |d| overrides(a, d),
+            |d| o.apply(d),
         )?)
     };
     let mut loaded = load(range.start)?;
@@ -252,12 +238,7 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
             loaded = load(frame)?;
             loaded.settings.window = tile;
         }
-        if let Some(path) = &loaded.camera_path {
-            loaded.scene.camera = path
-                .camera(frame as f32)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
-        }
-        loaded.settings.seed = frame_seed(base_seed, frame);
+        show_frame(&mut loaded, &a.scene, frame, base_seed)?;
         let (mut film, stats, seconds) = render(&loaded, a.quiet)?;
         if stats.interrupted {
             return Err(crate::Interrupted(format!(
@@ -288,13 +269,6 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// The seed of frame `frame`: its pixels' streams depend on the scene seed, the frame
-/// and the pixel only.
-pub fn frame_seed(seed: u64, frame: usize) -> u64 {
-    use rand::RngCore;
-    voltrace_core::rng::stream(seed, &[frame as u64, 0x0f4a_3e00]).next_u64()
 }
 
 /// Loads a scene file, applying command-line overrides.

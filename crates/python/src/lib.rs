@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use voltrace_core::grid::SparseGrid;
 use voltrace_core::{DenseGrid, DensityGrid};
 use voltrace_media::Medium;
-use voltrace_render::{Integrator, PathTracer, SingleScatter, P1};
+use voltrace_scene::job::{Overrides, RenderJob, RenderOverrides, Tile};
 use voltrace_scene::{LoadedScene, ToneCurve};
 
 /// The name errors give a scene built from a dict.
@@ -36,10 +36,9 @@ const GRID_KEYS: [&str; 4] = [
 /// A built scene: media, lights, camera, render settings and integrator.
 #[pyclass(module = "voltrace", frozen)]
 struct Scene {
-    loaded: LoadedScene,
-    /// The animation frame it was loaded for (camera keyframes and `{frame}` applied,
-    /// the seed keyed by the frame), as `voltrace render --frames N`.
-    frame: Option<usize>,
+    /// The built scene and the animation frame it was loaded for (camera keyframes and
+    /// `{frame}` applied, the seed keyed by the frame), as `voltrace render --frames N`.
+    job: RenderJob,
 }
 
 #[pymethods]
@@ -47,37 +46,37 @@ impl Scene {
     /// Image width in pixels (`render.width`).
     #[getter]
     fn width(&self) -> usize {
-        self.loaded.settings.width
+        self.job.loaded.settings.width
     }
 
     /// Image height in pixels (`render.height`).
     #[getter]
     fn height(&self) -> usize {
-        self.loaded.settings.height
+        self.job.loaded.settings.height
     }
 
     /// Samples per pixel (`render.spp`).
     #[getter]
     fn spp(&self) -> usize {
-        self.loaded.settings.spp
+        self.job.loaded.settings.spp
     }
 
     /// The scene's integrator: `"single_scatter"`, `"path"` or `"p1"`.
     #[getter]
     fn integrator(&self) -> &'static str {
-        self.loaded.integrator.name()
+        self.job.loaded.integrator.name()
     }
 
     /// `output.exposure` (stops), as the PNG writer uses it.
     #[getter]
     fn exposure(&self) -> f32 {
-        self.loaded.output.exposure
+        self.job.loaded.output.exposure
     }
 
     /// `output.tonemap`: `"clamp"` or `"filmic"`.
     #[getter]
     fn tonemap(&self) -> &'static str {
-        match self.loaded.output.tonemap {
+        match self.job.loaded.output.tonemap {
             ToneCurve::Clamp => "clamp",
             ToneCurve::Filmic => "filmic",
         }
@@ -86,21 +85,22 @@ impl Scene {
     /// The animation frame the scene was loaded for, or `None`.
     #[getter]
     fn frame(&self) -> Option<usize> {
-        self.frame
+        self.job.frame
     }
 
     /// The first and last keyframe of the camera animation, or `None` for a still
     /// camera.
     #[getter]
     fn keyframes(&self) -> Option<(f32, f32)> {
-        self.loaded.camera_path.as_ref().map(|p| p.frames())
+        self.job.loaded.camera_path.as_ref().map(|p| p.frames())
     }
 
     /// Each medium's density layout (`"dense"` or `"sparse"`; `None` for analytic
     /// media).
     #[getter]
     fn layouts(&self) -> Vec<Option<&'static str>> {
-        self.loaded
+        self.job
+            .loaded
             .scene
             .media
             .iter()
@@ -111,80 +111,21 @@ impl Scene {
     fn __repr__(&self) -> String {
         format!(
             "Scene({} x {}, {} spp, integrator {:?}, {} media, {} lights{})",
-            self.loaded.settings.width,
-            self.loaded.settings.height,
-            self.loaded.settings.spp,
-            self.loaded.integrator.name(),
-            self.loaded.scene.media.len(),
-            self.loaded.scene.lights.len(),
-            self.frame.map_or(String::new(), |f| format!(", frame {f}"))
+            self.job.loaded.settings.width,
+            self.job.loaded.settings.height,
+            self.job.loaded.settings.spp,
+            self.job.loaded.integrator.name(),
+            self.job.loaded.scene.media.len(),
+            self.job.loaded.scene.lights.len(),
+            self.job
+                .frame
+                .map_or(String::new(), |f| format!(", frame {f}"))
         )
     }
 }
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
-}
-
-/// The seed of frame `frame` (as `voltrace render --frames`, crates/cli/src/render.rs
-/// `frame_seed`): its pixels' streams depend on the scene seed, the frame and the pixel
-/// only.
-fn frame_seed(seed: u64, frame: usize) -> u64 {
-    use rand::RngCore;
-    voltrace_core::rng::stream(seed, &[frame as u64, 0x0f4a_3e00]).next_u64()
-}
-
-/// Frame `frame` of a scene already built from the frame's text: the camera from the
-/// keyframes and the frame's seed, as `voltrace render --frames`.
-fn at_frame(mut loaded: LoadedScene, frame: Option<usize>, name: &Path) -> PyResult<Scene> {
-    if let Some(f) = frame {
-        if let Some(path) = &loaded.camera_path {
-            loaded.scene.camera = path
-                .camera(f as f32)
-                .map_err(|e| PyValueError::new_err(format!("{}: {e}", name.display())))?;
-        }
-        loaded.settings.seed = frame_seed(loaded.settings.seed, f);
-    }
-    Ok(Scene { loaded, frame })
-}
-
-/// The command-line overrides of scene keys (`voltrace render --width ...`), applied
-/// to the description before it is built, as the command line does.
-#[derive(Default, Clone)]
-struct Overrides {
-    width: Option<usize>,
-    height: Option<usize>,
-    spp: Option<usize>,
-    seed: Option<u64>,
-    step: Option<f32>,
-    integrator: Option<String>,
-    max_depth: Option<i64>,
-}
-
-impl Overrides {
-    fn apply(&self, d: &mut voltrace_scene::SceneDesc) {
-        if let Some(v) = self.width {
-            d.render.width = v;
-        }
-        if let Some(v) = self.height {
-            d.render.height = v;
-        }
-        if let Some(v) = self.spp {
-            d.render.spp = v;
-        }
-        if let Some(v) = self.seed {
-            d.render.seed = v;
-        }
-        if let Some(v) = self.step {
-            d.render.step = v;
-        }
-        if let Some(v) = &self.integrator {
-            d.render.integrator = v.clone();
-        }
-        if let Some(v) = self.max_depth {
-            d.render.max_depth = v;
-        }
-    }
 }
 
 /// Loads a scene file; relative paths inside it are taken from its folder. With
@@ -215,10 +156,17 @@ fn load_file(
         integrator,
         max_depth,
     };
-    let loaded = py
-        .allow_threads(|| voltrace_scene::load_frame_with(&path, frame, |d| o.apply(d)))
+    let job = py
+        .allow_threads(|| RenderJob::load(&path, frame, &o))
         .map_err(value_error)?;
-    at_frame(loaded, frame, &path)
+    Ok(Scene { job })
+}
+
+/// A scene built from a frame's text, at that frame (camera and seed), as
+/// `voltrace render --frames N`; `name` names it in errors.
+fn at_frame(loaded: LoadedScene, frame: Option<usize>, name: &Path) -> PyResult<Scene> {
+    let job = RenderJob::at_frame(loaded, frame, name).map_err(value_error)?;
+    Ok(Scene { job })
 }
 
 /// Builds a scene from TOML text; `name` names it in errors, relative paths are taken
@@ -497,74 +445,6 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
     at_frame(loaded, frame, Path::new(DICT_FILE))
 }
 
-/// The integrator called `name`, taking the scene's own parameters where it has them.
-fn integrator(
-    scene: &LoadedScene,
-    name: Option<&str>,
-    max_depth: Option<i64>,
-) -> PyResult<Integrator> {
-    let own = &scene.integrator;
-    let mut i = match name {
-        None => own.clone(),
-        Some("single_scatter") => Integrator::SingleScatter(SingleScatter),
-        Some("path") => match own {
-            Integrator::Path(p) => Integrator::Path(*p),
-            _ => Integrator::Path(PathTracer::default()),
-        },
-        Some("p1") => match own {
-            Integrator::P1(p) => Integrator::P1(*p),
-            _ => Integrator::P1(P1::default()),
-        },
-        Some(other) => {
-            return Err(PyValueError::new_err(format!(
-                "integrator \"{other}\": expected \"single_scatter\", \"path\" or \"p1\""
-            )))
-        }
-    };
-    if let Some(d) = max_depth {
-        let Integrator::Path(p) = &mut i else {
-            return Err(PyValueError::new_err(
-                "max_depth applies to the path integrator only",
-            ));
-        };
-        p.max_depth = match d {
-            -1 => None,
-            d if d >= 1 => Some(d.min(u32::MAX as i64) as u32),
-            d => {
-                return Err(PyValueError::new_err(format!(
-                    "max_depth {d}: must be -1 (unlimited) or at least 1"
-                )))
-            }
-        };
-    }
-    Ok(i)
-}
-
-/// The pixel window of `tile = (i, n)` (horizontal band `i` of `n`, as `voltrace
-/// render --tile I/N`) or `window = (x0, y0, x1, y1)` (x1, y1 excluded).
-fn pixel_window(
-    window: Option<(usize, usize, usize, usize)>,
-    tile: Option<(usize, usize)>,
-    width: usize,
-    height: usize,
-) -> PyResult<Option<[usize; 4]>> {
-    match (window, tile) {
-        (Some(_), Some(_)) => Err(PyValueError::new_err(
-            "window and tile: give one of them, not both",
-        )),
-        (Some((x0, y0, x1, y1)), None) => Ok(Some([x0, y0, x1, y1])),
-        (None, Some((i, n))) => {
-            if !(n >= 1 && i < n && n <= height) {
-                return Err(PyValueError::new_err(format!(
-                    "tile ({i}, {n}): expected (I, N) with 0 <= I < N <= the image height ({height})"
-                )));
-            }
-            Ok(Some([0, height * i / n, width, height * (i + 1) / n]))
-        }
-        (None, None) => Ok(None),
-    }
-}
-
 /// Renders `scene` (see `voltrace.render`): RGBA float32 of shape (height, width, 4)
 /// (the window's size with `window` or `tile`), and with `layers` also a dict of the
 /// layers' channels, shape (height, width).
@@ -585,26 +465,20 @@ fn render<'py>(
     tile: Option<(usize, usize)>,
     threads: Option<usize>,
 ) -> PyResult<PyObject> {
-    let loaded = &scene.loaded;
-    let method = self::integrator(loaded, integrator, max_depth)?;
-    let mut settings = loaded.settings;
-    if let Some(v) = spp {
-        settings.spp = v;
-    }
-    if let Some(v) = width {
-        settings.width = v;
-    }
-    if let Some(v) = height {
-        settings.height = v;
-    }
-    if let Some(v) = seed {
-        // A scene loaded for a frame keys the seed by the frame, as the command line
-        settings.seed = match scene.frame {
-            Some(f) => frame_seed(v, f),
-            None => v,
-        };
-    }
-    settings.window = pixel_window(window, tile, settings.width, settings.height)?;
+    let loaded = &scene.job.loaded;
+    let (method, settings) = scene
+        .job
+        .settings(&RenderOverrides {
+            integrator: integrator.map(str::to_owned),
+            max_depth,
+            spp,
+            width,
+            height,
+            seed,
+            window: window.map(|(x0, y0, x1, y1)| [x0, y0, x1, y1]),
+            tile: tile.map(|(index, count)| Tile { index, count }),
+        })
+        .map_err(value_error)?;
     if let Some(names) = &layers {
         let known = voltrace_render::Film::layer_names();
         if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
@@ -766,8 +640,8 @@ fn write_png(
     let (h, w, values) = image_values(rgba, channels, "rgba")?;
     let (mut e, mut curve) = match scene {
         Some(s) => (
-            s.loaded.output.exposure,
-            match s.loaded.output.tonemap {
+            s.job.loaded.output.exposure,
+            match s.job.loaded.output.tonemap {
                 ToneCurve::Clamp => voltrace_image::ToneMap::Clamp,
                 ToneCurve::Filmic => voltrace_image::ToneMap::Filmic,
             },

@@ -4,7 +4,9 @@
 //! [`SceneDesc`] (plain serde data, unknown keys rejected), then [`build`] validates it
 //! and makes the runtime [`Scene`](voltrace_render::Scene), loading density files and
 //! running generators. Every error is a [`SceneError`] that reads
-//! `file:line: key: what is wrong`.
+//! `file:line: key: what is wrong`. A [`job`] is a scene with what a caller sets over
+//! its file (overrides, the animation frame, the pixels to render), the one path the
+//! command line and the Python module share.
 //!
 //! # Example
 //! ```
@@ -34,6 +36,7 @@ pub mod animation;
 mod build;
 pub mod desc;
 mod error;
+pub mod job;
 pub mod particles;
 mod surfaces;
 
