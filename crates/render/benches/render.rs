@@ -10,8 +10,8 @@ use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_gen::{cloud, CloudParams};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
 use voltrace_render::{
-    step_length, Integrator, LightGridMethod, LightGridSettings, LightPass, RenderSettings, Scene,
-    SingleScatter, P1,
+    step_length, Integrator, LightGridMethod, LightGridSettings, LightPass, P1Options,
+    RenderSettings, Scene, SingleScatter, P1,
 };
 
 fn bench_scene() -> Scene {
@@ -111,10 +111,11 @@ fn p1_solve(c: &mut Criterion) {
     g.bench_function("solve_64x64x32_exact_second_order", |b| {
         b.iter(|| P1::default().solve(&scene, &pass).unwrap())
     });
-    let paper = P1 {
+    let paper = P1::new(P1Options {
         exact_orders: 1,
-        ..P1::default()
-    };
+        ..P1Options::default()
+    })
+    .unwrap();
     g.bench_function("solve_64x64x32_paper", |b| {
         b.iter(|| paper.solve(&scene, &pass).unwrap())
     });

@@ -44,8 +44,8 @@ mod tracking;
 
 pub use film::Film;
 pub use integrator::{
-    medium_step, step_length, FluxLimiter, Integrator, P1Solution, P1Solver, PathTracer,
-    RenderStats, SingleScatter, P1, SPARSE_P1_CELLS_FLOOR,
+    medium_step, step_length, FluxLimiter, Integrator, P1Options, P1Solution, P1Solver, PathTracer,
+    RenderStats, SingleScatter, P1,
 };
 pub use layers::{add_layers, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass, NodeGrid};

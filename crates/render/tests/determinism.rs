@@ -14,8 +14,8 @@ use voltrace_media::{
     Projection,
 };
 use voltrace_render::{
-    Film, FluxLimiter, Integrator, LightGridMethod, LightGridSettings, P1Solver, PathTracer,
-    RenderSettings, Scene, SingleScatter, P1,
+    Film, FluxLimiter, Integrator, LightGridMethod, LightGridSettings, P1Options, P1Solver,
+    PathTracer, RenderSettings, Scene, SingleScatter, P1,
 };
 
 /// Every f32 of a film as bits, in the order rgb, alpha, variance, with its name.
@@ -258,28 +258,32 @@ fn p1_solver_variants_are_deterministic() {
         surfaces: Default::default(),
     };
     for p1 in [
-        P1 {
+        P1::new(P1Options {
             solver: P1Solver::Sor,
-            ..P1::default()
-        },
-        P1 {
+            ..P1Options::default()
+        })
+        .unwrap(),
+        P1::new(P1Options {
             flux_limiter: FluxLimiter::None,
-            ..P1::default()
-        },
-        P1 {
+            ..P1Options::default()
+        })
+        .unwrap(),
+        P1::new(P1Options {
             series_order: Some(6),
             flux_limiter: FluxLimiter::None,
-            ..P1::default()
-        },
-        P1 {
+            ..P1Options::default()
+        })
+        .unwrap(),
+        P1::new(P1Options {
             resolution: Some([40, 36, 34]),
             tolerance: 1e-7,
-            ..P1::default()
-        },
+            ..P1Options::default()
+        })
+        .unwrap(),
     ] {
         let what = format!(
             "{:?} {:?} {:?}",
-            p1.solver, p1.flux_limiter, p1.series_order
+            p1.options().solver, p1.options().flux_limiter, p1.options().series_order
         );
         assert_deterministic(&what, &Integrator::P1(p1), &scene, &settings(4));
     }

@@ -10,8 +10,8 @@ use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
 use voltrace_render::{
-    Film, FluxLimiter, Integrator, LightGridSettings, LightPass, P1Solver, PathTracer, RenderError,
-    RenderSettings, Scene, SingleScatter, P1,
+    Film, FluxLimiter, Integrator, LightGridSettings, LightPass, P1Options, P1Solver, PathTracer,
+    RenderError, RenderSettings, Scene, SingleScatter, P1,
 };
 
 fn slab_scene(albedo: f32) -> Scene {
@@ -64,11 +64,12 @@ fn settings() -> RenderSettings {
 }
 
 fn p1(solver: P1Solver) -> P1 {
-    P1 {
+    P1::new(P1Options {
         solver,
         resolution: Some([24, 24, 64]),
-        ..P1::default()
-    }
+        ..P1Options::default()
+    })
+    .unwrap()
 }
 
 fn mean(f: &Film) -> f64 {
@@ -114,10 +115,13 @@ fn thick_slab_at_albedo_099_is_within_three_percent_of_the_reference() {
         (got - want).abs() < 4.0 * se + 0.03 * want,
         "p1 {got}, path {want} +- {se}"
     );
-    let paper = Integrator::P1(P1 {
-        exact_orders: 1,
-        ..p1(P1Solver::ConjugateGradient)
-    })
+    let paper = Integrator::P1(
+        P1::new(P1Options {
+            exact_orders: 1,
+            ..*p1(P1Solver::ConjugateGradient).options()
+        })
+        .unwrap(),
+    )
     .render(&scene, &settings(), &|_| {})
     .unwrap();
     let paper = mean(&paper);
@@ -139,17 +143,23 @@ fn thick_slab_at_albedo_099_is_within_three_percent_of_the_reference() {
 #[test]
 fn conjugate_gradient_and_sor_find_the_same_field() {
     let scene = slab_scene(0.9);
-    let cg = Integrator::P1(P1 {
-        tolerance: 1e-8,
-        ..p1(P1Solver::ConjugateGradient)
-    })
+    let cg = Integrator::P1(
+        P1::new(P1Options {
+            tolerance: 1e-8,
+            ..*p1(P1Solver::ConjugateGradient).options()
+        })
+        .unwrap(),
+    )
     .render(&scene, &settings(), &|_| {})
     .unwrap();
-    let sor = Integrator::P1(P1 {
-        tolerance: 1e-8,
-        max_iterations: 20_000,
-        ..p1(P1Solver::Sor)
-    })
+    let sor = Integrator::P1(
+        P1::new(P1Options {
+            tolerance: 1e-8,
+            max_iterations: 20_000,
+            ..*p1(P1Solver::Sor).options()
+        })
+        .unwrap(),
+    )
     .render(&scene, &settings(), &|_| {})
     .unwrap();
     let (a, b) = (mean(&cg), mean(&sor));
@@ -168,10 +178,13 @@ fn p1_adds_light_to_single_scattering_and_reports_non_convergence() {
     for (a, b) in ms.rgb.iter().zip(&ss.rgb) {
         assert!(a.x >= b.x && a.x.is_finite());
     }
-    let e = Integrator::P1(P1 {
-        max_iterations: 3,
-        ..p1(P1Solver::ConjugateGradient)
-    })
+    let e = Integrator::P1(
+        P1::new(P1Options {
+            max_iterations: 3,
+            ..*p1(P1Solver::ConjugateGradient).options()
+        })
+        .unwrap(),
+    )
     .render(&scene, &settings(), &|_| {})
     .unwrap_err();
     assert!(
@@ -224,23 +237,30 @@ fn perturbation_series_sums_to_the_direct_solve() {
         spp: 1,
         ..Default::default()
     };
-    let base = P1 {
+    let base = P1::new(P1Options {
         tolerance: 1e-9,
         resolution: Some([16, 16, 16]),
         flux_limiter: FluxLimiter::None,
-        ..P1::default()
-    };
-    let direct = Integrator::P1(base).render(&scene, &s, &|_| {}).unwrap();
-    let series = Integrator::P1(P1 {
-        series_order: Some(40),
-        ..base
+        ..P1Options::default()
     })
+    .unwrap();
+    let direct = Integrator::P1(base).render(&scene, &s, &|_| {}).unwrap();
+    let series = Integrator::P1(
+        P1::new(P1Options {
+            series_order: Some(40),
+            ..*base.options()
+        })
+        .unwrap(),
+    )
     .render(&scene, &s, &|_| {})
     .unwrap();
-    let low = Integrator::P1(P1 {
-        series_order: Some(1),
-        ..base
-    })
+    let low = Integrator::P1(
+        P1::new(P1Options {
+            series_order: Some(1),
+            ..*base.options()
+        })
+        .unwrap(),
+    )
     .render(&scene, &s, &|_| {})
     .unwrap();
     let (a, b, c) = (mean(&direct), mean(&series), mean(&low));
@@ -250,10 +270,13 @@ fn perturbation_series_sums_to_the_direct_solve() {
         "order 1 ({c}) is further off than order 40 ({b})"
     );
     // A thick slab at albedo 0.9: the series diverges and says so.
-    let e = Integrator::P1(P1 {
-        series_order: Some(30),
-        ..p1(P1Solver::ConjugateGradient)
-    })
+    let e = Integrator::P1(
+        P1::new(P1Options {
+            series_order: Some(30),
+            ..*p1(P1Solver::ConjugateGradient).options()
+        })
+        .unwrap(),
+    )
     .render(&slab_scene(0.9), &settings(), &|_| {})
     .unwrap_err();
     assert!(e.to_string().contains("diverges"), "{e}");
@@ -320,10 +343,13 @@ fn flux_limiter_stays_bounded_on_a_porous_forward_scattering_cloud() {
     let max = |f: &Film| f.rgb.iter().map(|c| c.max_element()).fold(0.0f32, f32::max);
     // Both limiters (the default and the sum limiter).
     for flux_limiter in [FluxLimiter::LevermorePomraning, FluxLimiter::Sum] {
-        let p1 = Integrator::P1(P1 {
-            flux_limiter,
-            ..P1::default()
-        })
+        let p1 = Integrator::P1(
+            P1::new(P1Options {
+                flux_limiter,
+                ..P1Options::default()
+            })
+            .unwrap(),
+        )
         .render(&scene, &s, &|_| {})
         .unwrap();
         assert!(
@@ -413,15 +439,16 @@ fn plain_p1_matches_the_closed_form_diffusion_solution_of_a_slab() {
     let flux =
         |z: f64| -d * (a * (z - zmax).exp() + b / l * (z / l).exp() - c / l * (-z / l).exp());
     for solver in [P1Solver::Multigrid, P1Solver::ConjugateGradient] {
-        let sol = P1 {
+        let sol = P1::new(P1Options {
             solver,
             tolerance: 1e-9,
             resolution: Some([24, 24, 64]),
             flux_limiter: FluxLimiter::None,
             // All orders by diffusion, as the closed form has them.
             exact_orders: 1,
-            ..P1::default()
-        }
+            ..P1Options::default()
+        })
+        .unwrap()
         .solve(&scene, &pass)
         .unwrap();
         let phi_max = (0..64)
@@ -496,10 +523,11 @@ fn p1_field_does_not_depend_on_the_thread_count() {
             .build()
             .unwrap();
         let sol = pool.install(|| {
-            P1 {
+            P1::new(P1Options {
                 resolution: Some([32, 32, 16]),
-                ..P1::default()
-            }
+                ..P1Options::default()
+            })
+            .unwrap()
             .solve(&scene, &pass)
             .unwrap()
         });
@@ -552,16 +580,17 @@ fn sparse_densities_get_a_p1_grid_in_proportion_to_their_bricks() {
     let [nx, ny, nz] = sol.dims();
     let nodes = (nx + 1) * (ny + 1) * (nz + 1);
     assert!(
-        nodes <= voltrace_render::SPARSE_P1_CELLS_FLOOR && nx == ny && ny == nz && nx >= 56,
+        nodes <= 64 * 64 * 64 && nx == ny && ny == nz && nx >= 56,
         "{:?}",
         sol.dims()
     );
     assert!(sol.residual <= 1e-5, "solved: residual {}", sol.residual);
     // An explicit resolution is honoured
-    let explicit = P1 {
+    let explicit = P1::new(P1Options {
         resolution: Some([20, 24, 28]),
-        ..P1::default()
-    };
+        ..P1Options::default()
+    })
+    .unwrap();
     assert_eq!(explicit.solve(&scene, &pass).unwrap().dims(), [20, 24, 28]);
 }
 
@@ -597,10 +626,13 @@ fn two_orders(scene: &Scene) -> (f64, f64, f64, f64) {
         min_transmittance: 0.0,
         ..Default::default()
     };
-    let swept = Integrator::P1(P1 {
-        diffusion: false,
-        ..P1::default()
-    })
+    let swept = Integrator::P1(
+        P1::new(P1Options {
+            diffusion: false,
+            ..P1Options::default()
+        })
+        .unwrap(),
+    )
     .render(scene, &settings, &|_| {})
     .unwrap();
     let path = |depth: u32| {

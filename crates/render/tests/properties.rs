@@ -29,8 +29,8 @@ use voltrace_media::{
     Projection,
 };
 use voltrace_render::{
-    Film, FluxLimiter, Integrator, LightGridMethod, LightGridSettings, P1Solver, PathTracer,
-    RenderSettings, Scene, SingleScatter, P1,
+    Film, FluxLimiter, Integrator, LightGridMethod, LightGridSettings, P1Options, P1Solver,
+    PathTracer, RenderSettings, Scene, SingleScatter, P1,
 };
 
 /// Cases per property unless `VOLTRACE_PROPTEST_CASES` says otherwise.
@@ -547,12 +547,15 @@ fn p1_for(spec: &SceneSpec) -> Option<Integrator> {
             1 => (P1Solver::ConjugateGradient, FluxLimiter::None),
             _ => (P1Solver::Sor, FluxLimiter::LevermorePomraning),
         };
-        Integrator::P1(P1 {
-            solver,
-            flux_limiter,
-            max_iterations: 20_000,
-            ..P1::default()
-        })
+        Integrator::P1(
+            P1::new(P1Options {
+                solver,
+                flux_limiter,
+                max_iterations: 20_000,
+                ..P1Options::default()
+            })
+            .unwrap(),
+        )
     })
 }
 

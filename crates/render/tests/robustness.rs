@@ -9,7 +9,9 @@ use glam::Vec3;
 use rand::Rng as _;
 use voltrace_core::{rng, Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, PointLight, Projection};
-use voltrace_render::{Integrator, PathTracer, RenderSettings, Scene, SingleScatter, P1};
+use voltrace_render::{
+    Integrator, P1Options, PathTracer, RenderSettings, Scene, SingleScatter, P1,
+};
 
 fn random_scene(r: &mut rng::Rng) -> Scene {
     let dims = [r.gen_range(1..10), r.gen_range(1..10), r.gen_range(1..10)];
@@ -111,10 +113,13 @@ fn random_scenes_render_finite_non_negative_images() {
         for integrator in [
             Integrator::SingleScatter(SingleScatter),
             Integrator::Path(PathTracer::default()),
-            Integrator::P1(P1 {
-                max_iterations: 20_000,
-                ..P1::default()
-            }),
+            Integrator::P1(
+                P1::new(P1Options {
+                    max_iterations: 20_000,
+                    ..P1Options::default()
+                })
+                .unwrap(),
+            ),
         ] {
             let film = match integrator.render(&scene, &settings, &|_| {}) {
                 Ok(f) => f,

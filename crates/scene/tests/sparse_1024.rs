@@ -134,10 +134,13 @@ fn a_1024_cubed_grid_with_two_percent_active_renders_in_little_memory() {
         let i = match integrator {
             "single_scatter" => voltrace_render::Integrator::SingleScatter(Default::default()),
             "path" => voltrace_render::Integrator::Path(Default::default()),
-            _ => voltrace_render::Integrator::P1(voltrace_render::P1 {
-                resolution: Some([32, 32, 32]),
-                ..Default::default()
-            }),
+            _ => voltrace_render::Integrator::P1(
+                voltrace_render::P1::new(voltrace_render::P1Options {
+                    resolution: Some([32, 32, 32]),
+                    ..Default::default()
+                })
+                .unwrap(),
+            ),
         };
         let t = Instant::now();
         let film = i.render(&loaded.scene, &loaded.settings, &|_| {}).unwrap();

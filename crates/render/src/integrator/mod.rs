@@ -3,13 +3,11 @@
 //! [`RenderSettings`] and return a [`Film`].
 
 mod fast_march;
-mod multigrid;
-mod once_scattered;
 mod p1;
 mod path;
 mod single_scatter;
 
-pub use p1::{FluxLimiter, P1Solution, P1Solver, P1, SPARSE_P1_CELLS_FLOOR};
+pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1};
 pub use path::PathTracer;
 pub use single_scatter::{medium_step, step_length, SingleScatter};
 
@@ -94,7 +92,7 @@ impl Integrator {
         match self {
             Integrator::SingleScatter(i) => i.render(scene, settings, progress, cancel),
             Integrator::Path(i) => Ok(i.render(scene, settings, progress, cancel)),
-            Integrator::P1(p1) => SingleScatter.render_p1(scene, settings, p1, progress, cancel),
+            Integrator::P1(p1) => p1.render(scene, settings, progress, cancel),
         }
     }
 

@@ -19,7 +19,7 @@
 //! Scene file: `[render] integrator = "single_scatter"` (the default).
 
 use super::fast_march::FastMarch;
-use super::p1::{multiple_scattering, P1Solution, P1};
+use super::p1::{multiple_scattering, P1Solution};
 use super::RenderStats;
 use crate::light_grid::LightPass;
 use crate::march::{
@@ -74,35 +74,6 @@ impl SingleScatter {
             film,
             RenderStats {
                 light_pass_seconds,
-                ..stats
-            },
-        ))
-    }
-
-    /// Pass 1, the P1 solve for multiple scattering, then pass 2 with both terms.
-    pub(crate) fn render_p1(
-        &self,
-        scene: &Scene,
-        settings: &RenderSettings,
-        p1: &P1,
-        progress: &(dyn Fn(usize) + Sync),
-        cancel: &AtomicBool,
-    ) -> Result<(Film, RenderStats), RenderError> {
-        let start = Instant::now();
-        let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
-        let light_pass_seconds = start.elapsed().as_secs_f64();
-        let start = Instant::now();
-        let solution = p1.solve(scene, &pass)?;
-        let solve_seconds = start.elapsed().as_secs_f64();
-        let (film, stats) =
-            self.eye_pass_with(scene, settings, &pass, Some(&solution), progress, cancel);
-        let solver = Some((solution.iterations, solution.residual));
-        Ok((
-            film,
-            RenderStats {
-                light_pass_seconds,
-                solve_seconds,
-                solver,
                 ..stats
             },
         ))

@@ -1,63 +1,13 @@
 //! The `p1_*` keys of `[render]` as the P1 integrator (diffusion with exact low
-//! orders), range checks included.
+//! orders).
 
 use crate::desc::RenderDesc;
 use crate::error::{SceneError, Source};
-use voltrace_render::{Integrator, P1};
+use voltrace_render::{Integrator, P1Options, RenderError, P1};
 
-/// The P1 integrator of `[render]`'s `p1_*` keys.
+/// The P1 integrator of `[render]`'s `p1_*` keys; [`P1::new`] checks their ranges.
 pub(crate) fn p1_integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, SceneError> {
-    if !(r.p1_tolerance > 0.0 && r.p1_tolerance < 1.0) {
-        return Err(src.error(
-            "render.p1_tolerance",
-            format!("{}: must lie in (0, 1)", r.p1_tolerance),
-        ));
-    }
-    if !(1..=1_000_000).contains(&r.p1_max_iterations) {
-        return Err(src.error(
-            "render.p1_max_iterations",
-            format!("{}: must lie in 1..=1000000", r.p1_max_iterations),
-        ));
-    }
-    if !(r.p1_grid_scale > 0.0 && r.p1_grid_scale <= 4.0) {
-        return Err(src.error(
-            "render.p1_grid_scale",
-            format!("{}: must lie in (0, 4]", r.p1_grid_scale),
-        ));
-    }
-    if let Some(order) = r.p1_series_order {
-        if !(1..=200).contains(&order) {
-            return Err(src.error(
-                "render.p1_series_order",
-                format!("{order}: must lie in 1..=200"),
-            ));
-        }
-    }
-    if !(r.p1_sigma_floor.is_finite() && r.p1_sigma_floor > 0.0 && r.p1_sigma_floor <= 1e4) {
-        return Err(src.error(
-            "render.p1_sigma_floor",
-            format!("{}: must lie in (0, 10000]", r.p1_sigma_floor),
-        ));
-    }
-    if !(1..=2).contains(&r.p1_exact_orders) {
-        return Err(src.error(
-            "render.p1_exact_orders",
-            format!("{}: must be 1 or 2", r.p1_exact_orders),
-        ));
-    }
-    if !(4..=4096).contains(&r.p1_directions) {
-        return Err(src.error(
-            "render.p1_directions",
-            format!("{}: must lie in 4..=4096", r.p1_directions),
-        ));
-    }
-    if !r.p1_diffusion && r.p1_exact_orders < 2 {
-        return Err(src.error(
-            "render.p1_diffusion",
-            "false needs p1_exact_orders = 2 (there would be nothing to render)",
-        ));
-    }
-    Ok(Integrator::P1(P1 {
+    let options = P1Options {
         sigma_floor: r.p1_sigma_floor,
         exact_orders: r.p1_exact_orders,
         directions: r.p1_directions,
@@ -68,16 +18,12 @@ pub(crate) fn p1_integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, 
         tolerance: r.p1_tolerance,
         max_iterations: r.p1_max_iterations,
         grid_scale: r.p1_grid_scale,
-        resolution: match r.p1_resolution {
-            Some(res) if res.iter().any(|n| !(2..=2048).contains(n)) => {
-                return Err(src.error(
-                    "render.p1_resolution",
-                    format!("{res:?}: each must lie in 2..=2048"),
-                ))
-            }
-            other => other,
-        },
-    }))
+        resolution: r.p1_resolution,
+    };
+    P1::new(options).map(Integrator::P1).map_err(|e| match e {
+        RenderError::Settings { key, message } => src.error(key, message),
+        other => src.error("render.integrator", other.to_string()),
+    })
 }
 
 #[cfg(test)]
@@ -86,10 +32,10 @@ mod tests {
     use crate::build::tests::{desc_of, source, MINIMAL};
     use voltrace_render::{FluxLimiter, P1Solver};
 
-    fn p1_of(keys: &str) -> Result<P1, String> {
+    fn p1_of(keys: &str) -> Result<P1Options, String> {
         let t = format!("{MINIMAL}[render]\nintegrator = \"p1\"\n{keys}\n");
         match p1_integrator(&desc_of(&t).render, &source(&t)) {
-            Ok(Integrator::P1(p)) => Ok(p),
+            Ok(Integrator::P1(p)) => Ok(*p.options()),
             Ok(other) => panic!("{other:?}"),
             Err(e) => Err(e.to_string()),
         }
@@ -97,7 +43,7 @@ mod tests {
 
     #[test]
     fn defaults_and_scene_values() {
-        let d = P1::default();
+        let d = P1Options::default();
         let p = p1_of("").unwrap();
         assert_eq!(
             (p.exact_orders, p.directions, p.diffusion),

@@ -66,7 +66,7 @@ pub struct RenderDesc {
 impl Default for RenderDesc {
     fn default() -> Self {
         let s = voltrace_render::RenderSettings::default();
-        let p1 = voltrace_render::P1::default();
+        let p1 = voltrace_render::P1Options::default();
         Self {
             integrator: "single_scatter".into(),
             width: s.width,

@@ -21,9 +21,8 @@
 //! function j / sigma_t linear between them (`linear_source_step`). Interpolation
 //! spreads a beam sideways by up to a cell a step (numerical diffusion, harmless for a
 //! fluence); a finite set of directions can leave faint streaks behind small bright
-//! sources (ray effects); on the benchmark cloud 64 directions are 0.4% relative RMSE
-//! from 128 (32: 1.0%), and all three 7.1% to 7.2% from the reference
-//! (docs/ACCURACY.md). No light enters the box (Marshak's condition).
+//! sources (ray effects); docs/ACCURACY.md measures the convergence in directions. No
+//! light enters the box (Marshak's condition).
 //!
 //! The sweeps run along rows of contiguous memory: directions that cross x fastest sweep
 //! a transposed copy of the grid. They run in parallel in fixed batches and each cell
@@ -32,10 +31,14 @@
 //! P1 then carries the orders from the third on, with sigma_s phi1 and sigma_s g E1 as
 //! its sources, and the rendered diffuse field is the sum of both.
 
+use super::{sample_cell_centred, P1Options, DEFAULT_GRID_SCALE};
+use crate::light_grid::LightPass;
+use crate::Scene;
 use glam::{Quat, Vec3, Vec4};
 use rayon::prelude::*;
 use voltrace_core::exp::{linear_source_step, one_minus_exp_neg};
 use voltrace_core::PhaseFunction;
+use voltrace_media::GridMedium;
 
 /// Directions swept at once (in parallel).
 const SWEEP_BATCH: usize = 8;
@@ -422,6 +425,134 @@ fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
             let r = (1.0 - z * z).max(0.0).sqrt();
             let phi = golden_angle * k as f32;
             Vec3::new(r * phi.cos(), r * phi.sin(), z)
+        })
+        .collect()
+}
+
+/// The once-scattered light's (phi1, E1) per P1 cell. sigma_t and the sources are
+/// averaged over about one point per density voxel in each cell (up to 4^3): they
+/// set the transmittance along the sweeps.
+pub(super) fn once_scattered_field(
+    options: &P1Options,
+    scene: &Scene,
+    pass: &LightPass,
+    m: &GridMedium,
+    p1_dims: [usize; 3],
+    p1_cell: Vec3,
+) -> Vec<Vec4> {
+    let bounds = m.density.bounds();
+    // A P1 grid finer than the default scale (p1_grid_scale above 0.5) gets its second
+    // order swept at the default scale and interpolated: the field is smooth on that
+    // scale (docs/ACCURACY.md). An explicit p1_resolution is swept as given.
+    let dims = match options.resolution {
+        None if options.grid_scale > DEFAULT_GRID_SCALE => {
+            let density_dims = m.density.dims();
+            [0, 1, 2].map(|a| {
+                let default = (density_dims[a] as f32 * DEFAULT_GRID_SCALE).round() as usize;
+                p1_dims[a].min(default.max(16))
+            })
+        }
+        _ => p1_dims,
+    };
+    let cell = bounds.extent() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+    let [nx, ny, nz] = dims;
+    let n = nx * ny * nz;
+    let voxel = m.density.voxel_size();
+    let points = [0, 1, 2].map(|a| ((cell[a] / voxel[a]).round() as usize).clamp(1, 4));
+    let samples = points[0] * points[1] * points[2];
+    let isotropic_phase = matches!(m.phase, PhaseFunction::Isotropic);
+    let lights = scene.lights.len();
+    struct CellSource {
+        sigma_t: f32,
+        isotropic: f32,
+        /// Per light: sigma_s E_i T_i and its travel direction (medium space).
+        scattered: Vec<(f32, Vec3)>,
+    }
+    let per_cell: Vec<CellSource> = (0..n)
+        .into_par_iter()
+        .map(|c| {
+            let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
+            let corner = bounds.min + cell * Vec3::new(i as f32, j as f32, k as f32);
+            let (mut sigma_t_sum, mut iso_sum) = (0.0f32, 0.0f32);
+            let mut scattered = vec![(0.0f32, Vec3::ZERO); lights];
+            for sub in 0..samples {
+                let at = [
+                    sub % points[0],
+                    (sub / points[0]) % points[1],
+                    sub / (points[0] * points[1]),
+                ];
+                let offset =
+                    Vec3::from_array([0, 1, 2].map(|a| (at[a] as f32 + 0.5) / points[a] as f32));
+                let p = corner + cell * offset;
+                let sigma_t = m.kappa * m.density.sample(p);
+                sigma_t_sum += sigma_t;
+                if sigma_t <= 0.0 {
+                    continue;
+                }
+                let w = m.albedo_at(p).dot(Vec3::splat(1.0 / 3.0));
+                if m.emits() {
+                    iso_sum += (1.0 - w) * sigma_t * m.le_at(p).dot(Vec3::splat(1.0 / 3.0));
+                }
+                let pw = m.world_from_medium().transform_point3(p);
+                for (li, light) in scene.lights.iter().enumerate() {
+                    let ls = light.sample(pw);
+                    let e = ls.irradiance.dot(Vec3::splat(1.0 / 3.0))
+                        * pass.grids[0][li].transmittance(p);
+                    scattered[li].0 += w * sigma_t * e;
+                    scattered[li].1 += m.medium_from_world().transform_vector3(-ls.wi);
+                }
+            }
+            let inv = 1.0 / samples as f32;
+            let mut isotropic = iso_sum * inv;
+            for s in &mut scattered {
+                s.0 *= inv;
+                s.1 = s.1.normalize_or_zero();
+            }
+            if isotropic_phase {
+                isotropic +=
+                    scattered.iter().map(|s| s.0).sum::<f32>() / (4.0 * std::f32::consts::PI);
+            }
+            CellSource {
+                sigma_t: sigma_t_sum * inv,
+                isotropic,
+                scattered,
+            }
+        })
+        .collect();
+    let directional = if isotropic_phase {
+        Vec::new()
+    } else {
+        (0..lights)
+            .map(|li| DirectionalSource {
+                travel: per_cell.iter().map(|c| c.scattered[li].1).collect(),
+                scattered: per_cell.iter().map(|c| c.scattered[li].0).collect(),
+            })
+            .collect()
+    };
+    let field = OnceScatteringSource::new(
+        dims,
+        cell,
+        per_cell.iter().map(|c| c.sigma_t).collect(),
+        per_cell.iter().map(|c| c.isotropic).collect(),
+        directional,
+        m.phase,
+    )
+    .field(options.directions);
+    if dims == p1_dims {
+        return field;
+    }
+    let [px, py, pz] = p1_dims;
+    let inv_cell = cell.recip();
+    (0..px * py * pz)
+        .into_par_iter()
+        .map(|c| {
+            let at = Vec3::new(
+                (c % px) as f32,
+                ((c / px) % py) as f32,
+                (c / (px * py)) as f32,
+            );
+            let p = bounds.min + p1_cell * (at + Vec3::splat(0.5));
+            sample_cell_centred(&field, dims, bounds.min, inv_cell, p)
         })
         .collect()
 }

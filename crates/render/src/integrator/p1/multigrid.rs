@@ -17,7 +17,7 @@
 //! rounding, tested); the residual is computed row by row and restricted in the same
 //! pass; no copies of the iterate are made.
 
-use super::p1::Operator;
+use super::operator::Operator;
 use rayon::prelude::*;
 use std::ops::{Add, Mul, Sub};
 
@@ -26,9 +26,8 @@ const COARSEST: usize = 4;
 /// Gauss-Seidel sweeps before and after the coarse correction.
 const SMOOTHING: usize = 2;
 /// The coarse correction is scaled by this: piecewise-constant aggregation
-/// under-corrects smooth errors, and a constant factor keeps the cycle symmetric.
-/// Measured on the benchmark cloud (flux-limited, full resolution): 41 CG iterations at
-/// 1.0, 27 at 1.4, 26 at 1.6 and at 1.8 (docs/PERFORMANCE.md).
+/// under-corrects smooth errors, and a constant factor keeps the cycle symmetric
+/// (chosen by the iteration counts in docs/PERFORMANCE.md).
 const COARSE_SCALE: f64 = 1.6;
 /// Symmetric sweeps that stand in for a solve on the coarsest level.
 const COARSEST_SWEEPS: usize = 16;

@@ -1,0 +1,504 @@
+//! The paper's high-albedo method (Kajiya & Von Herzen 1984, §4; docs/THEORY.md §5):
+//! multiply scattered light by first-order spherical harmonics (P1), in the equivalent
+//! fluence/flux form, solved on a grid over the medium with the unscattered light of
+//! pass 1 as its source.
+//!
+//! With sigma_a = (1 - w) sigma_t, sigma_t' = sigma_t (1 - w g), D = 1 / (3 sigma_t'),
+//!
+//! ```text
+//! -div(D grad phi) + sigma_a phi = Q0 - div(Q1 / sigma_t')
+//! Q0 = sigma_s sum_i E_i T_i(x),   Q1 = sigma_s g sum_i E_i T_i(x) omega_i
+//! E  = (Q1 - grad(phi) / 3) / sigma_t'
+//! ```
+//!
+//! (plus 4 pi sigma_a Le in Q0 for emitting media), phi the fluence of light scattered
+//! at least once or emitted, E its flux, omega_i light i's travel direction, T_i the
+//! pass-1 transmittance; Marshak's vacuum condition phi + 2 D n . grad(phi) = 0 on the
+//! box faces. Rendering adds sigma_s (phi + 3 g E . w_out) / (4 pi) to the
+//! single-scattering source of pass 2 ([`multiple_scattering`]).
+//!
+//! - Exact second order (`p1_exact_orders = 2`, the default): the light scattered once
+//!   is carried by discrete-ordinates sweeps ([`once_scattered`], docs/THEORY.md §6) to
+//!   (phi1, E1); P1 is then solved with Q0 = sigma_s phi1, Q1 = sigma_s g E1 and the
+//!   rendered field is their sum. `p1_exact_orders = 1` is the paper's method as
+//!   published; `p1_diffusion = false` renders the two exact orders alone.
+//! - [`assembly`]: coefficients, sources and the finite-volume system, the sigma_t'
+//!   floor `p1_sigma_floor / L` (L the box diagonal) that lets diffuse light cross empty
+//!   space, and the flux limiters (D = lambda(R) / sigma_t', re-solved from the last
+//!   solution [`LIMITER_PASSES`] times, warm-started).
+//! - [`solvers`]: multigrid-preconditioned conjugate gradients (default, [`multigrid`]),
+//!   Jacobi-preconditioned CG, or the paper's relaxation (red-black SOR).
+//! - The perturbation series in beta = 1 - w (option, docs/THEORY.md §5.7):
+//!   (K + beta B) phi = (1 - beta) S with K the conservative operator, phi = sum_k
+//!   beta^k phi_k, K phi_0 = S, K phi_1 = -S - B phi_0, K phi_k = -B phi_(k-1); a growing
+//!   term is an error.
+//! - Colour: the field is solved once, for the mean of the albedo's and each light's RGB
+//!   channels; the single-scattered term keeps full colour.
+//!
+//! Every parallel loop writes disjoint cells and sums in a fixed order: the field does
+//! not depend on the thread count. The measurements behind the defaults (floor, limiter,
+//! orders, directions) are in docs/ACCURACY.md.
+//!
+//! Scene file: `[render] integrator = "p1"` and the `p1_*` keys (docs/SCENES.md).
+
+mod assembly;
+mod multigrid;
+pub(crate) mod once_scattered;
+mod operator;
+mod solvers;
+
+use self::assembly::Grid;
+use self::once_scattered::once_scattered_field;
+use self::operator::dot;
+use self::solvers::Solver;
+use super::single_scatter::step_length;
+use super::{RenderStats, SingleScatter};
+use crate::light_grid::LightPass;
+use crate::{Film, RenderError, RenderSettings, Scene};
+use glam::{Vec3, Vec4};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+use voltrace_core::Bounds3;
+use voltrace_media::{GridMedium, Medium};
+
+/// The linear solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum P1Solver {
+    /// Conjugate gradients, Jacobi-preconditioned.
+    ConjugateGradient,
+    /// Red-black successive over-relaxation (the paper's relaxation).
+    Sor,
+    /// Conjugate gradients preconditioned by one multigrid V-cycle (aggregation: 2^3
+    /// cells per coarse cell, Galerkin coarse operators, red-black Gauss-Seidel).
+    Multigrid,
+}
+
+/// How the diffusion coefficient is limited where the field changes fast.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FluxLimiter {
+    /// Plain P1: D = 1 / (3 sigma_t').
+    None,
+    /// Levermore & Pomraning (1981): D = lambda(R) / sigma_t', lambda(R) = (2 + R) /
+    /// (6 + 3R + R^2), R = |grad phi| / (sigma_t' phi); keeps |flux| <= phi, so thin
+    /// edges do not glow (as used for clouds by Koerner et al. 2014).
+    LevermorePomraning,
+    /// The "sum" limiter lambda(R) = 1 / (3 + R) (Wilson's; Larsen's family
+    /// (3^n + R^n)^(-1/n) at n = 1), the default: the same limits as
+    /// Levermore-Pomraning, smaller D at intermediate R (chosen by measurement,
+    /// docs/ACCURACY.md).
+    Sum,
+}
+
+/// P1 grid cells per density voxel by default.
+const DEFAULT_GRID_SCALE: f32 = 0.5;
+
+/// Re-solves with the limited coefficients after the plain solve.
+const LIMITER_PASSES: usize = 4;
+
+/// Relative residual of the solves before the last limiter pass: they only set the
+/// lagged coefficients (docs/PERFORMANCE.md). The last pass uses `tolerance`.
+const LIMITER_TOLERANCE: f64 = 1e-2;
+
+/// Fewest cells the automatic P1 grid of a sparse density is capped at (64^3).
+const SPARSE_P1_CELLS_FLOOR: usize = 1 << 18;
+
+/// The options of [`P1`], as the scene's `p1_*` keys set them; [`P1::new`] checks them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct P1Options {
+    /// Linear solver.
+    pub solver: P1Solver,
+    /// Stop when the residual norm falls below this fraction of the source's.
+    pub tolerance: f64,
+    /// Give up (with an error) after this many iterations.
+    pub max_iterations: usize,
+    /// P1 grid cells per density voxel along each axis (at least 16 per axis).
+    pub grid_scale: f32,
+    /// Explicit P1 grid cells `[nx, ny, nz]`, overriding `grid_scale`.
+    pub resolution: Option<[usize; 3]>,
+    /// Flux limiter.
+    pub flux_limiter: FluxLimiter,
+    /// Solve by the paper's perturbation series in beta = 1 - albedo, to this order,
+    /// instead of directly (`None`).
+    pub series_order: Option<usize>,
+    /// Floor of sigma_t', in units of 1 / (box diagonal): how freely diffuse light
+    /// crosses empty space (see the module docs). Default 3.
+    pub sigma_floor: f32,
+    /// Scattering orders computed without the diffusion approximation: 1, the paper's
+    /// method (P1 carries every order from the second on), or 2, the second order too, by
+    /// discrete-ordinates sweeps on the P1 grid ([`once_scattered`]; P1 carries the
+    /// third on).
+    pub exact_orders: usize,
+    /// Directions of the second order's discrete-ordinates sweeps (`exact_orders = 2`).
+    pub directions: usize,
+    /// Whether P1 carries the orders after the exact ones (default). Without it the
+    /// result is the sum of the exact orders alone: a check against `path` with
+    /// `max_depth = exact_orders`, and a measure of what diffusion adds.
+    pub diffusion: bool,
+}
+
+impl Default for P1Options {
+    fn default() -> Self {
+        Self {
+            solver: P1Solver::Multigrid,
+            tolerance: 1e-5,
+            max_iterations: 5000,
+            grid_scale: DEFAULT_GRID_SCALE,
+            resolution: None,
+            flux_limiter: FluxLimiter::Sum,
+            series_order: None,
+            sigma_floor: 3.0,
+            exact_orders: 2,
+            directions: 64,
+            diffusion: true,
+        }
+    }
+}
+
+/// The P1 integrator: pass 1, the P1 solve for the multiply scattered light, then
+/// pass 2 with both terms. Its options are checked once, by [`P1::new`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct P1 {
+    options: P1Options,
+}
+
+impl P1 {
+    /// The integrator with `options`, or the error naming the first option out of its
+    /// range (by its scene key, `render.p1_*`).
+    pub fn new(options: P1Options) -> Result<Self, RenderError> {
+        let o = &options;
+        let bad = |key: &'static str, message: String| Err(RenderError::Settings { key, message });
+        if !(o.tolerance > 0.0 && o.tolerance < 1.0) {
+            return bad(
+                "render.p1_tolerance",
+                format!("{}: must lie in (0, 1)", o.tolerance),
+            );
+        }
+        if !(1..=1_000_000).contains(&o.max_iterations) {
+            return bad(
+                "render.p1_max_iterations",
+                format!("{}: must lie in 1..=1000000", o.max_iterations),
+            );
+        }
+        if !(o.grid_scale > 0.0 && o.grid_scale <= 4.0) {
+            return bad(
+                "render.p1_grid_scale",
+                format!("{}: must lie in (0, 4]", o.grid_scale),
+            );
+        }
+        if let Some(order) = o.series_order {
+            if !(1..=200).contains(&order) {
+                return bad(
+                    "render.p1_series_order",
+                    format!("{order}: must lie in 1..=200"),
+                );
+            }
+        }
+        if !(o.sigma_floor.is_finite() && o.sigma_floor > 0.0 && o.sigma_floor <= 1e4) {
+            return bad(
+                "render.p1_sigma_floor",
+                format!("{}: must lie in (0, 10000]", o.sigma_floor),
+            );
+        }
+        if !(1..=2).contains(&o.exact_orders) {
+            return bad(
+                "render.p1_exact_orders",
+                format!("{}: must be 1 or 2", o.exact_orders),
+            );
+        }
+        if !(4..=4096).contains(&o.directions) {
+            return bad(
+                "render.p1_directions",
+                format!("{}: must lie in 4..=4096", o.directions),
+            );
+        }
+        if !o.diffusion && o.exact_orders < 2 {
+            return bad(
+                "render.p1_diffusion",
+                "false needs p1_exact_orders = 2 (there would be nothing to render)".into(),
+            );
+        }
+        if let Some(res) = o.resolution {
+            if res.iter().any(|n| !(2..=2048).contains(n)) {
+                return bad(
+                    "render.p1_resolution",
+                    format!("{res:?}: each must lie in 2..=2048"),
+                );
+            }
+        }
+        Ok(Self { options })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &P1Options {
+        &self.options
+    }
+
+    /// Pass 1, the P1 solve for multiple scattering, then pass 2 with both terms.
+    pub(crate) fn render(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: &(dyn Fn(usize) + Sync),
+        cancel: &AtomicBool,
+    ) -> Result<(Film, RenderStats), RenderError> {
+        let start = Instant::now();
+        let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
+        let light_pass_seconds = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let solution = self.solve(scene, &pass)?;
+        let solve_seconds = start.elapsed().as_secs_f64();
+        let (film, stats) =
+            SingleScatter.eye_pass_with(scene, settings, &pass, Some(&solution), progress, cancel);
+        let solver = Some((solution.iterations, solution.residual));
+        Ok((
+            film,
+            RenderStats {
+                light_pass_seconds,
+                solve_seconds,
+                solver,
+                ..stats
+            },
+        ))
+    }
+
+    /// Builds and solves the P1 system for `scene`'s (single) medium.
+    pub fn solve(&self, scene: &Scene, pass: &LightPass) -> Result<P1Solution, RenderError> {
+        let o = &self.options;
+        let bad = |message: &str| RenderError::Settings {
+            key: "render.integrator",
+            message: message.into(),
+        };
+        let [Medium::Grid(m)] = &scene.media[..] else {
+            return Err(bad("p1 renders scenes with exactly one medium"));
+        };
+        if (m.world_from_medium().matrix3.determinant().abs() - 1.0).abs() > 1e-4 {
+            return Err(bad("p1 does not support medium transforms that scale yet"));
+        }
+        if m.albedo_grid.is_some() && o.series_order.is_some() {
+            return Err(RenderError::Settings {
+                key: "render.p1_series_order",
+                message:
+                    "the perturbation series needs one albedo for the whole medium (no albedo_grid)"
+                        .into(),
+            });
+        }
+        let dims = o
+            .resolution
+            .unwrap_or_else(|| automatic_dims(o.grid_scale, m));
+        voltrace_core::grid::check_dims(dims)?;
+        let grid = Grid::new(dims, m.density.bounds());
+        let g = m.phase.mean_cosine() as f64;
+        let sigma_floor = o.sigma_floor as f64 / grid.bounds.extent().length() as f64;
+        let mut cells =
+            assembly::cell_data(&grid, scene, pass, m, g, sigma_floor, o.exact_orders == 1);
+        // The second order by discrete-ordinates sweeps: (phi1, E1) of the once-scattered
+        // light, whose scattering becomes P1's source.
+        let once_scattered =
+            (o.exact_orders == 2).then(|| once_scattered_field(o, scene, pass, m, dims, grid.cell));
+        let solution = |field, iterations, residual| P1Solution {
+            dims,
+            bounds: grid.bounds,
+            inv_cell: grid.cell.recip(),
+            field,
+            iterations,
+            residual,
+        };
+        if !o.diffusion {
+            // The exact orders alone (P1::new: they are two).
+            return Ok(solution(once_scattered.unwrap_or_default(), 0, 0.0));
+        }
+        if let Some(field1) = &once_scattered {
+            assembly::second_order_sources(&mut cells, field1, g);
+        }
+        // The RGB-mean albedo (per cell with an albedo grid).
+        let w = m.albedo.dot(Vec3::splat(1.0 / 3.0)) as f64;
+        let (phi, d_coef, iterations, residual) = self.diffuse(&grid, &cells, w)?;
+        let field = assembly::flux_field(&grid, &cells, &phi, &d_coef, once_scattered.as_deref());
+        Ok(solution(field, iterations, residual))
+    }
+
+    /// The fluence phi of the diffusion system and its diffusion coefficients: plain P1,
+    /// D = 1 / (3 sigma_t'), then with the flux limiter D re-evaluated from the last
+    /// solution and the system solved again (lagged coefficients). Returns the solver's
+    /// total iterations and last relative residual.
+    fn diffuse(
+        &self,
+        grid: &Grid,
+        cells: &[assembly::CellData],
+        w: f64,
+    ) -> Result<(Vec<f64>, Vec<f64>, usize, f64), RenderError> {
+        let o = &self.options;
+        let solver = Solver {
+            kind: o.solver,
+            max_iterations: o.max_iterations,
+        };
+        let mut d_coef = assembly::plain_diffusion(cells);
+        let passes = match o.flux_limiter {
+            FluxLimiter::None => 1,
+            FluxLimiter::LevermorePomraning | FluxLimiter::Sum => 1 + LIMITER_PASSES,
+        };
+        let mut phi = Vec::new();
+        let (mut iterations, mut residual) = (0usize, 0.0f64);
+        for pass in 0..passes {
+            if pass > 0 {
+                d_coef = assembly::limited_diffusion(grid, cells, &phi, o.flux_limiter);
+            }
+            // Intermediate passes only set the limiter's coefficients.
+            let tol = if pass + 1 == passes {
+                o.tolerance
+            } else {
+                LIMITER_TOLERANCE.max(o.tolerance)
+            };
+            let (x, it, res) = match o.series_order {
+                None => {
+                    let (op, rhs) = assembly::assemble(grid, cells, &d_coef, true);
+                    solver.solve_checked(&op, &rhs, (pass > 0).then_some(&phi[..]), tol)?
+                }
+                Some(order) => self.series(&solver, grid, cells, &d_coef, w, order)?,
+            };
+            iterations += it;
+            residual = res;
+            phi = x;
+        }
+        Ok((phi, d_coef, iterations, residual))
+    }
+
+    /// The paper's perturbation series in beta = 1 - w (§4) to `order`: conservative
+    /// solves K phi_k, each forced by the order before.
+    fn series(
+        &self,
+        solver: &Solver,
+        grid: &Grid,
+        cells: &[assembly::CellData],
+        d_coef: &[f64],
+        w: f64,
+        order: usize,
+    ) -> Result<(Vec<f64>, usize, f64), RenderError> {
+        let tolerance = self.options.tolerance;
+        let (k_op, rhs) = assembly::assemble(grid, cells, d_coef, false);
+        let beta = 1.0 - w;
+        // The source per unit albedo, S = rhs / w: then (K + beta B) phi = (1 - beta) S.
+        let source: Vec<f64> = rhs.iter().map(|r| r / w.max(1e-12)).collect();
+        let b_diag = assembly::absorption_per_beta(grid, cells, beta);
+        let (mut term, mut it_sum, mut res_max) =
+            solver.solve_checked(&k_op, &source, None, tolerance)?;
+        let mut sum = term.clone();
+        let mut last_norm = dot(&term, &term).sqrt();
+        let mut scale = 1.0;
+        for k in 1..=order {
+            // K phi_k = -B phi_(k-1) (and -S at first order).
+            let forcing: Vec<f64> = (0..grid.n)
+                .map(|c| -b_diag[c] * term[c] - if k == 1 { source[c] } else { 0.0 })
+                .collect();
+            let (x, it, res) = solver.solve_checked(&k_op, &forcing, None, tolerance)?;
+            it_sum += it;
+            res_max = res_max.max(res);
+            scale *= beta;
+            let norm = scale * dot(&x, &x).sqrt();
+            if k >= 2 && norm > last_norm {
+                return Err(RenderError::Settings {
+                    key: "render.p1_series_order",
+                    message: format!(
+                        "the perturbation series in 1 - albedo diverges (order {k} grew from {last_norm:.3e} \
+                         to {norm:.3e}): the medium is too thick for albedo {w}; solve directly"
+                    ),
+                });
+            }
+            last_norm = norm;
+            sum.iter_mut().zip(&x).for_each(|(s, x)| *s += scale * x);
+            term = x;
+        }
+        Ok((sum, it_sum, res_max))
+    }
+}
+
+/// The automatic P1 grid: `grid_scale` cells per density voxel (at least 16 per axis);
+/// for a sparse density, capped so that the solve's arrays (about ten f64 values a
+/// cell) stay in proportion to the stored voxels, at most one cell per 8 stored values.
+fn automatic_dims(grid_scale: f32, m: &GridMedium) -> [usize; 3] {
+    let dims = m
+        .density
+        .dims()
+        .map(|n| ((n as f32 * grid_scale).round() as usize).max(16));
+    if m.density.layout() != "sparse" {
+        return dims;
+    }
+    let budget = (m.density.memory_bytes() / 32).max(SPARSE_P1_CELLS_FLOOR);
+    crate::light_grid::capped_cells(dims, budget, 16)
+}
+
+/// The solved diffuse field over one medium's box.
+#[derive(Clone, Debug)]
+pub struct P1Solution {
+    dims: [usize; 3],
+    bounds: Bounds3,
+    inv_cell: Vec3,
+    /// Per cell: (phi, E.x, E.y, E.z), x fastest.
+    field: Vec<Vec4>,
+    /// Iterations the solver took.
+    pub iterations: usize,
+    /// Final relative residual.
+    pub residual: f64,
+}
+
+impl P1Solution {
+    /// The P1 grid's cells `[nx, ny, nz]`.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// Fluence and flux (phi, E) at a medium-space point: trilinear between cell
+    /// centres, held at the edges.
+    #[inline]
+    pub fn sample(&self, p: Vec3) -> Vec4 {
+        sample_cell_centred(&self.field, self.dims, self.bounds.min, self.inv_cell, p)
+    }
+}
+
+/// A field of cell-centred values over a box from `min`, cells of size `1 / inv_cell`:
+/// trilinear between cell centres, held at the edges.
+#[inline]
+fn sample_cell_centred(
+    field: &[Vec4],
+    dims: [usize; 3],
+    min: Vec3,
+    inv_cell: Vec3,
+    p: Vec3,
+) -> Vec4 {
+    let [nx, ny, nz] = dims;
+    let last = Vec3::new((nx - 1) as f32, (ny - 1) as f32, (nz - 1) as f32);
+    let u = ((p - min) * inv_cell - Vec3::splat(0.5))
+        .max(Vec3::ZERO)
+        .min(last);
+    let i = (u.x as usize).min(nx.saturating_sub(2));
+    let j = (u.y as usize).min(ny.saturating_sub(2));
+    let k = (u.z as usize).min(nz.saturating_sub(2));
+    let f = u - Vec3::new(i as f32, j as f32, k as f32);
+    let (sx, sy, sz) = (
+        usize::from(nx > 1),
+        if ny > 1 { nx } else { 0 },
+        if nz > 1 { nx * ny } else { 0 },
+    );
+    let b = (k * ny + j) * nx + i;
+    let d = &field[b..=b + sx + sy + sz];
+    let c00 = d[0].lerp(d[sx], f.x);
+    let c10 = d[sy].lerp(d[sy + sx], f.x);
+    let c01 = d[sz].lerp(d[sz + sx], f.x);
+    let c11 = d[sz + sy].lerp(d[sz + sy + sx], f.x);
+    c00.lerp(c10, f.y).lerp(c01.lerp(c11, f.y), f.z)
+}
+
+/// The multiply-scattered source term sigma_s (phi + 3 g E . wo) / (4 pi) per unit
+/// sigma_s, at a medium-space point, `wo_medium` toward the eye (unit, medium space).
+#[inline]
+pub(crate) fn multiple_scattering(
+    sol: &P1Solution,
+    m: &GridMedium,
+    p_medium: Vec3,
+    wo_medium: Vec3,
+) -> f32 {
+    let f = sol.sample(p_medium);
+    let g = m.phase.mean_cosine();
+    ((f.x + 3.0 * g * Vec3::new(f.y, f.z, f.w).dot(wo_medium)) / (4.0 * std::f32::consts::PI))
+        .max(0.0)
+}

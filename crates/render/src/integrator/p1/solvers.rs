@@ -1,0 +1,197 @@
+//! The linear solvers of the P1 system (docs/THEORY.md §5.6): conjugate gradients,
+//! Jacobi-preconditioned or preconditioned by a multigrid V-cycle ([`super::multigrid`]),
+//! and red-black successive over-relaxation (the paper's relaxation). Every reduction
+//! sums in a fixed order, so the solution does not depend on the thread count.
+
+use super::multigrid::Hierarchy;
+use super::operator::{dot, Operator};
+use super::P1Solver;
+use crate::RenderError;
+use rayon::prelude::*;
+
+/// A configured solver: the method and its iteration limit.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Solver {
+    /// The method.
+    pub(super) kind: P1Solver,
+    /// Give up (with an error) after this many iterations.
+    pub(super) max_iterations: usize,
+}
+
+impl Solver {
+    /// Solves `a x = b` with the configured solver; an error if it does not converge.
+    pub(super) fn solve_checked(
+        &self,
+        a: &Operator,
+        b: &[f64],
+        x0: Option<&[f64]>,
+        tolerance: f64,
+    ) -> Result<(Vec<f64>, usize, f64), RenderError> {
+        let (x, it, residual) = match self.kind {
+            P1Solver::ConjugateGradient => self.conjugate_gradient(a, b, x0, tolerance),
+            P1Solver::Sor => self.sor(a, b, x0, tolerance),
+            P1Solver::Multigrid => {
+                let mg = Hierarchy::<f32>::new(a);
+                self.preconditioned_cg(a, b, x0, tolerance, |r, z| mg.v_cycle(r, z))
+            }
+        };
+        if residual.is_nan() || residual > tolerance {
+            return Err(RenderError::Settings {
+                key: "render.p1_max_iterations",
+                message: format!(
+                    "the P1 solver stopped after {it} iterations at relative residual {residual:.3e} \
+                     (tolerance {tolerance:.1e}); raise p1_max_iterations or p1_tolerance",
+                ),
+            });
+        }
+        Ok((x, it, residual))
+    }
+
+    /// Conjugate gradients, Jacobi-preconditioned.
+    fn conjugate_gradient(
+        &self,
+        a: &Operator,
+        b: &[f64],
+        x0: Option<&[f64]>,
+        tolerance: f64,
+    ) -> (Vec<f64>, usize, f64) {
+        let inv_diag: Vec<f64> = a.diag.iter().map(|d| 1.0 / d).collect();
+        self.preconditioned_cg(a, b, x0, tolerance, |r, z| {
+            z.par_iter_mut()
+                .zip(r)
+                .zip(&inv_diag)
+                .for_each(|((z, r), d)| *z = r * d)
+        })
+    }
+
+    /// Conjugate gradients with the symmetric preconditioner `precondition(r, z)`,
+    /// z ~ A^-1 r, from `x0` (the previous flux-limiter pass) when given.
+    fn preconditioned_cg(
+        &self,
+        a: &Operator,
+        b: &[f64],
+        x0: Option<&[f64]>,
+        tolerance: f64,
+        precondition: impl Fn(&[f64], &mut [f64]),
+    ) -> (Vec<f64>, usize, f64) {
+        let n = b.len();
+        let b_norm = dot(b, b).sqrt().max(1e-300);
+        let (mut x, mut r) = match x0 {
+            Some(x0) => {
+                let mut ax = vec![0.0; n];
+                a.apply(x0, &mut ax);
+                (
+                    x0.to_vec(),
+                    b.iter()
+                        .zip(&ax)
+                        .map(|(b, ax)| b - ax)
+                        .collect::<Vec<f64>>(),
+                )
+            }
+            None => (vec![0.0; n], b.to_vec()),
+        };
+        if dot(&r, &r).sqrt() / b_norm <= tolerance {
+            let residual = dot(&r, &r).sqrt() / b_norm;
+            return (x, 0, residual);
+        }
+        let mut z = vec![0.0; n];
+        precondition(&r, &mut z);
+        let mut p = z.clone();
+        let mut ap = vec![0.0; n];
+        let mut rz = dot(&r, &z);
+        let mut residual = 1.0;
+        for it in 1..=self.max_iterations {
+            a.apply(&p, &mut ap);
+            let alpha = rz / dot(&p, &ap);
+            // x += alpha p, r -= alpha A p and |r|^2 in one pass (fixed chunks: the sum
+            // does not depend on the thread count).
+            let rr: f64 = x
+                .par_chunks_mut(4096)
+                .zip(r.par_chunks_mut(4096))
+                .zip(p.par_chunks(4096).zip(ap.par_chunks(4096)))
+                .map(|((x, r), (p, ap))| {
+                    let mut s = 0.0;
+                    for i in 0..x.len() {
+                        x[i] += alpha * p[i];
+                        r[i] -= alpha * ap[i];
+                        s += r[i] * r[i];
+                    }
+                    s
+                })
+                .collect::<Vec<f64>>()
+                .iter()
+                .sum();
+            residual = rr.sqrt() / b_norm;
+            if residual <= tolerance {
+                return (x, it, residual);
+            }
+            precondition(&r, &mut z);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p.par_iter_mut()
+                .zip(&z)
+                .for_each(|(p, z)| *p = z + beta * *p);
+        }
+        (x, self.max_iterations, residual)
+    }
+
+    /// Red-black successive over-relaxation (omega = 1.9), the residual checked every
+    /// tenth sweep.
+    fn sor(
+        &self,
+        a: &Operator,
+        b: &[f64],
+        x0: Option<&[f64]>,
+        tolerance: f64,
+    ) -> (Vec<f64>, usize, f64) {
+        let [nx, ny, nz] = a.dims;
+        let n = b.len();
+        let omega = 1.9;
+        let b_norm = dot(b, b).sqrt().max(1e-300);
+        let mut x = x0.map_or_else(|| vec![0.0f64; n], <[f64]>::to_vec);
+        let mut ax = vec![0.0f64; n];
+        let mut residual = 1.0;
+        for it in 1..=self.max_iterations {
+            // Red then black cells: each half updates from the other's values only.
+            for colour in 0..2 {
+                for k in 0..nz {
+                    for j in 0..ny {
+                        for i in ((j + k + colour) % 2..nx).step_by(2) {
+                            let c = (k * ny + j) * nx + i;
+                            let mut s = b[c];
+                            if i + 1 < nx {
+                                s += a.cx[c] * x[c + 1];
+                            }
+                            if i > 0 {
+                                s += a.cx[c - 1] * x[c - 1];
+                            }
+                            if j + 1 < ny {
+                                s += a.cy[c] * x[c + nx];
+                            }
+                            if j > 0 {
+                                s += a.cy[c - nx] * x[c - nx];
+                            }
+                            if k + 1 < nz {
+                                s += a.cz[c] * x[c + nx * ny];
+                            }
+                            if k > 0 {
+                                s += a.cz[c - nx * ny] * x[c - nx * ny];
+                            }
+                            x[c] += omega * (s / a.diag[c] - x[c]);
+                        }
+                    }
+                }
+            }
+            if it % 10 == 0 || it == self.max_iterations {
+                a.apply(&x, &mut ax);
+                let r: f64 = ax.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum();
+                residual = r.sqrt() / b_norm;
+                if residual <= tolerance {
+                    return (x, it, residual);
+                }
+            }
+        }
+        (x, self.max_iterations, residual)
+    }
+}
