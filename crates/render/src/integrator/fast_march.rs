@@ -1,4 +1,4 @@
-//! Pass 2's eye-ray march (Kajiya & Von Herzen 1984, §3.2; METHOD.md §3) specialised for
+//! Pass 2's eye-ray march (Kajiya & Von Herzen 1984, §3.2; docs/THEORY.md §4.4) specialised for
 //! the scene most renders are: one grid medium without emission or an albedo grid, lit
 //! only by directional lights through their light grids, no surface shadowing the
 //! light grid. It evaluates the same integral with the same quadrature as the general
@@ -43,7 +43,7 @@ pub(crate) struct FastMarch<'a> {
     /// Density lattice coordinates from world points.
     lattice_from_world: Affine3A,
     lights: Vec<FastLight<'a>>,
-    /// The multiply scattered light of a P1 solve, added to the source (METHOD.md §4).
+    /// The multiply scattered light of a P1 solve, added to the source (docs/THEORY.md §5.8).
     p1: Option<&'a P1Solution>,
     /// Whether albedo and every light are grey, so one colour channel is marched.
     grey: bool,

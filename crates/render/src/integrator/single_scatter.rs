@@ -1,4 +1,4 @@
-//! The low-albedo two-pass renderer (Kajiya & Von Herzen 1984, §3.2; METHOD.md §3).
+//! The low-albedo two-pass renderer (Kajiya & Von Herzen 1984, §3.2; docs/THEORY.md §4).
 //!
 //! Pass 1 ([`LightPass`]) stores, per light and medium, the optical depth toward the
 //! light. Pass 2 marches each eye ray between lambda1 = max(0, d1) and lambda2 =
@@ -460,7 +460,7 @@ fn source(
             counts.light += 1;
         }
         if let (Some(sol), Medium::Grid(m)) = (p1, medium) {
-            // Multiply scattered light (METHOD.md §4), grey.
+            // Multiply scattered light (docs/THEORY.md §5.8), grey.
             let wo_m = m
                 .medium_from_world()
                 .transform_vector3(wo)

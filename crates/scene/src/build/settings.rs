@@ -5,6 +5,7 @@ use super::p1::p1_integrator;
 use crate::checks::finite;
 use crate::desc::{OutputDesc, RenderDesc};
 use crate::error::{SceneError, Source};
+use crate::job::IntegratorKind;
 use voltrace_render::{
     Integrator, LightGridSettings, PathTracer, RenderError, RenderSettings, SingleScatter,
 };
@@ -63,21 +64,24 @@ pub(crate) fn integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, Sce
         }
     };
     // A name, not an enum: command-line and Python overrides set it after parsing
-    Ok(match r.integrator.as_str() {
-        "single_scatter" => Integrator::SingleScatter(SingleScatter),
-        "path" => Integrator::Path(PathTracer {
+    let Ok(kind) = r.integrator.parse::<IntegratorKind>() else {
+        let names = IntegratorKind::ALL.map(|k| format!("\"{}\"", k.name()));
+        return Err(src.error(
+            "render.integrator",
+            format!(
+                "unknown integrator \"{}\"; available: {}",
+                r.integrator,
+                names.join(", ")
+            ),
+        ));
+    };
+    Ok(match kind {
+        IntegratorKind::SingleScatter => Integrator::SingleScatter(SingleScatter),
+        IntegratorKind::Path => Integrator::Path(PathTracer {
             max_depth,
             rr_depth: r.rr_depth,
         }),
-        "p1" => p1_integrator(r, src)?,
-        other => {
-            return Err(src.error(
-                "render.integrator",
-                format!(
-                "unknown integrator \"{other}\"; available: \"single_scatter\", \"path\", \"p1\""
-            ),
-            ))
-        }
+        IntegratorKind::P1 => p1_integrator(r, src)?,
     })
 }
 
