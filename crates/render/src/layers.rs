@@ -56,8 +56,16 @@ impl Layer {
 }
 
 /// Adds the layers `names` (of [`LAYER_NAMES`]) to `film`, which `integrator` rendered
-/// from `scene` with `settings`; layers already present are replaced. See the
-/// [module docs](self) for what each holds.
+/// from `scene` with `settings`; layers already present are replaced. An unknown name
+/// is an error listing the known ones, and nothing is added.
+///
+/// - `"depth"`: channel `Z`, the expected distance along the pixel's centre ray to the
+///   first collision in a medium or the first surface, given one (`+inf` otherwise),
+///   marched without noise at the render's step for any integrator.
+/// - `"transmittance"`: channel `transmittance.Y`, 1 - alpha.
+/// - `"scattering"`: `single.R/G/B`, the image without multiply scattered light, and
+///   `multiple.R/G/B`, the rest; `path` and `p1` render the scene a second time
+///   (`max_depth = 1` on the same random streams, or `single_scatter`).
 pub fn add_layers(
     film: &mut Film,
     names: &[&str],

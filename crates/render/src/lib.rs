@@ -7,9 +7,13 @@
 //! - [`RenderSettings`]: image size, samples per pixel, seed, step control.
 //! - [`LightPass`] (pass 1 of the paper's §3.2): per light and medium, a [`LightGrid`]
 //!   of optical depth toward the light.
-//! - [`Integrator`]: the closed set of rendering methods; today
-//!   [`SingleScatter`], the two-pass low-albedo renderer.
-//! - [`optical_depth`]: the shared ray march of extinction, with empty-space skipping.
+//! - [`Integrator`]: the closed set of rendering methods: [`SingleScatter`] (the
+//!   paper's two-pass low-albedo method, §3.2), [`P1`] (its high-albedo method, §4)
+//!   and [`PathTracer`] (the unbiased reference).
+//! - The deterministic ray march (`march.rs`) is written once: the eye rays of pass 2,
+//!   their chunked fast path, [`optical_depth`] and the depth layer fill it; delta and
+//!   ratio tracking (`tracking.rs`) serve the path tracer.
+//! - [`add_layers`]: optional EXR layers (depth, transmittance, single/multiple split).
 //!
 //! # Example
 //! ```
@@ -31,7 +35,7 @@
 #![deny(missing_docs)]
 
 mod film;
-pub mod integrator;
+mod integrator;
 mod layers;
 mod light_grid;
 mod march;
@@ -44,18 +48,15 @@ mod tracking;
 
 pub use film::Film;
 pub use integrator::{
-    medium_step, step_length, FluxLimiter, Integrator, P1Options, P1Solution, P1Solver, PathTracer,
-    RenderStats, SingleScatter, P1,
+    step_length, FluxLimiter, Integrator, P1Options, P1Solution, P1Solver, PathTracer, RenderStats,
+    SingleScatter, P1,
 };
 pub use layers::{add_layers, LAYER_NAMES};
-pub use light_grid::{LightGrid, LightPass, NodeGrid};
-pub use march::{analytic_optical_depth, nonempty_runs, optical_depth, Media};
+pub use light_grid::{LightGrid, LightPass};
+pub use march::{optical_depth, Media};
 pub use scene::Scene;
-pub use settings::{
-    LightGridMethod, LightGridSettings, RenderSettings, MAX_IMAGE_SIDE, MAX_SPP, MIN_STEP_CELLS,
-};
+pub use settings::{LightGridMethod, LightGridSettings, RenderSettings};
 pub use surfaces::Surfaces;
-pub use tracking::majorant_segments;
 
 /// Errors from rendering.
 #[derive(Debug, thiserror::Error)]

@@ -41,7 +41,7 @@ pub const OCCLUDED_TAU: f32 = 40.0;
 /// Values on the nodes of a regular lattice spanning a box, corners included, with
 /// trilinear interpolation (clamped to the box).
 #[derive(Clone, Debug)]
-pub struct NodeGrid {
+pub(crate) struct NodeGrid {
     dims: [usize; 3],
     min: Vec3,
     spacing: Vec3,
@@ -71,7 +71,8 @@ impl NodeGrid {
     }
 
     /// Node counts `[nx, ny, nz]`.
-    pub fn dims(&self) -> [usize; 3] {
+    #[cfg(test)]
+    fn dims(&self) -> [usize; 3] {
         self.dims
     }
 
@@ -82,8 +83,8 @@ impl NodeGrid {
     }
 
     /// Value at node `(i, j, k)`.
-    #[inline]
-    pub fn value(&self, i: usize, j: usize, k: usize) -> f32 {
+    #[cfg(test)]
+    fn value(&self, i: usize, j: usize, k: usize) -> f32 {
         self.data[(k * self.dims[1] + j) * self.dims[0] + i]
     }
 
@@ -159,14 +160,14 @@ impl NodeGrid {
 #[derive(Clone, Debug)]
 pub struct LightGrid {
     /// tau at each node, in the grid's own space.
-    pub tau: NodeGrid,
+    pub(crate) tau: NodeGrid,
     /// Maps medium-space points into the grid's space (`None`: the same space).
-    pub grid_from_medium: Option<Affine3A>,
+    pub(crate) grid_from_medium: Option<Affine3A>,
     /// Light-aligned grids with surfaces: per column `(j, k)`, the distance along the
     /// column (grid x, from the grid's start) beyond which a surface hides the light.
     /// Interpolated across columns, it clips the light exactly at a plane and within a
     /// cell at a silhouette, without blurring tau along the column.
-    pub column_shadow: Option<Vec<f32>>,
+    pub(crate) column_shadow: Option<Vec<f32>>,
 }
 
 impl LightGrid {

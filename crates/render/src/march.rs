@@ -51,7 +51,7 @@ const MAX_STEPS_PER_RUN: f32 = 1e7;
 /// Collects into `out` the sorted intervals of `[t0, t1]` where some medium may have
 /// non-zero density along `ray` (world space). Every medium's entry and exit is an
 /// interval end, so no interval holds a jump of sigma_t from a box face inside it.
-pub fn nonempty_runs(
+pub(crate) fn nonempty_runs(
     media: &[Medium],
     which: Media,
     ray: &Ray,
@@ -112,7 +112,7 @@ pub fn nonempty_runs(
 
 /// Exact optical depth of the analytic media along `ray` over `[t0, t1]`.
 #[inline]
-pub fn analytic_optical_depth(media: &[Medium], ray: &Ray, t0: f32, t1: f32) -> f32 {
+pub(crate) fn analytic_optical_depth(media: &[Medium], ray: &Ray, t0: f32, t1: f32) -> f32 {
     media
         .iter()
         .filter_map(Medium::as_analytic)

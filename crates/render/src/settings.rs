@@ -51,7 +51,7 @@ pub struct RenderSettings {
     /// Seed of every random stream.
     pub seed: u64,
     /// Ray-march step, in voxels of the medium's finest axis (axes with fewer than
-    /// [`MIN_STEP_CELLS`] voxels count as that many, so a one-voxel homogeneous box is
+    /// 16 voxels count as that many, so a one-voxel homogeneous box is
     /// still marched finely); the error falls as step^2.
     pub step: f32,
     /// An explicit step in scene units, overriding `step`.
@@ -91,12 +91,10 @@ impl Default for RenderSettings {
 }
 
 /// Axes of fewer voxels than this count as this many when the step is set in voxels.
-pub const MIN_STEP_CELLS: usize = 16;
+pub(crate) const MIN_STEP_CELLS: usize = 16;
 
 /// Largest image side accepted.
-pub const MAX_IMAGE_SIDE: usize = 32_768;
-/// Largest samples per pixel accepted by default (see [`voltrace_core::limits::SPP`]).
-pub const MAX_SPP: usize = voltrace_core::limits::SPP.default as usize;
+pub(crate) const MAX_IMAGE_SIDE: usize = 32_768;
 
 impl RenderSettings {
     /// The pixels rendered, `[x0, y0, x1, y1)`: the window, or the whole image.

@@ -28,7 +28,7 @@ pub(crate) struct Collision {
 /// `(t_start, t_end, sigma_maj)`: each grid medium's block maxima times kappa, each
 /// analytic medium's own bound, summed where media overlap. Pieces where it is zero
 /// are left out.
-pub fn majorant_segments(
+pub(crate) fn majorant_segments(
     media: &[Medium],
     which: Media,
     ray: &Ray,

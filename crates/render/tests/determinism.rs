@@ -283,7 +283,9 @@ fn p1_solver_variants_are_deterministic() {
     ] {
         let what = format!(
             "{:?} {:?} {:?}",
-            p1.options().solver, p1.options().flux_limiter, p1.options().series_order
+            p1.options().solver,
+            p1.options().flux_limiter,
+            p1.options().series_order
         );
         assert_deterministic(&what, &Integrator::P1(p1), &scene, &settings(4));
     }

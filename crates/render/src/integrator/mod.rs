@@ -9,7 +9,7 @@ mod single_scatter;
 
 pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1};
 pub use path::PathTracer;
-pub use single_scatter::{medium_step, step_length, SingleScatter};
+pub use single_scatter::{step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};
 use std::sync::atomic::AtomicBool;

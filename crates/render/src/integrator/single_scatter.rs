@@ -26,7 +26,8 @@ use crate::march::{
     analytic_optical_depth, march, nonempty_runs, optical_depth, MarchSamples, Media, Samples,
 };
 use crate::pixels::render_pixels;
-use crate::{Film, RenderError, RenderSettings, Scene, MIN_STEP_CELLS};
+use crate::settings::MIN_STEP_CELLS;
+use crate::{Film, RenderError, RenderSettings, Scene};
 use glam::Vec3;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -382,8 +383,9 @@ impl MarchSamples<2, 3> for EyeSamples<'_, '_> {
     }
 }
 
-/// The finest march step in scene units over all media (see [`medium_step`]): the
-/// step of pass 1's marches.
+/// The finest march step in scene units over all media (`render.step_length`, else
+/// `render.step` voxels of a grid or feature lengths of an analytic medium): the step
+/// of pass 1's marches.
 pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
     scene
         .media
@@ -396,7 +398,7 @@ pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
 /// `render.step` voxels of a grid (axes of fewer than [`MIN_STEP_CELLS`] voxels counted
 /// as that many) or `render.step` feature lengths of an analytic medium. Where media
 /// overlap, eye rays take the finest step among them.
-pub fn medium_step(m: &Medium, settings: &RenderSettings) -> f32 {
+pub(crate) fn medium_step(m: &Medium, settings: &RenderSettings) -> f32 {
     settings.step_length.unwrap_or_else(|| {
         settings.step
             * match m {

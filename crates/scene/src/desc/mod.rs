@@ -2,7 +2,7 @@
 //! of the scene (this file holds the whole and the shared value types). Every struct
 //! rejects unknown keys. A table whose `type` key picks among shapes of table (a
 //! density source) is an enum with one variant per type, read by
-//! [`voltrace_toml::by_type`], so each type's keys are its variant's fields and a key
+//! [`voltrace_toml::by_type()`], so each type's keys are its variant's fields and a key
 //! of another type is an unknown key; named choices (solvers, limiters, tone curves,
 //! layouts) are unit enums. `docs/SCENES.md` documents each key with units and
 //! defaults.

@@ -125,7 +125,7 @@ pub struct P1Options {
     pub sigma_floor: f32,
     /// Scattering orders computed without the diffusion approximation: 1, the paper's
     /// method (P1 carries every order from the second on), or 2, the second order too, by
-    /// discrete-ordinates sweeps on the P1 grid ([`once_scattered`]; P1 carries the
+    /// discrete-ordinates sweeps on the P1 grid (docs/THEORY.md §6; P1 carries the
     /// third on).
     pub exact_orders: usize,
     /// Directions of the second order's discrete-ordinates sweeps (`exact_orders = 2`).
