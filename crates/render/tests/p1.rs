@@ -283,9 +283,10 @@ fn perturbation_series_sums_to_the_direct_solve() {
 }
 
 #[test]
-fn flux_limiter_stays_bounded_on_a_porous_forward_scattering_cloud() {
+fn p1_on_a_porous_forward_scattering_cloud_is_within_its_documented_error() {
     // A shaped noise cloud with empty pores and g = 0.3 (the demo's medium, smaller):
-    // where phi vanishes the limiter must not decouple cells (it once gave 1e28).
+    // where phi vanishes the limiter must not decouple cells (it once gave 1e28), and
+    // the default is as accurate as on the benchmark cloud.
     let dims = [48, 48, 24];
     let params = voltrace_gen::CloudParams {
         dims,
@@ -338,11 +339,32 @@ fn flux_limiter_stays_bounded_on_a_porous_forward_scattering_cloud() {
         ..Default::default()
     };
     let path = Integrator::Path(PathTracer::default())
-        .render(&scene, &RenderSettings { spp: 64, ..s }, &|_| {})
+        .render(&scene, &RenderSettings { spp: 512, ..s }, &|_| {})
         .unwrap();
     let max = |f: &Film| f.rgb.iter().map(|c| c.max_element()).fold(0.0f32, f32::max);
-    // Both limiters (the default and the sum limiter).
-    for flux_limiter in [FluxLimiter::LevermorePomraning, FluxLimiter::Sum] {
+    let variance = path.variance.as_ref().unwrap();
+    let n = path.rgb.len() as f64;
+    // The reference's standard error: of its mean, and as a relative RMSE over pixels.
+    let mean_se = variance.iter().map(|v| v.x as f64).sum::<f64>().sqrt() / n;
+    let ref_square: f64 = path.rgb.iter().map(|c| (c.x as f64).powi(2)).sum();
+    let noise = (variance.iter().map(|v| v.x as f64).sum::<f64>() / ref_square).sqrt();
+    // P1's own error: the relative RMSE against the reference, less the reference's noise.
+    let error = |p1: &Film| {
+        let se: f64 = p1
+            .rgb
+            .iter()
+            .zip(&path.rgb)
+            .map(|(a, b)| ((a.x - b.x) as f64).powi(2))
+            .sum();
+        (se / ref_square - noise * noise).max(0.0).sqrt()
+    };
+    // Measured against 512 spp (noise 5.5%): the sum limiter (the default) 2.1% low in
+    // the mean and 7.6% relative RMSE, as on the benchmark cloud (docs/ACCURACY.md: 7.2%,
+    // within the 10% target); Levermore-Pomraning 6.8% low and 9.8%.
+    for (flux_limiter, mean_bias, rmse) in [
+        (FluxLimiter::Sum, 0.03, 0.10),
+        (FluxLimiter::LevermorePomraning, 0.08, 0.15),
+    ] {
         let p1 = Integrator::P1(
             P1::new(P1Options {
                 flux_limiter,
@@ -352,16 +374,23 @@ fn flux_limiter_stays_bounded_on_a_porous_forward_scattering_cloud() {
         )
         .render(&scene, &s, &|_| {})
         .unwrap();
+        // The brightest pixel is lit directly (measured: p1 within 0.1% of path there);
+        // a limiter that decouples cells overshoots by orders of magnitude.
         assert!(
-            max(&p1) < 2.0 * max(&path),
+            max(&p1) < 1.05 * max(&path),
             "{flux_limiter:?}: p1 max {} vs path max {}",
             max(&p1),
             max(&path)
         );
         let (a, b) = (mean(&p1), mean(&path));
         assert!(
-            ((a - b) / b).abs() < 0.3,
-            "{flux_limiter:?}: p1 mean {a} vs path {b}"
+            (a - b).abs() < mean_bias * b + 4.0 * mean_se,
+            "{flux_limiter:?}: p1 mean {a} vs path {b} +- {mean_se}"
+        );
+        let e = error(&p1);
+        assert!(
+            e < rmse,
+            "{flux_limiter:?}: relative RMSE {e} beyond the reference's noise {noise}"
         );
     }
 }
