@@ -195,3 +195,77 @@ impl Solver {
         (x, self.max_iterations, residual)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pressure projection's system (crates/sim/src/pressure.rs): the 7-point
+    /// Laplacian on `n` cells with walls on every side (homogeneous Neumann), a
+    /// mean-free right-hand side.
+    fn neumann_poisson(n: [usize; 3]) -> (Operator, Vec<f64>) {
+        let [nx, ny, nz] = n;
+        let cells = nx * ny * nz;
+        let coupling = |len: usize, i: usize| if i + 1 < len { 1.0 } else { 0.0 };
+        let (mut cx, mut cy, mut cz) = (vec![0.0; cells], vec![0.0; cells], vec![0.0; cells]);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = (k * ny + j) * nx + i;
+                    cx[c] = coupling(nx, i);
+                    cy[c] = coupling(ny, j);
+                    cz[c] = coupling(nz, k);
+                }
+            }
+        }
+        let mut diag = vec![0.0; cells];
+        for c in 0..cells {
+            diag[c] += cx[c] + cy[c] + cz[c];
+            if c % nx > 0 {
+                diag[c] += cx[c - 1];
+            }
+            if (c / nx) % ny > 0 {
+                diag[c] += cy[c - nx];
+            }
+            if c / (nx * ny) > 0 {
+                diag[c] += cz[c - nx * ny];
+            }
+        }
+        let mut b: Vec<f64> = (0..cells)
+            .map(|c| ((c as f64 * 0.618_034).fract() - 0.5) * 2.0)
+            .collect();
+        let mean = b.iter().sum::<f64>() / cells as f64;
+        b.iter_mut().for_each(|v| *v -= mean);
+        let a = Operator {
+            dims: n,
+            diag,
+            cx,
+            cy,
+            cz,
+        };
+        (a, b)
+    }
+
+    /// Whether P1's multigrid could serve the pressure projection too: its
+    /// multigrid-preconditioned CG on the projection's system, to the projection's
+    /// tolerance (1e-6). A measurement, not a check (docs/PERFORMANCE.md, "One multigrid
+    /// for P1 and the pressure projection?"):
+    /// `cargo test --release -p voltrace-render --lib -- --ignored --nocapture poisson`.
+    #[test]
+    #[ignore]
+    fn p1_multigrid_on_the_pressure_poisson_system() {
+        let solver = Solver {
+            kind: P1Solver::Multigrid,
+            max_iterations: 1000,
+        };
+        for n in [[32, 32, 32], [64, 64, 48], [128, 128, 96]] {
+            let (a, b) = neumann_poisson(n);
+            let start = std::time::Instant::now();
+            let (_, it, residual) = solver.solve_checked(&a, &b, None, 1e-6).unwrap();
+            println!(
+                "{n:?}: {it} iterations, relative residual {residual:.2e}, {:.3} s",
+                start.elapsed().as_secs_f64()
+            );
+        }
+    }
+}
