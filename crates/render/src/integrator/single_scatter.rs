@@ -67,9 +67,7 @@ impl SingleScatter {
         progress: &(dyn Fn(usize) + Sync),
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
-        let start = Instant::now();
-        let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
-        let light_pass_seconds = start.elapsed().as_secs_f64();
+        let (pass, light_pass_seconds) = timed_light_pass(scene, settings)?;
         let (film, stats) = self.eye_pass_with(scene, settings, &pass, None, progress, cancel);
         Ok((
             film,
@@ -381,6 +379,16 @@ impl MarchSamples<2, 3> for EyeSamples<'_, '_> {
             0.0
         }
     }
+}
+
+/// Pass 1 at the march step of `settings`, and the seconds it took.
+pub(super) fn timed_light_pass(
+    scene: &Scene,
+    settings: &RenderSettings,
+) -> Result<(LightPass, f64), RenderError> {
+    let start = Instant::now();
+    let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
+    Ok((pass, start.elapsed().as_secs_f64()))
 }
 
 /// The finest march step in scene units over all media (`render.step_length`, else

@@ -51,7 +51,7 @@ use self::assembly::Grid;
 use self::once_scattered::once_scattered_field;
 use self::operator::dot;
 use self::solvers::Solver;
-use super::single_scatter::step_length;
+use super::single_scatter::timed_light_pass;
 use super::{RenderStats, SingleScatter};
 use crate::light_grid::LightPass;
 use crate::{Film, RenderError, RenderSettings, Scene};
@@ -241,9 +241,7 @@ impl P1 {
         progress: &(dyn Fn(usize) + Sync),
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
-        let start = Instant::now();
-        let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
-        let light_pass_seconds = start.elapsed().as_secs_f64();
+        let (pass, light_pass_seconds) = timed_light_pass(scene, settings)?;
         let start = Instant::now();
         let solution = self.solve(scene, &pass)?;
         let solve_seconds = start.elapsed().as_secs_f64();
