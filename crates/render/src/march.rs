@@ -266,16 +266,14 @@ pub(crate) fn march<const SLOTS: usize, const C: usize, S: MarchSamples<SLOTS, C
         let mut slope = [0.0f32; SLOTS];
         let mut e = [1.0f32; SLOTS];
         if S::EXACT_TAU {
-            let mut dtau = [0.0f32; SLOTS];
             for i in 1..SLOTS {
-                dtau[i] = trapezoid(v.sigma_t[i - 1], v.sigma_t[i], dt);
-            }
-            for (i, dtau) in dtau.iter_mut().enumerate().take(count + 1).skip(first) {
-                let t0 = chunk.a + dt * (chunk.k0 + i - 2) as f32;
-                *dtau += samples.exact_tau(t0, t0 + dt);
-            }
-            for i in 1..SLOTS {
-                (absorbed[i], slope[i], e[i]) = linear_source_step(dtau[i]);
+                let mut dtau = trapezoid(v.sigma_t[i - 1], v.sigma_t[i], dt);
+                if (first..=count).contains(&i) {
+                    // Step i runs from sample k0 + i - 2 to k0 + i - 1.
+                    let t0 = chunk.a + dt * (chunk.k0 + i - 2) as f32;
+                    dtau += samples.exact_tau(t0, t0 + dt);
+                }
+                (absorbed[i], slope[i], e[i]) = linear_source_step(dtau);
             }
         } else {
             // This loop vectorizes; the accumulation after it is serial.
