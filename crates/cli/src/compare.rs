@@ -28,7 +28,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
             a.reference.display()
         );
     }
-    let e = voltrace_image::image_errors(&test, &reference, 4);
+    let e = voltrace_image::image_errors(&test, &reference, 4)?;
     println!(
         "test       {}  (mean {:.6e})",
         a.test.display(),

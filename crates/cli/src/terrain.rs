@@ -76,7 +76,6 @@ pub fn run(a: TerrainArgs) -> Result<()> {
         format!("{n} x {n} heights")
     } else {
         let mesh = TriangleMesh::height_field(&heights, n, n, [x0, y0], [x1, y1])
-            .map_err(anyhow::Error::msg)
             .context("cannot mesh the height field")?;
         write_obj(&a.output, &mesh, &params)?;
         format!(

@@ -11,7 +11,9 @@
 //!   [`MajorantGrid`] for empty-space skipping and delta tracking, and the `.npy` and
 //!   Mitsuba `.vol` readers and writers.
 //! - [`phase`]: the closed set of phase functions ([`PhaseFunction`]) with `eval`,
-//!   `sample` and `pdf`.
+//!   `sample` and `pdf`; [`PhaseError`] refuses an out-of-range asymmetry parameter.
+//! - [`limits`]: the stated limits on one run's size; [`LimitError`] names the limit
+//!   refused and the environment variable that raises it.
 //! - [`blackbody`]: Planck's law, the CIE 1931 matching functions and linear sRGB.
 //! - [`rng`]: deterministic per-pixel random streams.
 //! - [`stats`]: a chi-square goodness-of-fit test for samplers on the sphere.
@@ -39,8 +41,9 @@ pub mod stats;
 
 pub use glam::{Affine3A, Mat3, Vec3};
 pub use grid::{DenseGrid, DensityGrid, GridError, MajorantGrid, MajorantSegment};
+pub use limits::LimitError;
 pub use math::{Bounds3, Ray};
-pub use phase::{PhaseFunction, PhaseSample};
+pub use phase::{PhaseError, PhaseFunction, PhaseSample};
 
 /// Colour as linear RGB; also used for spectral quantities sampled at three wavelengths.
 pub type Rgb = Vec3;

@@ -11,6 +11,23 @@
 //! | mirror and glass bounces per path (`specular_depth`) | 64 | `VOLTRACE_MAX_SPECULAR_DEPTH` |
 //! | live particles | 10^7 | `VOLTRACE_MAX_PARTICLES` (or `max_particles` in the file, up to it) |
 
+/// A request beyond a [`Limit`]: the value asked for, the limit in force and the
+/// environment variable that raises it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{value} {what} exceed the limit of {limit}; raise it with the environment variable {env} if the machine has the memory and time"
+)]
+pub struct LimitError {
+    /// The value asked for.
+    pub value: u64,
+    /// What is limited (the limit's [`Limit::what`]).
+    pub what: &'static str,
+    /// The limit in force when checked.
+    pub limit: u64,
+    /// The environment variable that overrides the limit.
+    pub env: &'static str,
+}
+
 /// A limit: its default and the environment variable that overrides it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Limit {
@@ -32,14 +49,16 @@ impl Limit {
             .unwrap_or(self.default)
     }
 
-    /// `Err(message)` naming the limit and how to raise it when `value` exceeds it.
-    pub fn check(&self, value: u64) -> Result<(), String> {
+    /// A [`LimitError`] naming the limit and how to raise it when `value` exceeds it.
+    pub fn check(&self, value: u64) -> Result<(), LimitError> {
         let limit = self.get();
         if value > limit {
-            Err(format!(
-                "{value} {} exceed the limit of {limit}; raise it with the environment variable {} if the machine has the memory and time",
-                self.what, self.env
-            ))
+            Err(LimitError {
+                value,
+                what: self.what,
+                limit,
+                env: self.env,
+            })
         } else {
             Ok(())
         }
@@ -101,6 +120,8 @@ mod tests {
         };
         assert!(l.check(10).is_ok());
         let e = l.check(11).unwrap_err();
+        assert_eq!((e.value, e.limit), (11, 10));
+        let e = e.to_string();
         assert!(e.contains("11 widgets exceed the limit of 10"), "{e}");
         assert!(e.contains("VOLTRACE_TEST_LIMIT_UNSET"), "{e}");
     }

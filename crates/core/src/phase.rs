@@ -17,6 +17,14 @@ use std::f32::consts::PI;
 
 const INV_4PI: f32 = 1.0 / (4.0 * PI);
 
+/// A Henyey-Greenstein asymmetry parameter outside (-1, 1) (or not a number).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("g = {g}: the asymmetry parameter must lie in (-1, 1)")]
+pub struct PhaseError {
+    /// The rejected asymmetry parameter.
+    pub g: f32,
+}
+
 /// The closed set of phase functions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PhaseFunction {
@@ -44,13 +52,11 @@ pub struct PhaseSample {
 
 impl PhaseFunction {
     /// Henyey-Greenstein with `g`, checked to lie in (-1, 1).
-    pub fn henyey_greenstein(g: f32) -> Result<Self, String> {
+    pub fn henyey_greenstein(g: f32) -> Result<Self, PhaseError> {
         if g.is_finite() && g > -1.0 && g < 1.0 {
             Ok(PhaseFunction::HenyeyGreenstein { g })
         } else {
-            Err(format!(
-                "g = {g}: the asymmetry parameter must lie in (-1, 1)"
-            ))
+            Err(PhaseError { g })
         }
     }
 
@@ -204,5 +210,11 @@ mod tests {
         assert!(PhaseFunction::henyey_greenstein(1.0).is_err());
         assert!(PhaseFunction::henyey_greenstein(f32::NAN).is_err());
         assert!(PhaseFunction::henyey_greenstein(0.9).is_ok());
+        assert_eq!(
+            PhaseFunction::henyey_greenstein(-1.5)
+                .unwrap_err()
+                .to_string(),
+            "g = -1.5: the asymmetry parameter must lie in (-1, 1)"
+        );
     }
 }

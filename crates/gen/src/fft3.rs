@@ -3,11 +3,31 @@
 
 use rayon::prelude::*;
 use rustfft::{num_complex::Complex32, FftDirection, FftPlanner};
+use voltrace_core::GridError;
 
-/// Transforms `data` (length nx*ny*nz, x fastest) forward or inverse, unnormalised.
-pub fn fft3(data: &mut [Complex32], dims: [usize; 3], direction: FftDirection) {
+/// Transforms `data` (length nx*ny*nz, x fastest) forward or inverse, unnormalised. A
+/// zero side is a [`GridError::ZeroSize`], another length a
+/// [`GridError::LengthMismatch`]; `data` is then left as it was.
+pub fn fft3(
+    data: &mut [Complex32],
+    dims: [usize; 3],
+    direction: FftDirection,
+) -> Result<(), GridError> {
     let [nx, ny, nz] = dims;
-    assert_eq!(data.len(), nx * ny * nz, "fft3: data length");
+    if dims.contains(&0) {
+        return Err(GridError::ZeroSize { dims });
+    }
+    let expected = nx
+        .checked_mul(ny)
+        .and_then(|n| n.checked_mul(nz))
+        .unwrap_or(usize::MAX);
+    if data.len() != expected {
+        return Err(GridError::LengthMismatch {
+            dims,
+            expected,
+            got: data.len(),
+        });
+    }
     let mut planner = FftPlanner::<f32>::new();
     // Along x: rows are contiguous.
     let fx = planner.plan_fft(nx, direction);
@@ -47,6 +67,7 @@ pub fn fft3(data: &mut [Complex32], dims: [usize; 3], direction: FftDirection) {
             data[z * slab + xy] = v;
         }
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -61,8 +82,8 @@ mod tests {
             .map(|i| Complex32::new((i as f32 * 0.37).sin(), (i as f32).cos()))
             .collect();
         let mut d = orig.clone();
-        fft3(&mut d, dims, FftDirection::Forward);
-        fft3(&mut d, dims, FftDirection::Inverse);
+        fft3(&mut d, dims, FftDirection::Forward).unwrap();
+        fft3(&mut d, dims, FftDirection::Inverse).unwrap();
         for (a, b) in d.iter().zip(&orig) {
             assert!((a / n as f32 - b).norm() < 1e-5);
         }
@@ -79,7 +100,7 @@ mod tests {
                 Complex32::new(ph.cos(), ph.sin())
             })
             .collect();
-        fft3(&mut d, dims, FftDirection::Forward);
+        fft3(&mut d, dims, FftDirection::Forward).unwrap();
         let peak = (kz * 8 + ky) * 8 + kx;
         assert!((d[peak].norm() - 512.0).abs() < 1e-2);
         assert!(d
@@ -87,5 +108,27 @@ mod tests {
             .enumerate()
             .filter(|(i, _)| *i != peak)
             .all(|(_, v)| v.norm() < 1e-2));
+    }
+
+    #[test]
+    fn a_wrong_length_or_zero_side_is_an_error() {
+        let mut d = vec![Complex32::new(1.0, 0.0); 7];
+        let e = fft3(&mut d, [2, 2, 2], FftDirection::Forward).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                GridError::LengthMismatch {
+                    expected: 8,
+                    got: 7,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(matches!(
+            fft3(&mut [], [0, 2, 2], FftDirection::Forward),
+            Err(GridError::ZeroSize { .. })
+        ));
+        assert!(d.iter().all(|v| *v == Complex32::new(1.0, 0.0)));
     }
 }

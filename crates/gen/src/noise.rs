@@ -128,7 +128,7 @@ pub fn fractal_noise(dims: [usize; 3], beta: f32, seed: u64) -> Result<Vec<f32>,
                 *v = Complex32::new(StandardNormal.sample(&mut rng), 0.0);
             }
         });
-    fft3(&mut buf, dims, FftDirection::Forward);
+    fft3(&mut buf, dims, FftDirection::Forward)?;
     // Filter by |k|^(-beta/2); remove the mean.
     let freq = |i: usize, n: usize| {
         let i = i as f32;
@@ -148,7 +148,7 @@ pub fn fractal_noise(dims: [usize; 3], beta: f32, seed: u64) -> Result<Vec<f32>,
             *v *= if k2 > 0.0 { k2.powf(-beta / 4.0) } else { 0.0 };
         }
     });
-    fft3(&mut buf, dims, FftDirection::Inverse);
+    fft3(&mut buf, dims, FftDirection::Inverse)?;
     let mut out: Vec<f32> = buf.into_iter().map(|c| c.re).collect();
     let mean = out.iter().map(|&v| v as f64).sum::<f64>() / n as f64;
     let var = out.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n as f64;
@@ -247,10 +247,22 @@ pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
 }
 
 /// Radially averaged power spectrum of `data` in logarithmic |k| bins (cycles per
-/// sample): pairs (mean |k|, mean power) for the non-empty bins.
-pub fn radial_power_spectrum(data: &[f32], dims: [usize; 3], bins: usize) -> Vec<(f64, f64)> {
+/// sample): pairs (mean |k|, mean power) for the non-empty bins. `data` must hold the
+/// `nx * ny * nz` values of `dims` ([`GenError::Grid`] otherwise) and `bins` be at
+/// least 1 ([`GenError::Param`]).
+pub fn radial_power_spectrum(
+    data: &[f32],
+    dims: [usize; 3],
+    bins: usize,
+) -> Result<Vec<(f64, f64)>, GenError> {
+    if bins == 0 {
+        return Err(GenError::Param {
+            key: "bins",
+            message: "0: must be at least 1".into(),
+        });
+    }
     let mut c: Vec<Complex32> = data.iter().map(|&v| Complex32::new(v, 0.0)).collect();
-    fft3(&mut c, dims, FftDirection::Forward);
+    fft3(&mut c, dims, FftDirection::Forward)?;
     let [nx, ny, nz] = dims;
     let freq = |i: usize, n: usize| {
         let (i, n) = (i as f64, n as f64);
@@ -282,10 +294,11 @@ pub fn radial_power_spectrum(data: &[f32], dims: [usize; 3], bins: usize) -> Vec
             }
         }
     }
-    acc.into_iter()
+    Ok(acc
+        .into_iter()
         .filter(|a| a.2 > 0)
         .map(|(k, p, n)| (k / n as f64, p / n as f64))
-        .collect()
+        .collect())
 }
 
 #[cfg(test)]
@@ -295,6 +308,7 @@ mod tests {
     /// Least-squares slope of log power against log |k| over `[k_lo, k_hi]`.
     fn slope(data: &[f32], dims: [usize; 3], k_lo: f64, k_hi: f64) -> f64 {
         let pts: Vec<(f64, f64)> = radial_power_spectrum(data, dims, 24)
+            .unwrap()
             .into_iter()
             .filter(|(k, _)| *k >= k_lo && *k <= k_hi)
             .map(|(k, p)| (k.ln(), p.ln()))

@@ -6,6 +6,7 @@ use voltrace_gen::{radial_power_spectrum, terrain, GenError, TerrainParams};
 /// Least-squares slope of log power against log |k| over `[k_lo, k_hi]`.
 fn slope(data: &[f32], n: usize, k_lo: f64, k_hi: f64) -> f64 {
     let pts: Vec<(f64, f64)> = radial_power_spectrum(data, [n, n, 1], 24)
+        .unwrap()
         .into_iter()
         .filter(|(k, _)| *k >= k_lo && *k <= k_hi)
         .map(|(k, p)| (k.ln(), p.ln()))

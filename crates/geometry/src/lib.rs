@@ -26,7 +26,7 @@ mod shape;
 
 pub use bvh::Bvh;
 pub use material::{BsdfSample, Material};
-pub use mesh::TriangleMesh;
+pub use mesh::{MeshError, ObjError, TriangleMesh};
 pub use shape::{Plane, Prim, PrimHit, PrimKind, T_EPSILON};
 
 use glam::{Affine3A, Vec3};
@@ -40,6 +40,9 @@ pub enum GeometryError {
     /// A shape parameter out of range.
     #[error("{0}")]
     Invalid(String),
+    /// A triangle mesh that fails [`TriangleMesh::validate`].
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
     /// An OBJ file that cannot be read.
     #[error("{path}: {message}")]
     Obj {
@@ -178,7 +181,7 @@ impl GeometryBuilder {
         transform: &Affine3A,
         surface: u32,
     ) -> Result<(), GeometryError> {
-        mesh.validate().map_err(GeometryError::Invalid)?;
+        mesh.validate()?;
         let p: Vec<Vec3> = mesh
             .positions
             .iter()

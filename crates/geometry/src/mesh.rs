@@ -6,6 +6,70 @@ use std::path::Path;
 
 use crate::GeometryError;
 
+/// A triangle mesh that breaks its own rules ([`TriangleMesh::validate`]) or a height
+/// field that cannot be meshed ([`TriangleMesh::height_field`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// The index count is not a whole number of triangles.
+    #[error("{indices} indices: not a multiple of 3")]
+    IndexCount {
+        /// How many indices the mesh has.
+        indices: usize,
+    },
+    /// An index names no vertex.
+    #[error("index {index} out of range ({vertices} vertices)")]
+    IndexRange {
+        /// The first index out of range.
+        index: u32,
+        /// How many vertices the mesh has.
+        vertices: usize,
+    },
+    /// Normals are given, but not one per vertex.
+    #[error("{normals} normals for {vertices} vertices")]
+    NormalCount {
+        /// How many normals the mesh has.
+        normals: usize,
+        /// How many vertices it has.
+        vertices: usize,
+    },
+    /// A vertex position is infinite or NaN.
+    #[error("vertex {position:?} is not finite")]
+    NonFinite {
+        /// The first such position.
+        position: Vec3,
+    },
+    /// A height field too small, or whose height count is not `nx * ny`.
+    #[error(
+        "a height field needs at least 2 x 2 samples and nx * ny heights (got {nx} x {ny}, {heights} heights)"
+    )]
+    HeightFieldShape {
+        /// Samples along x.
+        nx: usize,
+        /// Samples along y.
+        ny: usize,
+        /// How many heights were given.
+        heights: usize,
+    },
+    /// A height is infinite or NaN.
+    #[error("height {z} is not finite")]
+    NonFiniteHeight {
+        /// The first such height.
+        z: f32,
+    },
+}
+
+/// Malformed OBJ text ([`TriangleMesh::parse_obj`]): `line N: what is wrong`, or only
+/// what is wrong where no line is to blame.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{}{message}", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+pub struct ObjError {
+    /// The 1-based line, where one is to blame.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
+}
+
 /// An indexed triangle mesh.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriangleMesh {
@@ -24,22 +88,24 @@ impl TriangleMesh {
     }
 
     /// Checks that every index names a vertex and every position is finite.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), MeshError> {
         if !self.indices.len().is_multiple_of(3) {
-            return Err(format!(
-                "{} indices: not a multiple of 3",
-                self.indices.len()
-            ));
+            return Err(MeshError::IndexCount {
+                indices: self.indices.len(),
+            });
         }
         let n = self.positions.len();
-        if let Some(i) = self.indices.iter().find(|&&i| i as usize >= n) {
-            return Err(format!("index {i} out of range ({n} vertices)"));
+        if let Some(&index) = self.indices.iter().find(|&&i| i as usize >= n) {
+            return Err(MeshError::IndexRange { index, vertices: n });
         }
         if !self.normals.is_empty() && self.normals.len() != n {
-            return Err(format!("{} normals for {n} vertices", self.normals.len()));
+            return Err(MeshError::NormalCount {
+                normals: self.normals.len(),
+                vertices: n,
+            });
         }
-        if let Some(p) = self.positions.iter().find(|p| !p.is_finite()) {
-            return Err(format!("vertex {p:?} is not finite"));
+        if let Some(&position) = self.positions.iter().find(|p| !p.is_finite()) {
+            return Err(MeshError::NonFinite { position });
         }
         Ok(())
     }
@@ -55,17 +121,14 @@ impl TriangleMesh {
             path: path.to_owned(),
             message: format!("cannot read: {e}"),
         })?;
-        Self::parse_obj(&text).map_err(|(line, message)| GeometryError::Obj {
+        Self::parse_obj(&text).map_err(|e| GeometryError::Obj {
             path: path.to_owned(),
-            message: match line {
-                Some(l) => format!("line {l}: {message}"),
-                None => message,
-            },
+            message: e.to_string(),
         })
     }
 
     /// Parses OBJ text (see [`load_obj`](Self::load_obj)); errors carry the 1-based line.
-    pub fn parse_obj(text: &str) -> Result<Self, (Option<usize>, String)> {
+    pub fn parse_obj(text: &str) -> Result<Self, ObjError> {
         let mut positions = Vec::new();
         let mut file_normals: Vec<Vec3> = Vec::new();
         // Per emitted vertex: position index and normal index (if any).
@@ -74,7 +137,10 @@ impl TriangleMesh {
         let mut lookup = std::collections::HashMap::new();
         for (n, raw) in text.lines().enumerate() {
             let line = n + 1;
-            let bad = |m: String| (Some(line), m);
+            let bad = |message: String| ObjError {
+                line: Some(line),
+                message,
+            };
             let rec = raw.split('#').next().unwrap_or("").trim();
             let mut parts = rec.split_whitespace();
             match parts.next() {
@@ -104,12 +170,21 @@ impl TriangleMesh {
                     let mut face = Vec::new();
                     for t in parts {
                         let mut f = t.split('/');
-                        let resolve = |s: Option<&str>, count: usize, what: &str| -> Result<Option<u32>, (Option<usize>, String)> {
-                            let Some(s) = s.filter(|s| !s.is_empty()) else { return Ok(None) };
-                            let i: i64 = s.parse().map_err(|_| bad(format!("f: \"{t}\" is not a vertex reference")))?;
+                        let resolve = |s: Option<&str>,
+                                       count: usize,
+                                       what: &str|
+                         -> Result<Option<u32>, ObjError> {
+                            let Some(s) = s.filter(|s| !s.is_empty()) else {
+                                return Ok(None);
+                            };
+                            let i: i64 = s.parse().map_err(|_| {
+                                bad(format!("f: \"{t}\" is not a vertex reference"))
+                            })?;
                             let idx = if i > 0 { i - 1 } else { count as i64 + i };
                             if i == 0 || idx < 0 || idx >= count as i64 {
-                                return Err(bad(format!("f: {what} index {i} out of range ({count} defined so far)")));
+                                return Err(bad(format!(
+                                    "f: {what} index {i} out of range ({count} defined so far)"
+                                )));
                             }
                             Ok(Some(idx as u32))
                         };
@@ -143,7 +218,10 @@ impl TriangleMesh {
             }
         }
         if indices.is_empty() {
-            return Err((None, "no faces".into()));
+            return Err(ObjError {
+                line: None,
+                message: "no faces".into(),
+            });
         }
         let all_normals = corners.iter().all(|c| c.1.is_some());
         let mesh = TriangleMesh {
@@ -158,7 +236,10 @@ impl TriangleMesh {
             },
             indices,
         };
-        mesh.validate().map_err(|m| (None, m))?;
+        mesh.validate().map_err(|e| ObjError {
+            line: None,
+            message: e.to_string(),
+        })?;
         Ok(mesh)
     }
 
@@ -171,15 +252,16 @@ impl TriangleMesh {
         ny: usize,
         min: [f32; 2],
         max: [f32; 2],
-    ) -> Result<Self, String> {
-        if nx < 2 || ny < 2 || heights.len() != nx * ny {
-            return Err(format!(
-                "a height field needs at least 2 x 2 samples and nx * ny heights (got {nx} x {ny}, {} heights)",
-                heights.len()
-            ));
+    ) -> Result<Self, MeshError> {
+        if nx < 2 || ny < 2 || Some(heights.len()) != nx.checked_mul(ny) {
+            return Err(MeshError::HeightFieldShape {
+                nx,
+                ny,
+                heights: heights.len(),
+            });
         }
-        if let Some(z) = heights.iter().find(|z| !z.is_finite()) {
-            return Err(format!("height {z} is not finite"));
+        if let Some(&z) = heights.iter().find(|z| !z.is_finite()) {
+            return Err(MeshError::NonFiniteHeight { z });
         }
         let dx = (max[0] - min[0]) / (nx - 1) as f32;
         let dy = (max[1] - min[1]) / (ny - 1) as f32;
@@ -254,12 +336,13 @@ mod tests {
             ("v 0 0\n", "line 1: v needs three coordinates"),
         ];
         for (text, want) in cases {
-            let (line, m) = TriangleMesh::parse_obj(text).unwrap_err();
-            let got = format!("line {}: {m}", line.unwrap());
+            let e = TriangleMesh::parse_obj(text).unwrap_err();
+            let got = format!("line {}: {}", e.line.unwrap(), e.message);
             assert_eq!(got, want);
+            assert_eq!(e.to_string(), want);
         }
         assert_eq!(
-            TriangleMesh::parse_obj("v 0 0 0\n").unwrap_err().1,
+            TriangleMesh::parse_obj("v 0 0 0\n").unwrap_err().message,
             "no faces"
         );
         let e = TriangleMesh::load_obj(Path::new("/nonexistent/x.obj"))
@@ -277,5 +360,36 @@ mod tests {
         let want = Vec3::new(-0.5, 0.0, 1.0).normalize();
         assert!(m.normals.iter().all(|n| (*n - want).length() < 1e-5));
         assert!(TriangleMesh::height_field(&heights, 4, 3, [0.0, 0.0], [1.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn validate_names_what_is_wrong() {
+        let tri = TriangleMesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            normals: Vec::new(),
+            indices: vec![0, 1, 2],
+        };
+        assert_eq!(tri.validate(), Ok(()));
+        let with = |f: fn(&mut TriangleMesh)| {
+            let mut m = tri.clone();
+            f(&mut m);
+            m.validate().unwrap_err().to_string()
+        };
+        assert_eq!(
+            with(|m| m.indices.push(0)),
+            "4 indices: not a multiple of 3"
+        );
+        assert_eq!(
+            with(|m| m.indices[2] = 7),
+            "index 7 out of range (3 vertices)"
+        );
+        assert_eq!(
+            with(|m| m.normals = vec![Vec3::Z]),
+            "1 normals for 3 vertices"
+        );
+        assert!(with(|m| m.positions[1].x = f32::NAN).ends_with("is not finite"));
+        let e =
+            TriangleMesh::height_field(&[0.0, 1.0, f32::INFINITY, 0.0], 2, 2, [0.0; 2], [1.0; 2]);
+        assert_eq!(e.unwrap_err().to_string(), "height inf is not finite");
     }
 }

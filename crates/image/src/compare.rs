@@ -20,8 +20,14 @@ pub struct ImageErrors {
 }
 
 /// Compares interleaved RGB(A) buffers with `channels` values per pixel (RGB used).
-pub fn image_errors(test: &[f32], reference: &[f32], channels: usize) -> ImageErrors {
-    assert_eq!(test.len(), reference.len(), "image_errors: sizes");
+/// Buffers of different lengths, or not whole pixels, are an
+/// [`ImageError::BufferSize`]; fewer than 3 channels an [`ImageError::Channels`].
+pub fn image_errors(
+    test: &[f32],
+    reference: &[f32],
+    channels: usize,
+) -> Result<ImageErrors, ImageError> {
+    check_buffers("image_errors", test, reference, channels)?;
     let pix = |b: &[f32]| -> Vec<f64> {
         b.chunks(channels)
             .flat_map(|p| p[..3].iter().map(|&v| v as f64))
@@ -46,7 +52,7 @@ pub fn image_errors(test: &[f32], reference: &[f32], channels: usize) -> ImageEr
             count += 1;
         }
     }
-    ImageErrors {
+    Ok(ImageErrors {
         rmse,
         relative_rmse: if mean_reference > 0.0 {
             rmse / mean_reference
@@ -60,12 +66,42 @@ pub fn image_errors(test: &[f32], reference: &[f32], channels: usize) -> ImageEr
         },
         mean_test,
         mean_reference,
+    })
+}
+
+/// `Ok` when `test` and `reference` are the same number of whole pixels of `channels`
+/// (at least 3) values; the error names `what`.
+fn check_buffers(
+    what: &'static str,
+    test: &[f32],
+    reference: &[f32],
+    channels: usize,
+) -> Result<(), ImageError> {
+    if channels < 3 {
+        return Err(ImageError::Channels { what, channels });
     }
+    if test.len() != reference.len() {
+        return Err(ImageError::BufferSize {
+            what,
+            expected: reference.len(),
+            got: test.len(),
+        });
+    }
+    if !test.len().is_multiple_of(channels) {
+        return Err(ImageError::BufferSize {
+            what,
+            expected: test.len() - test.len() % channels,
+            got: test.len(),
+        });
+    }
+    Ok(())
 }
 
 /// Writes a false-colour PNG of the signed error (test - reference) per pixel, scaled so
 /// that +-`scale` (in units of the reference's mean) saturate: blue where the test is
-/// too dark, red where too bright, white where they agree.
+/// too dark, red where too bright, white where they agree. Buffers that do not hold
+/// `width * height` pixels of `channels` (at least 3) values are an error, as for
+/// [`image_errors`].
 pub fn write_error_png(
     path: &Path,
     width: usize,
@@ -75,7 +111,10 @@ pub fn write_error_png(
     channels: usize,
     scale: f64,
 ) -> Result<(), ImageError> {
-    let mean = image_errors(test, reference, channels)
+    // Same-sized buffers of whole pixels, as many as the dimensions say
+    check_buffers("write_error_png", test, reference, channels)?;
+    crate::check_len("write_error_png: test", test.len(), width, height, channels)?;
+    let mean = image_errors(test, reference, channels)?
         .mean_reference
         .max(1e-30);
     let bytes: Vec<u8> = test
@@ -92,7 +131,7 @@ pub fn write_error_png(
             }
         })
         .collect();
-    crate::png_io::write_rgb8(path, width, height, bytes)
+    crate::png_io::write_rgb8("write_error_png", path, width, height, bytes)
 }
 
 #[cfg(test)]
@@ -102,15 +141,53 @@ mod tests {
     #[test]
     fn metrics_of_known_differences() {
         let reference = vec![1.0f32, 1.0, 1.0, 1.0, 3.0, 3.0, 3.0, 1.0];
-        let same = image_errors(&reference, &reference, 4);
+        let same = image_errors(&reference, &reference, 4).unwrap();
         assert_eq!((same.rmse, same.mean_relative_error), (0.0, 0.0));
         // 10% too bright everywhere.
         let test: Vec<f32> = reference.iter().map(|v| v * 1.1).collect();
-        let e = image_errors(&test, &reference, 4);
+        let e = image_errors(&test, &reference, 4).unwrap();
         assert!((e.mean_relative_error - 0.1).abs() < 1e-6);
         let want_rmse = ((3.0 * 0.01 + 3.0 * 0.09) / 6.0f64).sqrt();
         assert!(
             (e.rmse - want_rmse).abs() < 1e-6 && (e.relative_rmse - want_rmse / 2.0).abs() < 1e-6
         );
+    }
+
+    #[test]
+    fn wrong_buffers_are_errors() {
+        let (four, eight) = ([1.0f32; 4], [1.0f32; 8]);
+        let e = image_errors(&four, &eight, 4).unwrap_err();
+        assert!(matches!(
+            e,
+            ImageError::BufferSize {
+                expected: 8,
+                got: 4,
+                ..
+            }
+        ));
+        assert_eq!(e.to_string(), "image_errors: 4 values, 8 expected");
+        assert!(matches!(
+            image_errors(&eight[..6], &eight[..6], 4),
+            Err(ImageError::BufferSize { .. })
+        ));
+        assert!(matches!(
+            image_errors(&eight, &eight, 2),
+            Err(ImageError::Channels { channels: 2, .. })
+        ));
+        assert!(matches!(
+            image_errors(&eight, &eight, 0),
+            Err(ImageError::Channels { channels: 0, .. })
+        ));
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("e.png");
+        for (w, h, t, r) in [
+            (1, 1, &eight[..], &eight[..]),
+            (2, 1, &four[..], &eight[..]),
+        ] {
+            let e = write_error_png(&p, w, h, t, r, 4, 0.5).unwrap_err();
+            assert!(matches!(e, ImageError::BufferSize { .. }), "{e}");
+        }
+        assert!(!p.exists());
+        write_error_png(&p, 2, 1, &eight, &eight, 4, 0.5).unwrap();
     }
 }

@@ -4,14 +4,15 @@ use crate::ImageError;
 use exr::prelude::*;
 use std::path::Path;
 
-/// Writes interleaved RGBA (`width * height * 4` floats, row-major) as an OpenEXR file.
+/// Writes interleaved RGBA (`width * height * 4` floats, row-major) as an OpenEXR file;
+/// another length is an [`ImageError::BufferSize`].
 pub fn write_exr(
     path: &Path,
     width: usize,
     height: usize,
     rgba: &[f32],
 ) -> std::result::Result<(), ImageError> {
-    assert_eq!(rgba.len(), width * height * 4, "write_exr: value count");
+    crate::check_len("write_exr: rgba", rgba.len(), width, height, 4)?;
     let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
         let i = (y * width + x) * 4;
         (rgba[i], rgba[i + 1], rgba[i + 2], rgba[i + 3])
@@ -27,7 +28,9 @@ pub fn write_exr(
 }
 
 /// Writes RGBA plus a `variance` layer (channels `variance.R`, `variance.G`,
-/// `variance.B`: the variance of each pixel's mean) as one OpenEXR file, atomically.
+/// `variance.B`: the variance of each pixel's mean) as one OpenEXR file, atomically;
+/// a variance buffer of other than `width * height * 3` values is an
+/// [`ImageError::BufferSize`].
 pub fn write_exr_with_variance(
     path: &Path,
     width: usize,
@@ -35,11 +38,13 @@ pub fn write_exr_with_variance(
     rgba: &[f32],
     variance_rgb: &[f32],
 ) -> std::result::Result<(), ImageError> {
-    assert_eq!(
+    crate::check_len(
+        "write_exr_with_variance: variance_rgb",
         variance_rgb.len(),
-        width * height * 3,
-        "write_exr_with_variance: variance count"
-    );
+        width,
+        height,
+        3,
+    )?;
     let plane =
         |c: usize| -> Vec<f32> { variance_rgb.iter().skip(c).step_by(3).copied().collect() };
     let (r, g, b) = (plane(0), plane(1), plane(2));
@@ -68,7 +73,7 @@ pub fn write_exr_layers(
         path: path.to_owned(),
         message,
     };
-    if rgba.len() != width * height * 4 {
+    if Some(rgba.len()) != width.checked_mul(height).and_then(|n| n.checked_mul(4)) {
         return Err(err(format!(
             "{} RGBA values for {width} x {height} pixels",
             rgba.len()
@@ -79,7 +84,7 @@ pub fn write_exr_layers(
         if name.is_empty() || names.contains(name) {
             return Err(err(format!("channel \"{name}\": empty or given twice")));
         }
-        if values.len() != width * height {
+        if Some(values.len()) != width.checked_mul(height) {
             return Err(err(format!(
                 "channel \"{name}\": {} values for {width} x {height} pixels",
                 values.len()
@@ -243,5 +248,41 @@ mod tests {
         let bad = dir.path().join("no/such/dir/a.png");
         let e = crate::write_png(&bad, 1, 1, &[[0.0; 3]], 0.0, crate::ToneMap::Clamp).unwrap_err();
         assert!(e.to_string().contains("a.png"));
+    }
+
+    #[test]
+    fn wrong_buffer_lengths_are_errors_not_panics() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("w.exr");
+        let e = write_exr(&p, 3, 2, &[0.0; 23]).unwrap_err();
+        assert!(matches!(
+            e,
+            ImageError::BufferSize {
+                expected: 24,
+                got: 23,
+                ..
+            }
+        ));
+        assert_eq!(e.to_string(), "write_exr: rgba: 23 values, 24 expected");
+        // A width * height that overflows fits no buffer
+        assert!(write_exr(&p, usize::MAX, 2, &[0.0; 8]).is_err());
+        let e = write_exr_with_variance(&p, 2, 2, &[0.0; 16], &[0.0; 11]).unwrap_err();
+        assert!(
+            matches!(e, ImageError::BufferSize { expected: 12, .. }),
+            "{e}"
+        );
+        let e = write_exr_with_variance(&p, 2, 2, &[0.0; 15], &[0.0; 12]).unwrap_err();
+        assert!(
+            e.to_string().contains("15 RGBA values for 2 x 2 pixels"),
+            "{e}"
+        );
+        let e = write_exr_layers(&p, usize::MAX, 2, &[0.0; 8], &[]).unwrap_err();
+        assert!(e.to_string().contains("RGBA values"), "{e}");
+        assert!(!p.exists());
+        let png = dir.path().join("w.png");
+        let e =
+            crate::write_png(&png, 2, 2, &[[0.0; 3]; 3], 0.0, crate::ToneMap::Clamp).unwrap_err();
+        assert_eq!(e.to_string(), "write_png: rgb: 3 values, 4 expected");
+        assert!(!png.exists());
     }
 }

@@ -34,10 +34,54 @@ pub use tonemap::{tonemap, ToneMap};
 
 use std::path::PathBuf;
 
+/// `Ok` when `buffer` holds `per_pixel` values for each of `width * height` pixels,
+/// else [`ImageError::BufferSize`] naming it `what`.
+pub(crate) fn check_len(
+    what: &'static str,
+    got: usize,
+    width: usize,
+    height: usize,
+    per_pixel: usize,
+) -> Result<(), ImageError> {
+    // A product that overflows fits no buffer
+    let expected = width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(per_pixel))
+        .unwrap_or(usize::MAX);
+    if got == expected {
+        Ok(())
+    } else {
+        Err(ImageError::BufferSize {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
 /// Errors writing or reading images.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ImageError {
+    /// A buffer whose length does not fit the image's dimensions (or the other buffer
+    /// it is compared with); nothing is written.
+    #[error("{what}: {got} values, {expected} expected")]
+    BufferSize {
+        /// Which buffer (the function and argument).
+        what: &'static str,
+        /// The length the dimensions need.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// Fewer than three (RGB) values per pixel, where RGB is read.
+    #[error("{what}: {channels} values per pixel, at least 3 (RGB) expected")]
+    Channels {
+        /// Which function.
+        what: &'static str,
+        /// The values per pixel given.
+        channels: usize,
+    },
     /// An I/O or encoder failure on a file.
     #[error("{}: {message}", path.display())]
     File {

@@ -110,8 +110,10 @@ impl NodeGrid {
             for i in 0..N {
                 // NaN maps to the corner (max/min drop NaN), never out of bounds.
                 let c = u[a][i].max(0.0).min(last);
-                // SAFETY: c is finite and in [0, n - 1] after the clamp; the second min
-                // (the largest f32 below 2^31) keeps it within i32 for any n.
+                // SAFETY: to_int_unchecked needs a finite value that fits i32 after
+                // truncation. c is not NaN (max(0.0) maps NaN to 0), at least 0 and at
+                // most `last`, the node count (cells + 1 >= 1) less one; the second min
+                // (the largest f32 below 2^31) keeps it within i32 for any count.
                 let ic = unsafe { c.min(2_147_483_520.0).to_int_unchecked::<i32>() }
                     .min(self.dims[a] as i32 - 2);
                 corner[a][i] = ic as usize;

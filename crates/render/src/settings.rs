@@ -128,7 +128,7 @@ impl RenderSettings {
             return bad("render.spp", "0: must be at least 1".into());
         }
         if let Err(m) = voltrace_core::limits::SPP.check(self.spp as u64) {
-            return bad("render.spp", m);
+            return bad("render.spp", m.to_string());
         }
         if !(self.step.is_finite() && self.step >= 1e-3 && self.step <= 16.0) {
             return bad(
@@ -159,7 +159,7 @@ impl RenderSettings {
             }
         }
         if let Err(m) = voltrace_core::limits::SPECULAR_DEPTH.check(self.specular_depth as u64) {
-            return bad("render.specular_depth", m);
+            return bad("render.specular_depth", m.to_string());
         }
         let lg = &self.light_grid;
         if !(lg.scale.is_finite() && lg.scale > 0.0 && lg.scale <= 8.0) {

@@ -8,7 +8,18 @@ use crate::checks::{finite, vec3};
 use crate::desc::CameraDesc;
 use crate::error::{SceneError, Source};
 use glam::Vec3;
-use voltrace_media::{Camera, Projection};
+use voltrace_media::{Camera, CameraError, Projection};
+
+/// A frame of a [`CameraPath`] whose interpolated camera is invalid (looks nowhere, or
+/// along its up vector).
+#[derive(Debug, PartialEq, thiserror::Error)]
+#[error("the camera at frame {frame}: {camera}")]
+pub struct CameraPathError {
+    /// The frame asked for.
+    pub frame: f32,
+    /// What is wrong with the camera there.
+    pub camera: CameraError,
+}
 
 /// A camera key's position or look-at point, as a function of the key.
 type KeyField = fn(&Key) -> Vec3;
@@ -106,7 +117,7 @@ impl CameraPath {
     }
 
     /// The camera at `frame`.
-    pub fn camera(&self, frame: f32) -> Result<Camera, String> {
+    pub fn camera(&self, frame: f32) -> Result<Camera, CameraPathError> {
         let n = self.keys.len();
         let (first, last) = self.frames();
         let f = frame.clamp(first, last);
@@ -152,7 +163,7 @@ impl CameraPath {
             (p, _) => p,
         };
         Camera::new(position, look_at, self.up, projection, self.aspect)
-            .map_err(|e| format!("the camera at frame {frame}: {e}"))
+            .map_err(|camera| CameraPathError { frame, camera })
     }
 }
 
@@ -216,5 +227,17 @@ mod tests {
             let c = p.camera(f as f32).unwrap();
             assert!((c.position - Vec3::new(f as f32 / 10.0, 0.0, 0.0)).length() < 1e-5);
         }
+    }
+
+    #[test]
+    fn an_invalid_frame_names_the_frame_and_the_fault() {
+        // The second key looks at its own position
+        let p = path(&[(0.0, [0.0, 0.0, 0.0]), (10.0, [0.0, 10.0, 0.0])]);
+        let e = p.camera(10.0).unwrap_err();
+        assert_eq!(e.camera, CameraError::NoDirection);
+        assert_eq!(
+            e.to_string(),
+            "the camera at frame 10: look_at equals position: the camera has no viewing direction"
+        );
     }
 }

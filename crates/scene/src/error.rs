@@ -41,13 +41,14 @@ pub struct Source<'a> {
 }
 
 impl Source<'_> {
-    /// An error at `key` (a path like `medium[0].albedo`), located to its line.
-    pub fn error(&self, key: &str, message: impl Into<String>) -> SceneError {
+    /// An error at `key` (a path like `medium[0].albedo`), located to its line; the
+    /// message is a string or any error's `Display` text.
+    pub fn error(&self, key: &str, message: impl fmt::Display) -> SceneError {
         SceneError {
             file: self.file.to_owned(),
             line: voltrace_toml::locate_key(self.text, key),
             key: Some(key.to_owned()),
-            message: message.into(),
+            message: message.to_string(),
         }
     }
 }

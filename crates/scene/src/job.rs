@@ -77,12 +77,10 @@ pub fn show_frame(
     seed: u64,
 ) -> Result<(), JobError> {
     if let Some(path) = &loaded.camera_path {
-        loaded.scene.camera = path
-            .camera(frame as f32)
-            .map_err(|message| JobError::Camera {
-                file: file.to_owned(),
-                message,
-            })?;
+        loaded.scene.camera = path.camera(frame as f32).map_err(|e| JobError::Camera {
+            file: file.to_owned(),
+            message: e.to_string(),
+        })?;
     }
     loaded.settings.seed = frame_seed(seed, frame);
     Ok(())

@@ -6,7 +6,8 @@
 //! running generators. Every error is a [`SceneError`] that reads
 //! `file:line: key: what is wrong`. A [`job`] is a scene with what a caller sets over
 //! its file (overrides, the animation frame, the pixels to render), the one path the
-//! command line and the Python module share.
+//! command line and the Python module share. An [`animation`]'s camera path reports a
+//! frame whose camera is invalid as a [`CameraPathError`].
 //!
 //! # Example
 //! ```
@@ -40,6 +41,7 @@ mod error;
 pub mod job;
 pub mod particles;
 
+pub use animation::CameraPathError;
 pub use build::{build, LoadedScene, OutputSettings};
 pub use desc::{SceneDesc, ToneCurve};
 pub use error::{SceneError, Source};

@@ -120,10 +120,13 @@ fn trilinear(d: &[f64], nx: usize, ny: usize, x: Axis, y: Axis, z: Axis) -> f64 
     let r10 = (z.i0 * ny + y.i1) * nx;
     let r01 = (z.i1 * ny + y.i0) * nx;
     let r11 = (z.i1 * ny + y.i1) * nx;
-    // The largest index read; `axis` keeps every index below its lattice's count
-    let top = r11.max(r10).max(r01) + x.i0.max(x.i1);
+    // The largest index read; `axis` keeps every index below its lattice's count. Every
+    // row start counts: on a periodic axis `i1` wraps to 0 below `i0`, so `r00` can be
+    // the largest (when the y and z axes both wrap)
+    let top = r00.max(r11).max(r10).max(r01) + x.i0.max(x.i1);
     assert!(top < d.len());
-    // SAFETY: every index read is at most `top`, checked to be inside `d`
+    // SAFETY: every index read is a row start r00, r10, r01 or r11 plus x.i0 or x.i1,
+    // so at most `top`, which the assert above keeps below `d.len()`
     let g = |i: usize| unsafe { *d.get_unchecked(i) };
     let lerp = |a: f64, b: f64, t: f64| a + t * (b - a);
     let c00 = lerp(g(r00 + x.i0), g(r00 + x.i1), x.t);

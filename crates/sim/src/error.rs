@@ -65,6 +65,17 @@ pub enum SimError {
         /// Which field.
         field: &'static str,
     },
+    /// A state (a checkpoint's) whose field does not fit the set-up's grid
+    /// ([`Simulation::from_state`](crate::Simulation::from_state)).
+    #[error("{field} is {dims:?} samples, the set-up's grid needs {expected:?}")]
+    StateShape {
+        /// Which field (`u`, `v`, `w`, `theta`, `q`, `phi`).
+        field: &'static str,
+        /// Its samples along x, y, z.
+        dims: [usize; 3],
+        /// The samples the set-up's grid needs.
+        expected: [usize; 3],
+    },
     /// A checkpoint that cannot be used: corrupt, from another set-up, or another grid.
     #[error("{}: {message}", path.display())]
     Checkpoint {

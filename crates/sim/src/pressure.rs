@@ -523,12 +523,18 @@ fn jacobi(l: &mut Level) {
 }
 
 /// A pointer to a level's `x` shared by the tasks of one red-black half-sweep.
+///
+/// Invariant: while the tasks hold it, each cell is written by at most one task (the
+/// one of its layer k), and a cell one task writes is read by no other: a half-sweep
+/// writes the cells of one colour and reads, from other layers, only their z
+/// neighbours, which are of the other colour because z never wraps (walls at the
+/// bottom and top).
 #[derive(Clone, Copy)]
 struct SharedX(*mut f64);
-// SAFETY: a half-sweep writes only cells of one colour, each from one task, and reads
-// only the other colour (and its own cell): no two tasks touch the same value with a
-// write, so there are no data races.
+// SAFETY: f64 is Send and Sync; by the invariant above no two tasks access one value
+// where either writes it, so sending the pointer to another task makes no data race.
 unsafe impl Send for SharedX {}
+// SAFETY: as for `Send`: shared copies write only disjoint cells (the invariant above).
 unsafe impl Sync for SharedX {}
 
 /// One Gauss-Seidel half-sweep over the cells `(i, j, k)` with `(i + j + k) % 2 ==
@@ -572,10 +578,11 @@ fn gauss_seidel_half(l: &mut Level, colour: usize) {
                     };
                     let idx = [base + l_i, base + r_i, ym + i, yp + i, zm + i, zp + i];
                     assert!(idx.iter().all(|&q| q < len) && base + i < len);
-                    // SAFETY: every index is inside `x` (checked above); the values read
-                    // are of the other colour (not written in this half-sweep) or, with
-                    // a zero weight, this task's own cell, and the one written is this
-                    // task's (see `SharedX`).
+                    // SAFETY: every index is inside `x` (`len` is its length; checked
+                    // above); the values read are of the other colour (not written in
+                    // this half-sweep), or in this task's own rows, or, with a zero
+                    // weight, this task's own cell, and the one written is this task's
+                    // (see `SharedX`). `l.x` is borrowed mutably for the whole sweep.
                     let v = unsafe {
                         let g = |q: usize| xp.0.add(q).read();
                         w[0] * (cl * g(idx[0]) + cr * g(idx[1]))
@@ -585,7 +592,8 @@ fn gauss_seidel_half(l: &mut Level, colour: usize) {
                             + wz_p * g(idx[5])
                     };
                     let diag = w[0] * (cl + cr) + d_yz;
-                    // SAFETY: as above
+                    // SAFETY: base + i < len (checked above) and cell (i, j, k) is
+                    // written by this task alone, read by no other (see `SharedX`)
                     unsafe { xp.0.add(base + i).write((br[i] + v) / diag) };
                 }
             }

@@ -181,9 +181,9 @@ pub fn run(
                 });
             }
             summary.resumed = true;
-            Simulation::from_state(cfg, c.state).map_err(|message| SimError::Checkpoint {
+            Simulation::from_state(cfg, c.state).map_err(|e| SimError::Checkpoint {
                 path: ckpt.clone(),
-                message,
+                message: e.to_string(),
             })?
         }
         _ => Simulation::new(cfg)?,

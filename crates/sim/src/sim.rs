@@ -193,19 +193,19 @@ impl Simulation {
 
     /// A simulation of `cfg` continuing from `state` (a checkpoint's), whose fields
     /// must fit the grid.
-    pub fn from_state(cfg: &SimConfig, state: State) -> Result<Self, String> {
-        let mut sim = Self::setup(cfg).map_err(|e| e.to_string())?;
+    pub fn from_state(cfg: &SimConfig, state: State) -> Result<Self, SimError> {
+        let mut sim = Self::setup(cfg)?;
         let d = sim.domain;
-        let check = |name: &str, f: &Field, face: Option<usize>| {
+        let check = |field: &'static str, f: &Field, face: Option<usize>| {
             if f.face != face
                 || f.dims != d.dims(face)
                 || f.data.len() != f.dims.iter().product::<usize>()
             {
-                Err(format!(
-                    "{name} is {:?} samples, the set-up's grid needs {:?}",
-                    f.dims,
-                    d.dims(face)
-                ))
+                Err(SimError::StateShape {
+                    field,
+                    dims: f.dims,
+                    expected: d.dims(face),
+                })
             } else {
                 Ok(())
             }
@@ -716,4 +716,28 @@ fn zero_wall_faces(d: &Domain, u: &mut Field, v: &mut Field, w: &mut Field) {
     let slab = w.slab_len();
     w.data[..slab].iter_mut().for_each(|x| *x = 0.0);
     w.data[nz * slab..].iter_mut().for_each(|x| *x = 0.0);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn from_state_names_a_field_that_does_not_fit() {
+        let cfg = SimConfig::new([8, 8, 8], 100.0);
+        let good = Simulation::new(&cfg).unwrap().state().clone();
+        assert!(Simulation::from_state(&cfg, good.clone()).is_ok());
+        let mut bad = good;
+        bad.theta.dims = [8, 8, 7];
+        bad.theta.data.truncate(8 * 8 * 7);
+        let e = Simulation::from_state(&cfg, bad).err().unwrap();
+        assert!(
+            matches!(e, SimError::StateShape { field: "theta", .. }),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "theta is [8, 8, 7] samples, the set-up's grid needs [8, 8, 8]"
+        );
+    }
 }

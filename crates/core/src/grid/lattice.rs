@@ -96,8 +96,11 @@ impl Lattice {
                 inside[i] &= x >= -0.5 && x <= u_max[a];
                 // max then min, as glam's clamp: NaN becomes 0.
                 let c = x.max(0.0).min(last[a]);
-                // SAFETY: c is finite and in [0, n - 1]; the second min keeps it below
-                // 2^31 also where n - 1 rounds up to 2^31 in f32 (an axis of 2^31 voxels).
+                // SAFETY: to_int_unchecked needs a finite value that fits i32 after
+                // truncation. c is not NaN (max(0.0) maps NaN to 0) and lies in
+                // [min(0, n - 1), n - 1] with n >= 0 the axis's sample count, so it is
+                // finite and at least -1; the second min keeps it below 2^31 also where
+                // n - 1 rounds up to 2^31 in f32 (an axis of 2^31 voxels).
                 let ic = unsafe { c.min(I32_BELOW_2_31).to_int_unchecked::<i32>() }
                     .min(self.corner_max[a] as i32);
                 corner[a][i] = ic as u32;
@@ -137,7 +140,7 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
 /// lead from it to the eight corners in the order x, y, xy, z, zx, zy, zyx after the
 /// corner itself (the last the largest), `f` holds the weights per axis; points not
 /// `inside` get 0. The same values bit for bit as [`trilinear`] of each point's
-/// corners. Panics if a neighbourhood leaves `data`.
+/// corners. Panics if a neighbourhood leaves `data` or an offset exceeds `offsets[7]`.
 #[inline(always)]
 pub fn trilinear_chunk<const N: usize>(
     data: &[f32],
@@ -147,7 +150,8 @@ pub fn trilinear_chunk<const N: usize>(
     inside: &[bool; N],
     out: &mut [f32; N],
 ) {
-    debug_assert!(offsets.iter().all(|&o| o <= offsets[7]));
+    // The unchecked reads below rely on offsets[7] being the largest offset
+    assert!(offsets.iter().all(|&o| o <= offsets[7]));
     // Corner-major (c[corner][point]), so that the interpolation below vectorizes over
     // the points; the gather writes it across.
     let mut c = [[0.0f32; N]; 8];
@@ -156,8 +160,8 @@ pub fn trilinear_chunk<const N: usize>(
         let b = base(i);
         let d = &data[b..=b + offsets[7]];
         for (k, &offset) in offsets.iter().enumerate() {
-            // SAFETY: every offset is at most offsets[7], the last index of `d` (checked
-            // once by the slice above).
+            // SAFETY: every offset is at most offsets[7] (the assert above), the last
+            // index of `d` (checked once by the slice above).
             c[k][i] = unsafe { *d.get_unchecked(offset) };
         }
     }

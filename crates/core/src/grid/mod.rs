@@ -53,6 +53,24 @@ pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
     Ok(voxels as usize)
 }
 
+/// `Ok` when `len` values fill a grid of `dims`, else [`GridError::LengthMismatch`] (a
+/// product that overflows fits no buffer). Shared by the file writers.
+pub(crate) fn check_len(dims: [usize; 3], len: usize) -> Result<(), GridError> {
+    let expected = dims
+        .iter()
+        .try_fold(1usize, |acc, &n| acc.checked_mul(n))
+        .unwrap_or(usize::MAX);
+    if len == expected {
+        Ok(())
+    } else {
+        Err(GridError::LengthMismatch {
+            dims,
+            expected,
+            got: len,
+        })
+    }
+}
+
 /// Allocates a zeroed buffer, reporting failure instead of aborting.
 pub(crate) fn try_zeroed(len: usize) -> Result<Vec<f32>, GridError> {
     let mut v = Vec::new();

@@ -149,13 +149,10 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     Some(rest)
 }
 
-/// Writes a float32 `.npy` of numpy shape `(nz, ny, nx)`, atomically.
+/// Writes a float32 `.npy` of numpy shape `(nz, ny, nx)`, atomically; `data` of other
+/// than `nx * ny * nz` values is a [`GridError::LengthMismatch`].
 pub fn write(path: &Path, dims: [usize; 3], data: &[f32]) -> Result<(), GridError> {
-    assert_eq!(
-        data.len(),
-        dims[0] * dims[1] * dims[2],
-        "npy::write: data length"
-    );
+    super::check_len(dims, data.len())?;
     let mut header = format!(
         "{{'descr': '<f4', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
         dims[2], dims[1], dims[0]
@@ -190,6 +187,23 @@ mod tests {
         let g = read(&p).unwrap();
         assert_eq!(g.dims, [4, 3, 2]);
         assert_eq!(g.data, data);
+
+        // A wrong value count is an error, and nothing is written
+        let w = dir.path().join("w.npy");
+        let e = write(&w, [4, 3, 2], &data[..23]).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                GridError::LengthMismatch {
+                    expected: 24,
+                    got: 23,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(write(&w, [usize::MAX, 2, 1], &data).is_err());
+        assert!(!w.exists());
 
         // Truncated: cut the last value.
         let bytes = std::fs::read(&p).unwrap();

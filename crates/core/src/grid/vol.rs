@@ -87,18 +87,15 @@ pub fn read(path: &Path) -> Result<VolGrid, GridError> {
     Ok(VolGrid { dims, data, bounds })
 }
 
-/// Writes a one-channel float32 `.vol` file, atomically.
+/// Writes a one-channel float32 `.vol` file, atomically; `data` of other than
+/// `nx * ny * nz` values is a [`GridError::LengthMismatch`].
 pub fn write(
     path: &Path,
     dims: [usize; 3],
     data: &[f32],
     bounds: Bounds3,
 ) -> Result<(), GridError> {
-    assert_eq!(
-        data.len(),
-        dims[0] * dims[1] * dims[2],
-        "vol::write: data length"
-    );
+    super::check_len(dims, data.len())?;
     crate::atomic::write_atomic(path, |w| {
         w.write_all(b"VOL\x03")?;
         w.write_all(&1i32.to_le_bytes())?;
@@ -139,5 +136,20 @@ mod tests {
         std::fs::write(&p, &bytes[..60]).unwrap();
         let e = read(&p).unwrap_err().to_string();
         assert!(e.contains("truncated") && e.contains("g.vol"), "{e}");
+        // A wrong value count is an error, and nothing is written
+        let w = dir.path().join("w.vol");
+        let e = write(&w, [2, 3, 5], &[0.0; 29], b).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                GridError::LengthMismatch {
+                    expected: 30,
+                    got: 29,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(!w.exists());
     }
 }

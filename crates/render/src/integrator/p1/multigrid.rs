@@ -299,10 +299,19 @@ fn galerkin(a: &Operator) -> Operator {
 }
 
 /// A raw pointer shared by the workers of one half-sweep (see `gauss_seidel`).
+///
+/// Invariant: while the workers hold it, each element of the slice it points into is
+/// written by at most one worker, and an element one worker writes is read by no
+/// other (a half-sweep writes the cells of one colour and reads only the other's).
 #[derive(Clone, Copy)]
 struct Shared<T>(*mut T);
-unsafe impl<T> Send for Shared<T> {}
-unsafe impl<T> Sync for Shared<T> {}
+// SAFETY: moving the pointer to another thread lets that thread read and write `T`
+// values in place, which needs `T: Send + Sync`; the disjointness invariant above
+// (kept by `gauss_seidel`, the only user) rules out data races.
+unsafe impl<T: Send + Sync> Send for Shared<T> {}
+// SAFETY: as for `Send`: shared copies only ever touch disjoint elements for writing
+// (the invariant above), and `T: Send + Sync` allows the accesses from several threads.
+unsafe impl<T: Send + Sync> Sync for Shared<T> {}
 impl<T> Shared<T> {
     /// The pointer (a method, so that closures capture the whole `Sync` wrapper).
     #[inline]
@@ -335,10 +344,14 @@ fn gauss_seidel<T: Real>(a: &Level<T>, r: &[T], z: &mut [T], order: [usize; 2]) 
                 let mut i = (j + k + colour) % 2;
                 while i < nx {
                     let c = b + i;
-                    // SAFETY: c and its neighbours lie inside z (checked by the index
-                    // conditions and the asserts above); this half-sweep writes only
-                    // cells of `colour`, whose neighbours are all of the other colour
-                    // and are not written by any worker during it.
+                    // SAFETY: c = k * slab + j * nx + i < nz * slab = z.len(), and each
+                    // neighbour is read only under the condition that keeps it inside
+                    // the grid (i + 1 < nx, i > 0, up_y, ...); r, cx, cy, cz, diag and
+                    // inv_diag have z.len() elements (the asserts above). This
+                    // half-sweep writes only cells of `colour`, each from the one worker
+                    // of its slab k, and reads z only at their neighbours, all of the
+                    // other colour (no wrap-around: the grid has walls) and written by
+                    // no worker during it; `z` is borrowed mutably for the whole sweep.
                     unsafe {
                         let zr = |c: usize| *zp.add(c);
                         let mut s = *r.get_unchecked(c);
