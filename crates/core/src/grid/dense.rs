@@ -58,7 +58,7 @@ impl DenseGrid {
             }
             max_value = max_value.max(value);
         }
-        let majorant = MajorantGrid::build(dims, &data, MAJORANT_BLOCK, bounds);
+        let majorant = MajorantGrid::build(dims, &data, MAJORANT_BLOCK, bounds)?;
         let step = [
             usize::from(dims[0] > 1),
             if dims[1] > 1 { dims[0] } else { 0 },

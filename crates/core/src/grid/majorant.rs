@@ -2,6 +2,7 @@
 //! (Amanatides & Woo 1987), as pbrt-v4's `DDAMajorantIterator` does. The eye-ray
 //! marcher uses it to skip empty space; delta tracking will use it as the majorant.
 
+use super::GridError;
 use crate::math::{Bounds3, Ray};
 use glam::Vec3;
 
@@ -28,8 +29,19 @@ pub struct MajorantSegment {
 impl MajorantGrid {
     /// Builds block maxima over blocks of `block` voxels. Each block's maximum covers
     /// every voxel whose trilinear support reaches into it (one voxel of apron), so the
-    /// field is bounded by it everywhere in the closed block, faces included.
-    pub fn build(dims: [usize; 3], data: &[f32], block: usize, bounds: Bounds3) -> Self {
+    /// field is bounded by it everywhere in the closed block, faces included. `data`
+    /// of other than `nx * ny * nz` values is a [`GridError::LengthMismatch`], a
+    /// `block` of 0 a [`GridError::MajorantBlock`].
+    pub fn build(
+        dims: [usize; 3],
+        data: &[f32],
+        block: usize,
+        bounds: Bounds3,
+    ) -> Result<Self, GridError> {
+        super::check_len(dims, data.len())?;
+        if block == 0 {
+            return Err(GridError::MajorantBlock { block });
+        }
         let bdims = dims.map(|n| n.div_ceil(block));
         let mut max = vec![0.0f32; bdims[0] * bdims[1] * bdims[2]];
         let range = |b: usize, n: usize| {
@@ -54,12 +66,12 @@ impl MajorantGrid {
             }
         }
         let voxel = bounds.extent() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
-        Self {
+        Ok(Self {
             dims: bdims,
             max,
             bounds,
             cell: voxel * block as f32,
-        }
+        })
     }
 
     /// Block counts `[bx, by, bz]`.
@@ -290,6 +302,31 @@ mod tests {
         assert!(
             segs.iter().any(|s| s.max == 0.0),
             "empty blocks exist to skip"
+        );
+    }
+
+    #[test]
+    fn build_refuses_a_wrong_length_or_a_zero_block() {
+        let b = Bounds3::new(Vec3::ZERO, Vec3::ONE);
+        let e = MajorantGrid::build([2, 2, 2], &[1.0; 7], 1, b).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                GridError::LengthMismatch {
+                    expected: 8,
+                    got: 7,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = MajorantGrid::build([2, 2, 2], &[1.0; 8], 0, b).unwrap_err();
+        assert!(matches!(e, GridError::MajorantBlock { block: 0 }), "{e}");
+        assert_eq!(
+            MajorantGrid::build([2, 2, 2], &[1.0; 8], 1, b)
+                .unwrap()
+                .dims(),
+            [2, 2, 2]
         );
     }
 }

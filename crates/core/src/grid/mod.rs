@@ -152,6 +152,12 @@ pub enum GridError {
         /// Values given.
         got: usize,
     },
+    /// A majorant block size of zero voxels.
+    #[error("majorant block size {block}: must be at least 1 voxel")]
+    MajorantBlock {
+        /// The block size asked for.
+        block: usize,
+    },
     /// A value is NaN or infinite.
     #[error("density at voxel (x={x}, y={y}, z={z}) is {value}: densities must be finite")]
     NonFinite {
