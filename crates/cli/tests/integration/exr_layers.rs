@@ -6,7 +6,7 @@
 use std::process::Command;
 use voltrace_image::{read_exr_channel, read_exr_channel_names, read_exr_rgba};
 
-mod common;
+use crate::common;
 use common::{stderr, voltrace};
 
 #[test]

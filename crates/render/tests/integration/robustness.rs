@@ -3,7 +3,7 @@
 //! (eye inside or outside, lights inside, extreme densities, albedo 0 and 1, grazing
 //! views along box faces, empty grids).
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use rand::Rng as _;

@@ -4,7 +4,7 @@ use voltrace_core::grid::npy;
 use voltrace_core::Vec3;
 use voltrace_geometry::TriangleMesh;
 
-mod common;
+use crate::common;
 use common::{stderr, voltrace};
 
 #[test]

@@ -2,7 +2,7 @@
 //! renderer and the path tracer: a medium's shadow on the ground, a surface's shadow
 //! in the light grid, a mirror's image, a plane clipping a medium, and a glass slab.
 
-mod common;
+use crate::common;
 
 use glam::{Affine3A, Vec3};
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};

@@ -5,7 +5,7 @@
 //! the medium, an optically thin medium (also against its closed form) and the P1
 //! term; and scenes it does not cover must take the general march.
 
-mod common;
+use crate::common;
 
 use glam::{Affine3A, Quat, Vec3};
 use voltrace_core::grid::SparseGrid;

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::Command;
 
-mod common;
+use crate::common;
 use common::repo;
 
 fn render(out: &Path, integrator: &str, extra: &[&str]) {

@@ -2,7 +2,7 @@
 //! standard error (4 sigma: a correct estimator fails about once in 16 000 runs; the
 //! seeds are fixed, so a run either always passes or always fails).
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};

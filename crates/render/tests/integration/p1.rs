@@ -4,7 +4,7 @@
 //! (a thick slab at albedo 0.99) it lands within its known approximation error of the
 //! path-traced reference.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};

@@ -1,7 +1,7 @@
 //! `voltrace render --frames`: camera keyframes make a numbered frame sequence; frames
 //! already written are skipped (a rerun resumes), `--force` renders them again.
 
-mod common;
+use crate::common;
 use common::{repo, voltrace};
 
 #[test]

@@ -5,7 +5,7 @@
 //! progressive passes of unequal size (20 spp over 16 passes), a bounded path depth,
 //! and the P1 solver variants (red-black SOR, no flux limiter, the perturbation series).
 
-mod common;
+use crate::common;
 
 use glam::{Affine3A, Vec3};
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};

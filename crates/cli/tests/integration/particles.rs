@@ -3,7 +3,7 @@
 
 use voltrace_core::grid::npy;
 
-mod common;
+use crate::common;
 use common::{stderr, voltrace};
 
 const TINY: &str = r#"

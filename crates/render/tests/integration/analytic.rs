@@ -2,7 +2,7 @@
 //! homogeneous slab (sun above, eye above, below and inside), step convergence, and
 //! determinism across thread counts.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};

@@ -8,7 +8,7 @@ use voltrace_core::grid::{npy, vol};
 use voltrace_core::{Affine3A, Bounds3, DenseGrid, Vec3};
 use voltrace_vdb::{VdbFile, VdbGrid, WriteOptions};
 
-mod common;
+use crate::common;
 use common::{stderr, voltrace};
 
 /// `vdb_print -l -m path`, or `None` (with a note) when vdb_print is not installed.

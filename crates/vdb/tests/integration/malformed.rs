@@ -202,7 +202,7 @@ fn unsupported_versions_types_maps_and_codecs() {
 
 /// The fuzz corpus of the `vdb_read` target (fuzz/corpus/vdb_read) replayed on stable:
 /// every file parses or fails cleanly, through the fuzz target's own entry point.
-#[path = "../../../fuzz/src/vdb.rs"]
+#[path = "../../../../fuzz/src/vdb.rs"]
 mod fuzz_vdb;
 
 #[test]

@@ -1,6 +1,6 @@
 //! End to end: the `voltrace` binary on the repository's scenes and on bad input.
 
-mod common;
+use crate::common;
 use common::{repo, stderr, voltrace};
 
 #[test]

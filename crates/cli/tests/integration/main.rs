@@ -1,0 +1,16 @@
+//! The integration tests of `voltrace`, gathered into one test binary so
+//! that it is linked once; one module per topic. Run one topic with
+//! `cargo test -p voltrace --test integration <module>::`.
+
+mod animate;
+mod animation;
+mod cli;
+mod common;
+mod determinism;
+mod exr_layers;
+mod interrupt;
+mod particles;
+mod simulate;
+mod terrain;
+mod tiles;
+mod vdb;

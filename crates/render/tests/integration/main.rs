@@ -1,0 +1,15 @@
+//! The integration tests of `voltrace-render`, gathered into one test binary so
+//! that it is linked once; one module per topic. Run one topic with
+//! `cargo test -p voltrace-render --test integration <module>::`.
+
+mod analytic;
+mod common;
+mod determinism;
+mod emission;
+mod fast_march;
+mod fog;
+mod p1;
+mod path;
+mod properties;
+mod robustness;
+mod surfaces;
