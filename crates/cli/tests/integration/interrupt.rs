@@ -89,8 +89,9 @@ fn wait(mut child: Child, limit: Duration) -> (Option<i32>, String, Duration) {
 fn first_interrupt_writes_the_samples_done_and_exits_130() {
     for sig in ["INT", "TERM"] {
         let dir = tempfile::tempdir().unwrap();
-        // Far more samples than can finish before the signal: 1600 spp in 16 passes.
-        let scene = scene(dir.path(), 48, 1600, "path");
+        // Far more samples than can finish before the signal: 1600 spp in 16 passes, on
+        // 96 x 96 pixels (at 48 x 48 a lightly loaded machine finished all 1600 in 2.5 s).
+        let scene = scene(dir.path(), 96, 1600, "path");
         let out = dir.path().join("img.png");
         let child = start(&scene, &out);
         std::thread::sleep(Duration::from_millis(2500));
@@ -109,11 +110,11 @@ fn first_interrupt_writes_the_samples_done_and_exits_130() {
         );
         // Both files are complete and readable; the image holds the samples done.
         let (w, h, rgba) = voltrace_image::read_exr_rgba(&out.with_extension("exr")).unwrap();
-        assert_eq!((w, h), (48, 48));
+        assert_eq!((w, h), (96, 96));
         assert!(rgba.iter().all(|v| v.is_finite() && *v >= 0.0));
         let lit = rgba.chunks(4).filter(|p| p[0] > 0.0).count();
         if done > 0 {
-            assert!(lit > 48 * 48 / 4, "SIG{sig}: only {lit} pixels lit");
+            assert!(lit > 96 * 96 / 4, "SIG{sig}: only {lit} pixels lit");
         }
         let png = std::fs::read(out.with_extension("png")).unwrap();
         assert_eq!(&png[1..4], b"PNG");
