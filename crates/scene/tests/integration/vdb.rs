@@ -116,7 +116,7 @@ fn dragon_is_placed_by_its_transform_and_samples_like_openvdb() {
     let mut nonzero = 0;
     for k in 0..3000 {
         let ijk = if k < 20 {
-            // Voxel centres, with the bits pyopenvdb printed (tests/dragon.rs).
+            // Voxel centres, with the bits pyopenvdb printed (voltrace-vdb: tests/integration/dragon.rs).
             DVec3::new(50.0 + k as f64, 25.0, 50.0)
         } else {
             // Anywhere in the grown box and half a voxel beyond it

@@ -1,5 +1,5 @@
 """Writes fixtures.vdb with OpenVDB itself (Debian python3-openvdb, OpenVDB 10) and
-prints the numbers tests/fixtures.rs expects. Run with a Python that has pyopenvdb:
+prints the numbers tests/integration/fixtures.rs expects. Run with a Python that has pyopenvdb:
 
     /usr/bin/python3 crates/vdb/tests/data/make_fixtures.py crates/vdb/tests/data/fixtures.vdb
 
