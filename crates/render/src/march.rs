@@ -130,6 +130,14 @@ pub(crate) fn grid_sigma_t(media: &[Medium], p: Vec3) -> f32 {
         .sum()
 }
 
+/// A run `[a, b]` cut into steps no longer than `h`: their number `n` (at least one, at
+/// most [`MAX_STEPS_PER_RUN`]) and length.
+#[inline]
+fn subdivide(a: f32, b: f32, h: f32) -> (usize, f32) {
+    let n = ((b - a) / h).ceil().clamp(1.0, MAX_STEPS_PER_RUN) as usize;
+    (n, (b - a) / n as f32)
+}
+
 /// The `k`-th of `n + 1` sample positions on `[a, b]`; the two ends are pulled inside by
 /// a thousandth of a step so that they see the one-sided value at a box face.
 #[inline]
@@ -168,8 +176,7 @@ pub(crate) fn walk<const N: usize>(
     let per_chunk = per_chunk.clamp(1, N);
     let mut ts = [0.0f32; N];
     for &(a, b) in runs {
-        let n = ((b - a) / step(a, b)).ceil().clamp(1.0, MAX_STEPS_PER_RUN) as usize;
-        let dt = (b - a) / n as f32;
+        let (n, dt) = subdivide(a, b, step(a, b));
         let mut k0 = 0;
         while k0 <= n {
             let count = (n + 1 - k0).min(per_chunk);
@@ -320,9 +327,9 @@ fn trapezoid(s0: f32, s1: f32, dt: f32) -> f32 {
 }
 
 /// Optical depth tau = integral of sigma_t along `ray` over `[t0, t1]`: the grid
-/// media by the composite trapezoid rule over the march's samples, with steps no longer
-/// than `h` (world units, error O(h^2)), the analytic media exactly (`Media::All`) or
-/// not at all (`Media::Grids`).
+/// media by the composite trapezoid rule over the march's samples (the same runs,
+/// subdivision and positions), with steps no longer than `h` (world units, error
+/// O(h^2)), the analytic media exactly (`Media::All`) or not at all (`Media::Grids`).
 pub fn optical_depth(media: &[Medium], which: Media, ray: &Ray, t0: f32, t1: f32, h: f32) -> f32 {
     let mut runs = Vec::new();
     nonempty_runs(media, Media::Grids, ray, t0, t1, &mut runs);
@@ -330,20 +337,16 @@ pub fn optical_depth(media: &[Medium], which: Media, ray: &Ray, t0: f32, t1: f32
         Media::All => analytic_optical_depth(media, ray, t0, t1) as f64,
         Media::Grids => 0.0f64,
     };
-    let mut previous = 0.0f64;
-    walk::<1>(
-        &runs,
-        1,
-        |_, _| h,
-        |chunk| {
-            let sigma_t = grid_sigma_t(media, ray.at(chunk.ts[0])) as f64;
-            if chunk.k0 > 0 {
-                tau += 0.5 * (previous + sigma_t) * chunk.dt as f64;
-            }
-            previous = sigma_t;
-            true
-        },
-    );
+    // The march's samples of each run (one at a time: nothing else is computed there).
+    for (a, b) in runs {
+        let (n, dt) = subdivide(a, b, h);
+        let at = |k| grid_sigma_t(media, ray.at(sample_t(a, b, n, k))) as f64;
+        let mut sum = 0.5 * (at(0) + at(n));
+        for k in 1..n {
+            sum += at(k);
+        }
+        tau += sum * dt as f64;
+    }
     tau as f32
 }
 
