@@ -212,11 +212,18 @@ fn to_toml(v: &Bound<'_, PyAny>, at: &str) -> PyResult<Option<toml::Value>> {
         return Ok(Some(toml::Value::String(v.extract()?)));
     }
     if let Ok(d) = v.downcast::<PyDict>() {
-        let mut t = toml::Table::new();
+        let mut entries = Vec::with_capacity(d.len());
         for (k, item) in d.iter() {
             let k: String = k
                 .extract()
                 .map_err(|_| PyValueError::new_err(format!("{at}: keys must be strings")))?;
+            entries.push((k, item));
+        }
+        // The tag first, then the dict's order: a typed table is read in place when its
+        // `type` leads, so its errors name their own key and line.
+        entries.sort_by_key(|(k, _)| k != "type");
+        let mut t = toml::Table::new();
+        for (k, item) in entries {
             if let Some(x) = to_toml(&item, &format!("{at}.{k}"))? {
                 t.insert(k, x);
             }

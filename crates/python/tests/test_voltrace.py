@@ -185,6 +185,11 @@ def test07_errors_carry_the_scene_files_messages(tmp_path):
         voltrace.load_dict(d)
     with pytest.raises(ValueError, match=r"medium\[0\]\.colour: unknown field `colour`"):
         voltrace.load_dict(scene_dict(rho, colour=1.0))
+    # A typed table names the key of a wrong value, whatever the dict's key order
+    d = scene_dict(rho)
+    d["light"] = [{"irradiance": 8.0, "direction": "up", "type": "directional"}]
+    with pytest.raises(ValueError, match=r"^<dict>:\d+: light\[0\]\.direction: "):
+        voltrace.load_dict(d)
     with pytest.raises(ValueError, match=r"medium\[0\]\.albedo_grid: the albedo grid reaches 2"):
         voltrace.load_dict(scene_dict(rho, albedo_grid=np.full((2, 2, 2), 2.0)))
     bad = rho.copy()
