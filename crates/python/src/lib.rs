@@ -512,7 +512,13 @@ fn render<'py>(
                 let mut film = method.render(&loaded.scene, &settings, &|_| {})?;
                 if let Some(names) = layers.as_ref().filter(|n| !n.is_empty()) {
                     let names: Vec<&str> = names.iter().map(String::as_str).collect();
-                    voltrace_render::add_layers(&mut film, &names, &method, &loaded.scene, &settings)?;
+                    voltrace_render::add_layers(
+                        &mut film,
+                        &names,
+                        &method,
+                        &loaded.scene,
+                        &settings,
+                    )?;
                 }
                 Ok(film)
             };
