@@ -18,9 +18,7 @@
 //!   diffusion term is `multiple`).
 
 use crate::integrator::step_length;
-use crate::march::{
-    analytic_optical_depth, grid_sigma_t, march, nonempty_runs, MarchSamples, Media, Samples,
-};
+use crate::march::{analytic_optical_depth, march, nonempty_runs, MarchSamples, Media, Samples};
 use crate::{Film, Integrator, PathTracer, RenderError, RenderSettings, Scene, SingleScatter};
 use rayon::prelude::*;
 use voltrace_core::{Ray, Rgb};
@@ -155,8 +153,16 @@ impl MarchSamples<2, 1> for DistanceSamples<'_> {
     fn fill(&mut self, ts: &[f32], out: &mut Samples<2, 1>) {
         for (i, &t) in ts.iter().enumerate() {
             let p = self.ray.at(t);
-            out.sigma_t[i + 1] = grid_sigma_t(self.media, p);
-            out.sigma_total[i + 1] = self.media.iter().map(|m| m.sigma_t(p)).sum();
+            let (mut grid, mut total) = (0.0f32, 0.0f32);
+            for m in self.media {
+                let sigma_t = m.sigma_t(p);
+                if m.as_grid().is_some() {
+                    grid += sigma_t;
+                }
+                total += sigma_t;
+            }
+            out.sigma_t[i + 1] = grid;
+            out.sigma_total[i + 1] = total;
             out.j[0][i + 1] = t;
         }
     }
