@@ -16,6 +16,8 @@
 //!   asymmetry parameter, and each other constructor has its own typed error.
 //! - [`limits`]: the stated limits on one run's size; [`LimitError`] names the limit
 //!   refused and the environment variable that raises it.
+//! - [`distribution`]: piecewise-constant 1D and 2D distributions sampled by inverse CDF
+//!   (environment-map importance sampling).
 //! - [`blackbody`]: Planck's law, the CIE 1931 matching functions and linear sRGB.
 //! - [`rng`]: deterministic per-pixel random streams.
 //! - [`stats`]: a chi-square goodness-of-fit test for samplers on the sphere.
@@ -33,6 +35,7 @@
 
 pub mod atomic;
 pub mod blackbody;
+pub mod distribution;
 pub mod exp;
 pub mod grid;
 pub mod limits;

@@ -82,6 +82,23 @@ impl Material {
         }
     }
 
+    /// The density of [`Material::sample`] choosing the non-delta direction `wi`
+    /// (cos / pi on `wo`'s side of a diffuse surface; 0 for delta materials).
+    #[inline]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3, n: Vec3) -> f32 {
+        match *self {
+            Material::Diffuse { .. } => {
+                let (co, ci) = (wo.dot(n), wi.dot(n));
+                if co * ci <= 0.0 {
+                    0.0
+                } else {
+                    ci.abs() * std::f32::consts::FRAC_1_PI
+                }
+            }
+            _ => 0.0,
+        }
+    }
+
     /// The specular directions leaving toward `wo` and their weights: one for a mirror,
     /// reflection and refraction (Fresnel-weighted) for glass, none for diffuse.
     pub fn specular_lobes(&self, wo: Vec3, n: Vec3) -> [Option<BsdfSample>; 2] {

@@ -8,7 +8,8 @@
 //! - [`ToneMap`] and [`tonemap`]: exposure, then a filmic curve or a clamp, then the sRGB
 //!   transfer function.
 //! - [`write_png`], [`write_exr`], [`write_exr_layers`] (extra channels: depth,
-//!   scattering parts, variance), [`read_exr_rgba`], [`read_exr_channel`].
+//!   scattering parts, variance), [`read_exr_rgba`], [`read_exr_channel`], and
+//!   [`read_hdr_rgb`] (Radiance .hdr, for environment maps).
 //! - [`image_errors`] and [`write_error_png`]: comparing a render with a reference.
 //!
 //! # Example
@@ -21,6 +22,7 @@
 
 mod compare;
 mod exr_io;
+mod hdr_io;
 mod png_io;
 mod tonemap;
 
@@ -29,6 +31,7 @@ pub use exr_io::{
     read_exr_channel, read_exr_channel_names, read_exr_rgba, write_exr, write_exr_layers,
     write_exr_with_variance,
 };
+pub use hdr_io::read_hdr_rgb;
 pub use png_io::write_png;
 pub use tonemap::{tonemap, ToneMap};
 

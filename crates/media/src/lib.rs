@@ -8,8 +8,9 @@
 //!   `kappa` (extinction per unit density), an albedo and a phase function, placed in
 //!   the world by an optional affine transform; [`AnalyticMedium`]: homogeneous and
 //!   exponential height fog with exact transmittance, no grid.
-//! - [`Light`]: [`DirectionalLight`] (the sun) and [`PointLight`] (1/r^2, may sit
-//!   inside the density).
+//! - [`Light`]: [`DirectionalLight`] (the sun, a delta or a disk), [`PointLight`] (1/r^2,
+//!   may sit inside the density), [`SpotLight`], a [`UniformSky`], an [`Envmap`]
+//!   (importance-sampled lat-long image) and Preetham's [`SunSky`].
 //! - [`Camera`]: perspective pinhole or orthographic.
 //!
 //! # Example
@@ -30,5 +31,8 @@ mod medium;
 
 pub use analytic::{AnalyticMedium, Profile};
 pub use camera::{Camera, CameraError, Projection};
-pub use light::{DirectionalLight, Light, LightSample, PointLight};
+pub use light::{
+    DirectionalLight, Envmap, EnvmapError, Light, LightSample, PointLight, SpotLight, SunSky,
+    SunSkyError, UniformSky,
+};
 pub use medium::{GridMedium, Medium, MediumError, Temperature};

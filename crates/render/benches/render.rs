@@ -49,6 +49,7 @@ fn bench_scene() -> Scene {
     let sun = Light::Directional(DirectionalLight {
         direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
         irradiance: Vec3::splat(3.0),
+        cos_half_angle: 1.0,
     });
     Scene {
         media: vec![Medium::Grid(m)],

@@ -24,7 +24,7 @@
 //! let medium = GridMedium::new(grid.into(), 2.0, Vec3::splat(0.9), PhaseFunction::Isotropic, None)?;
 //! let camera = Camera::new(Vec3::new(0.5, -2.0, 0.5), Vec3::splat(0.5), Vec3::Z,
 //!     Projection::Perspective { fov_y: 0.7 }, 1.0)?;
-//! let sun = Light::Directional(DirectionalLight { direction: Vec3::Z, irradiance: Vec3::ONE });
+//! let sun = Light::Directional(DirectionalLight { direction: Vec3::Z, irradiance: Vec3::ONE, cos_half_angle: 1.0 });
 //! let scene = Scene { media: vec![Medium::Grid(medium)], lights: vec![sun], camera, background: Vec3::ZERO,
 //!     surfaces: Default::default() };
 //! let settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };

@@ -228,11 +228,16 @@ pub struct LightPass {
     pub grids: Vec<Vec<LightGrid>>,
     /// Density lookups made.
     pub density_lookups: u64,
+    /// The directional lights that stand for each sky or environment map.
+    pub sky_directions: usize,
 }
 
 impl LightPass {
     /// Runs pass 1. `h` is the march step in scene units (as for eye rays).
+    /// Skies and environment maps are lit as `settings.sky_directions` directional
+    /// lights each ([`Scene::with_directions`]), one grid per direction.
     pub fn build(scene: &Scene, settings: &LightGridSettings, h: f32) -> Result<Self, RenderError> {
+        let scene = &*scene.with_directions(settings.sky_directions);
         let mut grids = Vec::with_capacity(scene.media.len());
         let mut lookups = 0u64;
         for medium in &scene.media {
@@ -250,6 +255,7 @@ impl LightPass {
         Ok(Self {
             grids,
             density_lookups: lookups,
+            sky_directions: settings.sky_directions,
         })
     }
 }
@@ -706,7 +712,7 @@ mod tests {
     /// Largest |T - exp(-tau_exact)| (a) at the light grid's own nodes inside the box and
     /// (b) looked up at the nodes of a [cells, cells, cells/2] lattice of the box.
     fn node_errors(method: LightGridMethod, light: Light, cells: usize) -> (f32, f32) {
-        let scene = scene_with(homogeneous_box(2.0), light);
+        let scene = scene_with(homogeneous_box(2.0), light.clone());
         let settings = LightGridSettings {
             method,
             resolution: Some([cells, cells, cells / 2]),
@@ -749,6 +755,7 @@ mod tests {
         let sun = Light::Directional(DirectionalLight {
             direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
             irradiance: Vec3::ONE,
+            cos_half_angle: 1.0,
         });
         assert!(node_errors(LightGridMethod::March, sun, 16).0 < 1e-4);
         let lamp = Light::Point(PointLight {
@@ -763,14 +770,16 @@ mod tests {
         let sun = Light::Directional(DirectionalLight {
             direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
             irradiance: Vec3::ONE,
+            cos_half_angle: 1.0,
         });
         // At its own nodes the columns grid is exact to the Simpson sum.
-        let (at_nodes, coarse) = node_errors(LightGridMethod::Columns, sun, 16);
+        let (at_nodes, coarse) = node_errors(LightGridMethod::Columns, sun.clone(), 16);
         assert!(at_nodes < 1e-4, "at nodes {at_nodes}");
         // Axis-aligned sun: columns follow the lattice, lookups are exact too.
         let overhead = Light::Directional(DirectionalLight {
             direction: Vec3::Z,
             irradiance: Vec3::ONE,
+            cos_half_angle: 1.0,
         });
         let (_, e) = node_errors(LightGridMethod::Columns, overhead, 16);
         assert!(e < 1e-4, "overhead {e}");

@@ -26,6 +26,9 @@ pub struct LightGridSettings {
     /// At least this many cells along each axis (so a one-voxel homogeneous box still
     /// gets a useful light grid).
     pub min_cells: usize,
+    /// Directional lights that stand for each sky or environment map
+    /// (`Light::directions`), 1..=1024. Default 8.
+    pub sky_directions: usize,
 }
 
 impl Default for LightGridSettings {
@@ -35,6 +38,7 @@ impl Default for LightGridSettings {
             scale: 1.0,
             resolution: None,
             min_cells: 16,
+            sky_directions: DEFAULT_SKY_DIRECTIONS,
         }
     }
 }
@@ -91,6 +95,12 @@ impl Default for RenderSettings {
 }
 
 /// Axes of fewer voxels than this count as this many when the step is set in voxels.
+/// The default [`LightGridSettings::sky_directions`] (docs/ACCURACY.md, "Sky light").
+pub const DEFAULT_SKY_DIRECTIONS: usize = 8;
+
+/// The most [`LightGridSettings::sky_directions`].
+pub const MAX_SKY_DIRECTIONS: usize = 1024;
+
 pub(crate) const MIN_STEP_CELLS: usize = 16;
 
 /// Largest image side accepted.
@@ -120,6 +130,13 @@ impl RenderSettings {
             return bad(
                 "render.width",
                 format!("{} x {}: {m}", self.width, self.height),
+            );
+        }
+        let k = self.light_grid.sky_directions;
+        if !(1..=MAX_SKY_DIRECTIONS).contains(&k) {
+            return bad(
+                "render.sky_directions",
+                format!("{k}: must lie in 1..={MAX_SKY_DIRECTIONS}"),
             );
         }
         if self.spp == 0 {

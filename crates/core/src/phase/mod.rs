@@ -210,6 +210,32 @@ impl PhaseFunction {
         }
     }
 
+    /// The phase function of light arriving spread over a lobe about its direction:
+    /// this one convolved with HG(`spread`), which multiplies every Legendre moment by
+    /// `spread^l` (exact for HG, two-lobe HG and isotropic; Rayleigh, whose anisotropy is
+    /// mild, is kept; Mie and tables become the HG of their mean cosine times
+    /// `spread`). `spread` in [0, 1]; 1 returns the phase function as it is.
+    pub fn spread(&self, spread: f32) -> PhaseFunction {
+        if spread >= 1.0 {
+            return self.clone();
+        }
+        let s = spread.clamp(0.0, 1.0);
+        match *self {
+            PhaseFunction::Isotropic | PhaseFunction::Rayleigh => self.clone(),
+            PhaseFunction::HenyeyGreenstein { g } => PhaseFunction::HenyeyGreenstein { g: g * s },
+            PhaseFunction::TwoLobeHg { g1, g2, w } => PhaseFunction::TwoLobeHg {
+                g1: g1 * s,
+                g2: g2 * s,
+                w,
+            },
+            PhaseFunction::Mie(_) | PhaseFunction::Tabulated(_) => {
+                PhaseFunction::HenyeyGreenstein {
+                    g: self.mean_cosine() * s,
+                }
+            }
+        }
+    }
+
     /// Samples `wi` with density `pdf(wo, wi)` from two uniform numbers in [0, 1).
     pub fn sample(&self, wo: Vec3, u: [f32; 2]) -> Option<PhaseSample> {
         let cos_theta = match *self {

@@ -19,22 +19,22 @@
 //! term is added to the source as in the general march.
 
 use super::p1::{DirectSplit, P1Solution};
+use super::single_scatter::directional_phase;
 use crate::light_grid::{LightGrid, LightPass, NodeGrid};
 use crate::march::{march, MarchSamples, Samples};
 use crate::Scene;
 use glam::{Affine3A, Vec3};
 use voltrace_core::exp::exp_neg;
 use voltrace_core::{DensityGrid, Ray, Rgb};
-use voltrace_media::{GridMedium, Light, Medium};
+use voltrace_media::{DirectionalLight, GridMedium, Light, Medium};
 
 /// A directional light as the fast march sees it.
 struct FastLight<'a> {
     /// Node coordinates of the light grid from world points.
     nodes_from_world: Affine3A,
     tau: &'a NodeGrid,
-    irradiance: Rgb,
-    /// Direction toward the light (world).
-    direction: Vec3,
+    /// The directional light.
+    light: DirectionalLight,
 }
 
 /// The march of one eligible scene; see the [module docs](self).
@@ -96,14 +96,13 @@ impl<'a> FastMarch<'a> {
                 Light::Directional(d) if grid.column_shadow.is_none() => Some(FastLight {
                     nodes_from_world: nodes_from_world(grid, medium),
                     tau: &grid.tau,
-                    irradiance: d.irradiance,
-                    direction: d.direction,
+                    light: *d,
                 }),
                 _ => None,
             })
             .collect::<Option<Vec<_>>>()?;
         let is_grey = |v: Rgb| v.x == v.y && v.y == v.z;
-        let grey = is_grey(medium.albedo) && lights.iter().all(|l| is_grey(l.irradiance));
+        let grey = is_grey(medium.albedo) && lights.iter().all(|l| is_grey(l.light.irradiance));
         Some(Self {
             medium,
             lattice_from_world,
@@ -151,13 +150,12 @@ impl<'a> FastMarch<'a> {
             smooth: Vec3::ZERO,
         }; MAX_FAST_LIGHTS];
         for (state, light) in lights.iter_mut().zip(&self.lights) {
+            let [phase, smooth] = directional_phase(&m.phase, &light.light, wo, &direct, None);
             *state = RayLight {
                 q0: light.nodes_from_world.transform_point3(ray.o),
                 dq: light.nodes_from_world.transform_vector3(ray.d),
-                weight: m.albedo
-                    * light.irradiance
-                    * (m.phase.eval(wo, light.direction) * direct.weight),
-                smooth: m.albedo * light.irradiance * direct.smooth_phase(wo, light.direction),
+                weight: m.albedo * light.light.irradiance * phase,
+                smooth: m.albedo * light.light.irradiance * smooth,
             };
         }
         let lights = &lights[..self.lights.len()];

@@ -41,6 +41,7 @@ use rand::Rng as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 use voltrace_core::{rng::Rng, PhaseFunction, Ray, Rgb};
+use voltrace_media::Light;
 
 /// The most scattering events of a path when `max_depth` is unlimited (`None`): 65 536,
 /// 20 ms of a path's time; at albedo 0.999 the longest of 1e6 paths on a thick slab had
@@ -97,12 +98,67 @@ pub const DEFAULT_LOBE_MIX: f32 = 0.0;
 #[inline]
 fn lobe_pdf(scene: &Scene, g: f32, p: Vec3, w: Vec3) -> f32 {
     let lobe = PhaseFunction::HenyeyGreenstein { g };
-    let lights = &scene.lights;
-    lights
+    let (sum, n) = lobe_lights(scene).fold((0.0f32, 0usize), |(sum, n), l| {
+        (sum + lobe.eval(-l.sample(p).wi, w), n + 1)
+    });
+    sum / n as f32
+}
+
+/// The lights a light lobe can aim at: those with one direction from each point (not
+/// the sky or an environment map).
+#[inline]
+fn lobe_lights(scene: &Scene) -> impl Iterator<Item = &Light> + Clone {
+    scene.lights.iter().filter(|l| !l.is_environment())
+}
+
+/// The k-th of [`lobe_lights`].
+#[inline]
+fn lobe_light(scene: &Scene, k: usize) -> &Light {
+    lobe_lights(scene)
+        .nth(k)
+        .expect("k below the lobe lights' count")
+}
+
+/// The power-heuristic weight of a light sample of density `pdf_light` against the
+/// path's own direction sampling of density `pdf_path` (Veach 1997): 1 for a light only
+/// light sampling reaches (a delta, the sun's disk).
+#[inline]
+fn light_weight(light: &Light, pdf_light: f32, pdf_path: f32) -> f32 {
+    if !light.is_environment() {
+        return 1.0;
+    }
+    let (a, b) = (pdf_light * pdf_light, pdf_path * pdf_path);
+    if a + b > 0.0 {
+        a / (a + b)
+    } else {
+        0.0
+    }
+}
+
+/// The environment seen by a ray that leaves the scene along `d`, each light weighted
+/// against its own light sampling when the direction came from a scattering event of
+/// density `pdf` (power heuristic); in full after the camera or a delta bounce.
+#[inline]
+fn escaped_environment(scene: &Scene, d: Vec3, pdf: Option<f32>) -> Rgb {
+    scene
+        .lights
         .iter()
-        .map(|l| lobe.eval(-l.sample(p).wi, w))
-        .sum::<f32>()
-        / lights.len() as f32
+        .filter(|l| l.is_environment())
+        .map(|l| {
+            let le = l.escaped_radiance(d);
+            match pdf {
+                None => le,
+                Some(pdf) => {
+                    let (a, b) = (pdf * pdf, l.pdf_li(d) * l.pdf_li(d));
+                    if a + b > 0.0 {
+                        le * (a / (a + b))
+                    } else {
+                        Vec3::ZERO
+                    }
+                }
+            }
+        })
+        .sum()
 }
 
 /// Light-lobe sampling applies where the phase function's mean cosine is at least this
@@ -184,6 +240,10 @@ impl PathTracer {
     ) -> (Rgb, f32) {
         let geometry = &scene.surfaces.geometry;
         let max_depth = self.max_depth.unwrap_or(UNLIMITED_DEPTH);
+        // With an environment, the path goes on one flight past its last event to
+        // find the sky its own direction sees (the other half of the light-sampling
+        // MIS); without one it ends there.
+        let environment = scene.has_environment();
         let mut ray = *camera_ray;
         let mut beta = Vec3::ONE;
         let mut l = Vec3::ZERO;
@@ -193,6 +253,9 @@ impl PathTracer {
         let mut escaped_first = 0.0;
         let sh0 = c.shadow_density;
         let mut lobe_w = 1.0f32;
+        // The density of the current ray's direction at its last event (`None`: a
+        // camera ray or a delta bounce, which light sampling cannot reach).
+        let mut last_pdf: Option<f32> = None;
         loop {
             let surface = geometry.intersect(&ray, f32::INFINITY);
             let t_max = surface.map_or(f32::INFINITY, |h| h.t);
@@ -202,15 +265,21 @@ impl PathTracer {
                     Some(hit) => (ray.at(hit.t), Ok(hit.medium)),
                     None => match surface {
                         None => {
-                            if depth == 0 && specular == 0 {
-                                escaped_first = 1.0;
+                            if depth == 0 {
+                                if specular == 0 {
+                                    escaped_first = 1.0;
+                                }
+                                l += beta * scene.background;
                             }
-                            l += beta * scene.background;
+                            l += beta * escaped_environment(scene, ray.d, last_pdf);
                             break;
                         }
                         Some(h) => (h.p, Err(h)),
                     },
                 };
+            if depth >= max_depth {
+                break;
+            }
             match phase_or_surface {
                 Ok(mi) => {
                     let m = &scene.media[mi];
@@ -222,27 +291,31 @@ impl PathTracer {
                     beta *= albedo;
                     depth += 1;
                     c.events += 1;
-                    // Next-event estimation to every light, MIS-weighted against the
-                    // previous vertex's light-lobe sample (`lobe_w`, 1 if none).
-                    let nee = self.nee_medium(scene, m.phase(), p, wo, rng, s, c);
+                    let lobe = self.lobe(m.phase(), scene);
+                    // Next-event estimation to every light: the delta lights' term
+                    // MIS-weighted against the previous vertex's light-lobe sample
+                    // (`lobe_w`, 1 if none), the environment's against this vertex's
+                    // own direction.
+                    let nee = self.nee_medium(scene, lobe, m.phase(), p, wo, rng, s, c);
                     l += beta * nee * lobe_w;
-                    if depth >= max_depth {
+                    let last = depth >= max_depth;
+                    if last && !environment {
                         break;
                     }
-                    let lobe = self.lobe(m.phase(), scene);
-                    if let (Some(lobe), true) = (lobe, self.lobe_split > 0.0) {
+                    if let (Some(lobe), true, false) = (lobe, self.lobe_split > 0.0, last) {
                         l += beta * self.lobe_sample(scene, lobe, m.phase(), p, wo, rng, s, c);
                     }
                     if !self.roulette(depth, &mut beta, rng) {
                         break;
                     }
-                    let Some((wi, weight, w)) =
+                    let Some((wi, weight, w, pdf)) =
                         self.sample_direction(scene, lobe, m.phase(), p, wo, rng)
                     else {
                         break;
                     };
                     beta *= weight;
                     lobe_w = w;
+                    last_pdf = Some(pdf);
                     ray = Ray::new(p, wi);
                 }
                 Err(hit) => {
@@ -263,7 +336,9 @@ impl PathTracer {
                         depth += 1;
                         c.events += 1;
                         for light in &scene.lights {
-                            let ls = light.sample(p);
+                            let Some(ls) = light.sample_li(p, [rng.gen(), rng.gen()]) else {
+                                continue;
+                            };
                             let f = material.eval_cos(wo, ls.wi, n);
                             if f == Vec3::ZERO || wo.dot(hit.n) * ls.wi.dot(hit.n) <= 0.0 {
                                 continue;
@@ -280,9 +355,11 @@ impl PathTracer {
                                 &mut s.segments,
                                 &mut c.density,
                             );
-                            l += beta * f * ls.irradiance * tr;
+                            let w = light_weight(light, ls.pdf, material.pdf(wo, ls.wi, n));
+                            l += beta * f * ls.irradiance * (tr * w);
                         }
-                        if depth >= max_depth || !self.roulette(depth, &mut beta, rng) {
+                        let last = depth >= max_depth;
+                        if (last && !environment) || !self.roulette(depth, &mut beta, rng) {
                             break;
                         }
                     }
@@ -294,6 +371,7 @@ impl PathTracer {
                         break;
                     }
                     beta *= bs.weight;
+                    last_pdf = (!bs.specular).then(|| material.pdf(wo, bs.wi, n));
                     ray = Ray::new(p, bs.wi);
                 }
             }
@@ -303,12 +381,15 @@ impl PathTracer {
     }
 
     /// Next-event estimation from a medium point `p` (`wo` toward the previous vertex)
-    /// to every light: the sum of E p(wo, w_L) T, T by ratio tracking.
+    /// to every light: the sum of L p(wo, w_L) T / pdf, T by ratio tracking, each
+    /// environment's term weighted against the density of the path's own direction
+    /// (power heuristic, [`light_weight`]).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn nee_medium(
         &self,
         scene: &Scene,
+        lobe: Option<f32>,
         phase: &PhaseFunction,
         p: Vec3,
         wo: Vec3,
@@ -318,9 +399,11 @@ impl PathTracer {
     ) -> Rgb {
         let mut l = Vec3::ZERO;
         for light in &scene.lights {
-            let ls = light.sample(p);
-            let phase = phase.eval(wo, ls.wi);
-            if phase <= 0.0 {
+            let Some(ls) = light.sample_li(p, [rng.gen(), rng.gen()]) else {
+                continue;
+            };
+            let phase_value = phase.eval(wo, ls.wi);
+            if phase_value <= 0.0 {
                 continue;
             }
             let shadow = Ray::new(p, ls.wi);
@@ -336,7 +419,16 @@ impl PathTracer {
                 &mut s.segments,
                 &mut c.shadow_density,
             );
-            l += ls.irradiance * (phase * tr);
+            let w = if light.is_environment() {
+                light_weight(
+                    light,
+                    ls.pdf,
+                    self.direction_pdf(scene, lobe, phase, p, wo, ls.wi),
+                )
+            } else {
+                1.0
+            };
+            l += ls.irradiance * (phase_value * tr * w);
         }
         l
     }
@@ -347,8 +439,10 @@ impl PathTracer {
     #[inline]
     fn lobe(&self, phase: &PhaseFunction, scene: &Scene) -> Option<f32> {
         let g = phase.mean_cosine();
-        (self.lobe_split + self.lobe_mix > 0.0 && g >= LIGHT_LOBE_MIN_G && !scene.lights.is_empty())
-            .then_some(g.min(0.99))
+        (self.lobe_split + self.lobe_mix > 0.0
+            && g >= LIGHT_LOBE_MIN_G
+            && lobe_lights(scene).next().is_some())
+        .then_some(g.min(0.99))
     }
 
     /// The light-lobe split: extra estimates of the next vertex's next-event term,
@@ -404,11 +498,12 @@ impl PathTracer {
         s: &mut Scratch,
         c: &mut Counts,
     ) -> Rgb {
-        let lights = &scene.lights;
-        let k = ((rng.gen::<f32>() * lights.len() as f32) as usize).min(lights.len() - 1);
+        let n = lobe_lights(scene).count();
+        let k = ((rng.gen::<f32>() * n as f32) as usize).min(n - 1);
         let lobe = PhaseFunction::HenyeyGreenstein { g };
         // HG's sample scatters the reverse of its wo: the direction is centred on w_L.
-        let Some(ls) = lobe.sample(-lights[k].sample(p).wi, [rng.gen(), rng.gen()]) else {
+        let Some(ls) = lobe.sample(-lobe_light(scene, k).sample(p).wi, [rng.gen(), rng.gen()])
+        else {
             return Vec3::ZERO;
         };
         let w = ls.wi;
@@ -432,14 +527,15 @@ impl PathTracer {
         c.lobe_flights += 1;
         let x = ray.at(hit.t);
         let m = &scene.media[hit.medium];
-        m.albedo_at(x) * self.nee_medium(scene, m.phase(), x, -w, rng, s, c) * weight
+        let lobe = self.lobe(m.phase(), scene);
+        m.albedo_at(x) * self.nee_medium(scene, lobe, m.phase(), x, -w, rng, s, c) * weight
     }
 
     /// The path's next direction from a medium event: from the phase function, or (with
     /// probability a = `lobe_mix`, where the light lobe applies) from the light lobe;
     /// its weight p / m with m = (1 - a) p + a q the mixture's density (at most
-    /// 1 / (1 - a)); and the MIS weight of the next vertex's next-event term against
-    /// the light-lobe split, m / (m + s q).
+    /// 1 / (1 - a)); the MIS weight of the next vertex's next-event term against
+    /// the light-lobe split, m / (m + s q); and m.
     #[inline]
     fn sample_direction(
         &self,
@@ -449,18 +545,18 @@ impl PathTracer {
         p: Vec3,
         wo: Vec3,
         rng: &mut Rng,
-    ) -> Option<(Vec3, f32, f32)> {
+    ) -> Option<(Vec3, f32, f32, f32)> {
         let Some(g) = lobe else {
             return phase
                 .sample(wo, [rng.gen(), rng.gen()])
-                .map(|s| (s.wi, 1.0, 1.0));
+                .map(|s| (s.wi, 1.0, 1.0, phase.pdf(wo, s.wi)));
         };
-        let lights = &scene.lights;
         let pick: f32 = rng.gen();
         let wi = if pick < self.lobe_mix {
-            let k = ((pick / self.lobe_mix * lights.len() as f32) as usize).min(lights.len() - 1);
+            let n = lobe_lights(scene).count();
+            let k = ((pick / self.lobe_mix * n as f32) as usize).min(n - 1);
             let lobe = PhaseFunction::HenyeyGreenstein { g };
-            lobe.sample(-lights[k].sample(p).wi, [rng.gen(), rng.gen()])?
+            lobe.sample(-lobe_light(scene, k).sample(p).wi, [rng.gen(), rng.gen()])?
                 .wi
         } else {
             phase.sample(wo, [rng.gen(), rng.gen()])?.wi
@@ -469,7 +565,27 @@ impl PathTracer {
         let q = lobe_pdf(scene, g, p, wi);
         let m = (1.0 - self.lobe_mix) * pp + self.lobe_mix * q;
         let a = self.lobe_split;
-        (pp > 0.0 && m > 0.0).then(|| (wi, pp / m, m / (m + a * q)))
+        (pp > 0.0 && m > 0.0).then(|| (wi, pp / m, m / (m + a * q), m))
+    }
+
+    /// The density with which [`Self::sample_direction`] picks `wi`.
+    #[inline]
+    fn direction_pdf(
+        &self,
+        scene: &Scene,
+        lobe: Option<f32>,
+        phase: &PhaseFunction,
+        p: Vec3,
+        wo: Vec3,
+        wi: Vec3,
+    ) -> f32 {
+        let pp = phase.pdf(wo, wi);
+        match lobe {
+            Some(g) if self.lobe_mix > 0.0 => {
+                (1.0 - self.lobe_mix) * pp + self.lobe_mix * lobe_pdf(scene, g, p, wi)
+            }
+            _ => pp,
+        }
     }
 
     /// Russian roulette on the throughput after `rr_depth` scattering events, pbrt-v4
@@ -600,6 +716,7 @@ mod tests {
             voltrace_media::DirectionalLight {
                 direction: Vec3::new((1.0 - mu0 * mu0).sqrt(), 0.0, mu0),
                 irradiance: Vec3::ONE,
+                cos_half_angle: 1.0,
             },
         )];
         scene
@@ -847,7 +964,7 @@ mod tests {
         let (mut sw, mut sw2, mut sv, mut sv2) = (0.0f64, 0.0f64, Vec3::ZERO.as_dvec3(), 0.0f64);
         let mut from_lobe = 0;
         for _ in 0..n {
-            let (wi, w, mis) = pt
+            let (wi, w, mis, _) = pt
                 .sample_direction(&scene, lobe, &phase, Vec3::ZERO, wo, &mut rng)
                 .unwrap();
             assert!(w > 0.0 && w <= 1.0 / 0.7 + 1e-4 && (0.0..=1.0).contains(&mis));

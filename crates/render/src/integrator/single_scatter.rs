@@ -31,8 +31,8 @@ use crate::{Film, RenderError, RenderSettings, Scene};
 use glam::Vec3;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
-use voltrace_core::{Ray, Rgb};
-use voltrace_media::{Light, Medium};
+use voltrace_core::{PhaseFunction, Ray, Rgb};
+use voltrace_media::{DirectionalLight, Light, Medium};
 
 /// The two-pass single-scattering integrator.
 #[derive(Clone, Copy, Debug, Default)]
@@ -109,7 +109,8 @@ impl SingleScatter {
         cancel: &AtomicBool,
     ) -> (Film, RenderStats) {
         let start = Instant::now();
-        let eye = EyeRays::new(scene, pass, p1, settings);
+        let lit = scene.with_directions(settings.light_grid.sky_directions);
+        let eye = EyeRays::new(&lit, scene, pass, p1, settings);
         let (film, counts, done) = render_pixels(
             &scene.camera,
             settings,
@@ -132,9 +133,101 @@ impl SingleScatter {
     }
 }
 
+/// The phase factors of a directional light seen along `wo`: the phase function (times
+/// P1's weight of the light scattered once) and P1's smooth phase p*, each seen through
+/// the light's disk where it is wide ([`DirectionalLight::phase_spread`]: the
+/// directions that stand for a sky).
+#[inline]
+pub(super) fn directional_phase(
+    phase: &PhaseFunction,
+    d: &DirectionalLight,
+    wo: Vec3,
+    direct: &DirectSplit,
+    peak: Option<&ForwardPeak>,
+) -> [f32; 2] {
+    match (d.phase_spread(), peak) {
+        // P1's delta-scaled medium: a sky's directions scatter with p* alone; its
+        // forward peak passes through (the sky behind is seen with T*).
+        (Some(_), _) if direct.decay > 0.0 => {
+            let p_star = direct.smooth_phase(wo, d.direction);
+            [p_star, p_star]
+        }
+        (None, _) => [
+            phase.eval(wo, d.direction) * direct.weight,
+            direct.smooth_phase(wo, d.direction),
+        ],
+        (Some(_), Some(&ForwardPeak::Split { f, g_star, .. })) => [
+            (1.0 - f) * PhaseFunction::HenyeyGreenstein { g: g_star }.eval(wo, d.direction),
+            0.0,
+        ],
+        (Some(spread), _) => [
+            phase.spread(spread).eval(wo, d.direction) * direct.weight,
+            direct.spread(spread).smooth_phase(wo, d.direction),
+        ],
+    }
+}
+
+/// The forward peak of the phase function, f = chi_2 (delta-Eddington, docs/THEORY.md
+/// §11.2), scattered from whatever lies straight behind each point of an eye ray: the
+/// sky and the surfaces there reach the eye through the peak with their own
+/// transmittance, so along the whole ray they add `f albedo tau T` times the radiance
+/// behind (tau, T the ray's optical depth and transmittance through the medium). The
+/// directions that stand for a sky then scatter with the rest, (1 - f) HG(g*),
+/// g* = (g - f) / (1 - f), which they resolve. Used by the two-pass method for one grid
+/// medium of mean cosine at least [`FORWARD_PEAK_MIN_G`] lit by a sky.
+/// P1's delta-scaled medium (`ForwardPeak::Scaled`) already transports the peak:
+/// there the radiance behind is seen through T* = T^(1 / (1 + a)), every number of
+/// scatterings into the peak (delta_scaling.rs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum ForwardPeak {
+    /// The two-pass method: one scattering into the peak.
+    Split { f: f32, g_star: f32, albedo: Rgb },
+    /// P1: the scaled medium's transmittance, a = `decay`.
+    Scaled { decay: f32 },
+}
+
+/// Phase functions with a mean cosine below this have no peak to split.
+const FORWARD_PEAK_MIN_G: f32 = 0.3;
+
+impl ForwardPeak {
+    fn of(scene: &Scene) -> Option<Self> {
+        let sky = scene.lights.iter().any(|l| match l {
+            Light::Directional(d) => d.phase_spread().is_some(),
+            _ => false,
+        });
+        let [Medium::Grid(m)] = &scene.media[..] else {
+            return None;
+        };
+        let g = m.phase.mean_cosine();
+        if !sky || m.albedo_grid.is_some() || m.emits() || g < FORWARD_PEAK_MIN_G {
+            return None;
+        }
+        let f = m.phase.legendre_moments(3)[2].clamp(0.0, 0.99) as f32;
+        Some(Self::Split {
+            f,
+            g_star: ((g - f) / (1.0 - f)).clamp(-0.99, 0.99),
+            albedo: m.albedo,
+        })
+    }
+
+    /// The factor on the radiance behind a ray of transmittance `tr`: 1 + f albedo tau
+    /// (two-pass), T* / T (P1).
+    #[inline]
+    fn behind(&self, tr: f32) -> Rgb {
+        let tau = -tr.max(1e-30).ln();
+        match *self {
+            ForwardPeak::Split { f, albedo, .. } => Vec3::ONE + albedo * (f * tau),
+            ForwardPeak::Scaled { decay } => Vec3::splat((tau * decay / (1.0 + decay)).exp()),
+        }
+    }
+}
+
 /// Everything pass 2 needs, shared by every pixel.
 struct EyeRays<'a> {
+    /// The scene as lit: skies and environment maps as directional lights.
     scene: &'a Scene,
+    /// The scene as given, whose environment rays that leave it see.
+    seen: &'a Scene,
     pass: &'a LightPass,
     p1: Option<&'a P1Solution>,
     settings: &'a RenderSettings,
@@ -147,20 +240,35 @@ struct EyeRays<'a> {
     single_grid: Option<usize>,
     /// The specialised march, where the scene allows it.
     fast: Option<FastMarch<'a>>,
+    /// The forward peak's light from straight behind (two-pass under a sky).
+    peak: Option<ForwardPeak>,
 }
 
 impl<'a> EyeRays<'a> {
     fn new(
         scene: &'a Scene,
+        seen: &'a Scene,
         pass: &'a LightPass,
         p1: Option<&'a P1Solution>,
         settings: &'a RenderSettings,
     ) -> Self {
+        let direct = p1.map_or(DirectSplit::IDENTITY, |s| s.direct);
+        let peak = if direct.decay > 0.0 {
+            // P1 under a sky: the forward peak is the scaled medium's transmission.
+            ForwardPeak::of(scene).map(|_| ForwardPeak::Scaled {
+                decay: direct.decay,
+            })
+        } else if p1.is_none() {
+            ForwardPeak::of(scene)
+        } else {
+            None
+        };
         let grids: Vec<usize> = (0..scene.media.len())
             .filter(|&i| scene.media[i].as_grid().is_some())
             .collect();
         Self {
             scene,
+            seen,
             pass,
             p1,
             settings,
@@ -171,11 +279,12 @@ impl<'a> EyeRays<'a> {
                 .collect(),
             h: step_length(scene, settings),
             single_grid: (grids.len() == 1).then(|| grids[0]),
-            fast: if settings.fast_march {
+            fast: if settings.fast_march && peak.is_none() {
                 FastMarch::new(scene, pass, p1)
             } else {
                 None
             },
+            peak,
         }
     }
 
@@ -187,15 +296,16 @@ impl<'a> EyeRays<'a> {
         let hit = self.scene.surfaces.geometry.intersect(ray, f32::INFINITY);
         let t_max = hit.map_or(f32::INFINITY, |h| h.t);
         let (l, tr) = self.march(ray, t_max, s, counts);
+        let through = self.peak.map_or(Vec3::splat(tr), |p| tr * p.behind(tr));
         match hit {
-            None => (l + tr * self.scene.background, tr),
+            None => (l + through * self.seen.seen_radiance(ray.d), tr),
             Some(h) => {
                 let behind = if tr > 0.0 {
                     self.shade(&h, -ray.d, depth, s, counts)
                 } else {
                     Vec3::ZERO
                 };
-                (l + tr * behind, 0.0)
+                (l + through * behind, 0.0)
             }
         }
     }
@@ -302,11 +412,10 @@ impl<'a> EyeRays<'a> {
         phase.clear();
         for medium in &scene.media {
             phase.extend(scene.lights.iter().map(|light| match light {
-                Light::Directional(d) => [
-                    medium.phase().eval(wo, d.direction) * direct.weight,
-                    direct.smooth_phase(wo, d.direction),
-                ],
-                Light::Point(_) => [f32::NAN; 2],
+                Light::Directional(d) => {
+                    directional_phase(medium.phase(), d, wo, &direct, self.peak.as_ref())
+                }
+                _ => [f32::NAN; 2],
             }));
         }
         let mut samples = EyeSamples {
@@ -528,7 +637,7 @@ fn source(
                     phase[mi * n_lights + li],
                     to_light_analytic(scene, p, d.direction, f32::INFINITY),
                 ),
-                Light::Point(_) => {
+                _ => {
                     let ls = light.sample(p);
                     (
                         ls.irradiance,

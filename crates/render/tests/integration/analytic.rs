@@ -32,6 +32,7 @@ fn sun() -> Light {
     Light::Directional(DirectionalLight {
         direction: Vec3::new(s0, 0.0, MU0),
         irradiance: Vec3::splat(E_SUN),
+        cos_half_angle: 1.0,
     })
 }
 

@@ -82,6 +82,7 @@ fn sun(dir: Vec3, e: f32) -> Light {
     Light::Directional(DirectionalLight {
         direction: dir.normalize(),
         irradiance: Vec3::new(e, 0.9 * e, 0.8 * e),
+        cos_half_angle: 1.0,
     })
 }
 

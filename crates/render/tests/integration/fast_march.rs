@@ -17,6 +17,7 @@ fn sun(direction: Vec3, irradiance: Vec3) -> Light {
     Light::Directional(DirectionalLight {
         direction: direction.normalize(),
         irradiance,
+        cos_half_angle: 1.0,
     })
 }
 

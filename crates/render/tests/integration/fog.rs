@@ -116,6 +116,7 @@ fn sun_from(dir: Vec3, e: f32) -> Light {
     Light::Directional(DirectionalLight {
         direction: dir.normalize(),
         irradiance: Vec3::splat(e),
+        cos_half_angle: 1.0,
     })
 }
 

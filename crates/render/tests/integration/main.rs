@@ -13,4 +13,5 @@ mod p1_forward;
 mod path;
 mod properties;
 mod robustness;
+mod sky;
 mod surfaces;

@@ -40,6 +40,7 @@ fn slab_scene(albedo: f32) -> Scene {
     let sun = Light::Directional(DirectionalLight {
         direction: Vec3::new(0.8, 0.0, 0.6),
         irradiance: Vec3::ONE,
+        cos_half_angle: 1.0,
     });
     Scene {
         media: vec![Medium::Grid(m)],
@@ -223,6 +224,7 @@ fn perturbation_series_sums_to_the_direct_solve() {
     let sun = Light::Directional(DirectionalLight {
         direction: Vec3::new(0.3, -0.4, 0.87).normalize(),
         irradiance: Vec3::ONE,
+        cos_half_angle: 1.0,
     });
     let scene = Scene {
         media: vec![Medium::Grid(m)],
@@ -324,6 +326,7 @@ fn p1_on_a_porous_forward_scattering_cloud_is_within_its_documented_error() {
     let sun = Light::Directional(DirectionalLight {
         direction: Vec3::new(-0.6, -0.45, 0.65).normalize(),
         irradiance: Vec3::splat(14.0),
+        cos_half_angle: 1.0,
     });
     let scene = Scene {
         media: vec![Medium::Grid(m)],
@@ -428,6 +431,7 @@ fn slab_1d_scene() -> Scene {
         lights: vec![Light::Directional(DirectionalLight {
             direction: Vec3::Z,
             irradiance: Vec3::ONE,
+            cos_half_angle: 1.0,
         })],
         camera,
         background: Vec3::ZERO,
@@ -544,6 +548,7 @@ fn p1_field_does_not_depend_on_the_thread_count() {
     scene.lights = vec![Light::Directional(DirectionalLight {
         direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
         irradiance: Vec3::splat(3.0),
+        cos_half_angle: 1.0,
     })];
     let pass = LightPass::build(&scene, &LightGridSettings::default(), 0.01).unwrap();
     let solve = |threads: usize| {
@@ -632,6 +637,7 @@ fn blob_scene(phase: PhaseFunction) -> Scene {
             Light::Directional(DirectionalLight {
                 direction: Vec3::new(0.714, 0.0, 0.7),
                 irradiance: Vec3::ONE,
+                cos_half_angle: 1.0,
             }),
             Light::Point(voltrace_media::PointLight {
                 position: Vec3::new(0.9, 0.2, 0.8),

@@ -52,6 +52,7 @@ fn slab(tau: f32, albedo: f32, phase: PhaseFunction, face: Face, sun: Vec3) -> S
         lights: vec![Light::Directional(DirectionalLight {
             direction: Vec3::new((1.0 - MU0 * MU0).sqrt(), 0.0, MU0),
             irradiance: sun,
+            cos_half_angle: 1.0,
         })],
         camera,
         background: Vec3::ZERO,

@@ -37,6 +37,7 @@ fn sun(mu0: f32) -> Light {
     Light::Directional(DirectionalLight {
         direction: Vec3::new((1.0 - mu0 * mu0).sqrt(), 0.0, mu0),
         irradiance: Vec3::ONE,
+        cos_half_angle: 1.0,
     })
 }
 
@@ -105,9 +106,9 @@ fn white_furnace_albedo_one_conserves_energy() {
     // A conservative medium under a uniform white sky is invisible: every pixel = 1.
     let scene = Scene {
         media: vec![slab(3.0, 1.0)],
-        lights: vec![],
+        lights: vec![Light::Sky(voltrace_media::UniformSky::new(Vec3::ONE, None))],
         camera: looking_down(0.7),
-        background: Vec3::ONE,
+        background: Vec3::ZERO,
         surfaces: Default::default(),
     };
     let settings = RenderSettings {

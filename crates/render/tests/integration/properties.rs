@@ -487,6 +487,7 @@ fn build(spec: &SceneSpec) -> (Scene, RenderSettings) {
             LightSpec::Sun { dir, irradiance } => Light::Directional(DirectionalLight {
                 direction: Vec3::from_array(*dir).try_normalize().unwrap_or(Vec3::Z),
                 irradiance: Vec3::from_array(*irradiance),
+                cos_half_angle: 1.0,
             }),
             LightSpec::Point { at, intensity } => {
                 let position = match *at {
@@ -738,7 +739,7 @@ fn energy_bounds(spec: &SceneSpec, k: u32) -> Result<(), TestCaseError> {
         .iter()
         .map(|l| match l {
             Light::Directional(d) => d.irradiance,
-            Light::Point(_) => unreachable!("suns only"),
+            _ => unreachable!("suns only"),
         })
         .sum();
     let p_max = scene

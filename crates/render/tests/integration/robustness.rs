@@ -82,6 +82,7 @@ fn random_scene(r: &mut rng::Rng) -> Scene {
         )
         .normalize(),
         irradiance: Vec3::splat(1.0),
+        cos_half_angle: 1.0,
     })];
     if r.gen_bool(0.5) {
         // A point light inside the medium, possibly on a grid node.
@@ -187,6 +188,7 @@ fn every_integrator_gives_the_same_image_at_1_2_and_8_threads() {
     let sun = Light::Directional(DirectionalLight {
         direction: Vec3::new(0.3, -0.5, 0.8).normalize(),
         irradiance: Vec3::ONE,
+        cos_half_angle: 1.0,
     });
     let lamp = Light::Point(PointLight {
         position: Vec3::new(0.5, 0.5, 0.6),

@@ -31,6 +31,7 @@ fn sun(dir: Vec3, e: f32) -> Light {
     Light::Directional(DirectionalLight {
         direction: dir.normalize(),
         irradiance: Vec3::splat(e),
+        cos_half_angle: 1.0,
     })
 }
 
@@ -248,7 +249,7 @@ fn a_plane_through_a_medium_clips_it() {
     let light = sun(Vec3::new(0.3, 0.2, 1.0), 2.0);
     let cut = Scene {
         media: vec![boxed(3.0, 0.9, Vec3::ZERO, Vec3::ONE)],
-        lights: vec![light],
+        lights: vec![light.clone()],
         camera,
         background: Vec3::ZERO,
         surfaces: surfaces(

@@ -44,12 +44,20 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
     let camera = camera::camera(&desc.camera, src, aspect)?;
     let camera_path = crate::animation::camera_path(&desc.camera, &camera, src, aspect)?;
     let background = background(desc, src)?;
-    let lights = desc
-        .lights
-        .iter()
-        .enumerate()
-        .map(|(i, l)| lights::light(l, src, &format!("light[{i}]")))
-        .collect::<Result<_, _>>()?;
+    let mut lights = Vec::new();
+    for (i, l) in desc.lights.iter().enumerate() {
+        lights.extend(lights::light(l, src, &format!("light[{i}]"), base)?);
+    }
+    let background = if desc.background.illuminates {
+        if background != Vec3::ZERO {
+            lights.push(voltrace_media::Light::Sky(voltrace_media::UniformSky::new(
+                background, None,
+            )));
+        }
+        Vec3::ZERO
+    } else {
+        background
+    };
     let media = desc
         .media
         .iter()
@@ -117,8 +125,21 @@ pub(crate) mod tests {
         );
         let s = build_of(&text).unwrap();
         assert_eq!((s.settings.width, s.settings.height), (8, 4));
+        // The background lights the scene: a uniform sky after the point light.
+        assert_eq!(s.scene.background, Vec3::ZERO);
+        assert_eq!((s.scene.lights.len(), s.scene.media.len()), (2, 1));
+        assert_eq!(
+            s.scene.lights[1],
+            voltrace_media::Light::Sky(voltrace_media::UniformSky::new(
+                Vec3::new(0.1, 0.2, 0.3),
+                None
+            ))
+        );
+        // Seen only, when the scene says so.
+        let seen = text.replace("[background]\n", "[background]\nilluminates = false\n");
+        let s = build_of(&seen).unwrap();
         assert_eq!(s.scene.background, Vec3::new(0.1, 0.2, 0.3));
-        assert_eq!((s.scene.lights.len(), s.scene.media.len()), (1, 1));
+        assert_eq!(s.scene.lights.len(), 1);
         assert_eq!(s.integrator.name(), "single_scatter");
         assert!(s.camera_path.is_none());
     }

@@ -33,6 +33,7 @@ pub(crate) fn render_settings(r: &RenderDesc, src: &Source) -> Result<RenderSett
             method: r.light_grid_method,
             scale: r.light_grid_scale,
             resolution: r.light_grid_resolution,
+            sky_directions: r.sky_directions,
             ..LightGridSettings::default()
         },
         specular_depth: r.specular_depth,

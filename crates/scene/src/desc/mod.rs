@@ -50,11 +50,23 @@ pub struct SceneDesc {
 }
 
 /// `[background]`.
-#[derive(Clone, Debug, Default, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BackgroundDesc {
-    /// Constant radiance, RGB.
+    /// Constant radiance, RGB, of the rays that leave the scene.
     pub color: [f32; 3],
+    /// Whether the background lights the scene, as a uniform sky (the default), or is
+    /// only seen by camera rays (false).
+    pub illuminates: bool,
+}
+
+impl Default for BackgroundDesc {
+    fn default() -> Self {
+        Self {
+            color: [0.0; 3],
+            illuminates: true,
+        }
+    }
 }
 
 /// A scalar or an RGB triple.
@@ -141,7 +153,8 @@ mod tests {
             LightDesc::Point {
                 position: [1.0, 2.0, 3.0],
                 intensity: 1.0,
-                color: Spectrum::Scalar(1.0)
+                color: Spectrum::Scalar(1.0),
+                temperature: None
             }
         );
         assert_eq!(d.media[0].phase, PhaseDesc::Hg { g: 0.8 });

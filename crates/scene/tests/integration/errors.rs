@@ -118,8 +118,8 @@ fn bad_values_name_key_and_line() {
         "s.toml:20: medium[0].density.beta: unknown field `beta`, expected `value` or `layout`",
     );
     assert_starts(
-        &err(&GOOD.replace("\"directional\"", "\"spot\"")),
-        "s.toml:12: light[0].type: unknown variant `spot`, expected `directional` or `point`",
+        &err(&GOOD.replace("\"directional\"", "\"area\"")),
+        "s.toml:12: light[0].type: unknown variant `area`, expected one of `directional`, `point`, `spot`, `sky`, `envmap`, `sun_sky`",
     );
 }
 
@@ -533,4 +533,116 @@ fn phase_mistakes_name_the_key_and_table_problems_the_file_and_line() {
     let e = load(&scene).unwrap_err().to_string();
     assert_starts(&e, &format!("{at}:3: node 2"));
     assert!(e.contains("increase strictly"), "{e}");
+}
+
+/// A scene whose one light is `table`.
+fn with_light(table: &str) -> String {
+    let i = GOOD.find("[[light]]").unwrap();
+    let j = GOOD.find("[[medium]]").unwrap();
+    format!("{}[[light]]\n{table}\n\n{}", &GOOD[..i], &GOOD[j..])
+}
+
+fn err_in(text: &str, dir: &Path) -> String {
+    match load_str(text, Path::new("s.toml"), dir) {
+        Ok(_) => panic!("scene should fail:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_lights_name_file_line_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, w: usize, h: usize, texel: Option<f32>| {
+        let mut rgba = vec![0.5f32; w * h * 4];
+        if let Some(v) = texel {
+            rgba[4 * (w + 1) + 1] = v;
+        }
+        voltrace_image::write_exr(&dir.path().join(name), w, h, &rgba).unwrap();
+    };
+    write("square.exr", 8, 8, None);
+    write("nan.exr", 8, 4, Some(f32::NAN));
+    write("negative.exr", 8, 4, Some(-1.0));
+    write("infinite.exr", 8, 4, Some(f32::INFINITY));
+    write("good.exr", 8, 4, None);
+    let map = |file: &str| with_light(&format!("type = \"envmap\"\nfile = \"{file}\""));
+    let e = err_in(&map("none.exr"), dir.path());
+    assert_starts(&e, "s.toml:13: light[0].file: ");
+    assert!(e.contains("none.exr: no such file"), "{e}");
+    let e = err_in(&map("square.exr"), dir.path());
+    assert!(
+        e.starts_with("s.toml:13: light[0].file: ")
+            && e.ends_with("8 x 8: a lat-long map must be twice as wide as high"),
+        "{e}"
+    );
+    for (file, value) in [
+        ("nan.exr", "NaN"),
+        ("negative.exr", "-1.0"),
+        ("infinite.exr", "inf"),
+    ] {
+        let e = err_in(&map(file), dir.path());
+        assert!(
+            e.starts_with("s.toml:13: light[0].file: ")
+                && e.contains(file)
+                && e.contains(&format!(
+                    "texel (1, 1) is [0.5, {value}, 0.5]: texels must be finite and >= 0"
+                )),
+            "{e}"
+        );
+    }
+    let e = err_in(
+        &with_light("type = \"envmap\"\nfile = \"good.exr\"\nscale = -1"),
+        dir.path(),
+    );
+    assert!(
+        e.starts_with("s.toml:14: light[0].scale: ")
+            && e.ends_with("scale -1: must be finite and >= 0"),
+        "{e}"
+    );
+    assert!(load_str(&map("good.exr"), Path::new("s.toml"), dir.path()).is_ok());
+
+    let spot = |angle: &str| {
+        with_light(&format!(
+            "type = \"spot\"\nposition = [0, 0, 2]\nto = [0, 0, 0]\nangle = {angle}"
+        ))
+    };
+    for angle in ["0", "-5", "180.5", "nan"] {
+        assert_starts(
+            &err(&spot(angle)),
+            &format!("s.toml:15: light[0].angle: {angle}: must be in (0, 180] degrees")
+                .replace("nan:", "NaN:"),
+        );
+    }
+    assert!(load_str(&spot("180"), Path::new("s.toml"), Path::new(".")).is_ok());
+    assert_starts(
+        &err(&with_light(
+            "type = \"spot\"\nposition = [0, 0, 2]\nto = [0, 0, 0]\nangle = 10\nfalloff = 20",
+        )),
+        "s.toml:16: light[0].falloff: 20: must be in [0, angle = 10] degrees",
+    );
+    assert_starts(
+        &err(&with_light(
+            "type = \"spot\"\nposition = [0, 0, 2]\nto = [0, 0, 2]",
+        )),
+        "s.toml:14: light[0].to: must differ from position",
+    );
+    assert_starts(
+        &err(&with_light("type = \"sun_sky\"\ndirection = [1, 0, -0.2]")),
+        "s.toml:13: light[0].direction: the sun is 11.31 degrees below the horizon",
+    );
+    assert_starts(
+        &err(&with_light(
+            "type = \"sun_sky\"\ndirection = [1, 0, 1]\nturbidity = 20",
+        )),
+        "s.toml:14: light[0].turbidity: turbidity 20: the model holds for 1.7 to 10",
+    );
+    assert_starts(
+        &err(&with_light(
+            "type = \"directional\"\ndirection = [0, 0, 1]\nangle = 180",
+        )),
+        "s.toml:14: light[0].angle: 180: must be in [0, 180) degrees",
+    );
+    assert_starts(
+        &err(&with_light("type = \"sky\"\ntemperature = 100")),
+        "s.toml:13: light[0].temperature: 100: must be in [1000, 40000] kelvin",
+    );
 }

@@ -161,6 +161,16 @@ impl DirectSplit {
         (-peak).exp() * few_peak_scatterings(peak)
     }
 
+    /// The split of light arriving spread about its direction: p* convolved with
+    /// HG(`spread`), HG(g* spread).
+    #[inline]
+    pub fn spread(&self, spread: f32) -> Self {
+        Self {
+            g_star: self.g_star * spread,
+            ..*self
+        }
+    }
+
     /// p*'s value for the scattering angle between `wo` and `wi` (0 without scaling).
     #[inline]
     pub fn smooth_phase(&self, wo: glam::Vec3, wi: glam::Vec3) -> f32 {

@@ -299,8 +299,12 @@ impl P1 {
 
     /// Builds and solves the P1 system for `scene`'s (single) medium. `scene` is the one
     /// P1 transports light in ([`P1::transport_scene`] of the scene to render: the same
-    /// scene unless its phase function has a forward peak) and `pass` its light pass.
+    /// scene unless its phase function has a forward peak) and `pass` its light pass;
+    /// skies and environment maps light it as `pass.sky_directions` directional lights
+    /// each.
     pub fn solve(&self, scene: &Scene, pass: &LightPass) -> Result<P1Solution, RenderError> {
+        // Lit as the light pass was: skies and environment maps as directional lights.
+        let scene = &*scene.with_directions(pass.sky_directions);
         let o = &self.options;
         let bad = |message: &str| RenderError::Settings {
             key: "render.integrator",
@@ -570,6 +574,9 @@ impl Colour {
             .map(|light| match light {
                 Light::Directional(d) => d.irradiance,
                 Light::Point(p) => p.intensity,
+                Light::Spot(s) => s.intensity,
+                // Environments reach P1 as directional lights (`Scene::with_directions`).
+                Light::Sky(_) | Light::Envmap(_) => Vec3::ZERO,
             })
             .filter(|c| *c != Vec3::ZERO)
             .map(|c| c / c.dot(Vec3::splat(1.0 / 3.0)))
