@@ -2,6 +2,8 @@
 //! cumulative distribution (pbrt-v4 `PiecewiseConstant1D` / `2D`): importance sampling
 //! of environment maps (docs/THEORY.md §11).
 
+use rayon::prelude::*;
+
 /// A piecewise-constant density on [0, 1) with `n` equal pieces.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Distribution1D {
@@ -24,18 +26,18 @@ impl Distribution1D {
             .iter()
             .map(|&f| if f > 0.0 && f.is_finite() { f } else { 0.0 })
             .collect();
+        // Sum in f64: maps of millions of texels would lose the small ones in f32.
+        let sum: f64 = func.iter().map(|&f| f as f64).sum();
+        let integral = (sum / n as f64) as f32;
         let mut cdf = Vec::with_capacity(n + 1);
         cdf.push(0.0f32);
-        // Sum in f64: maps of millions of texels would lose the small ones in f32.
-        let mut sum = 0.0f64;
-        let mut partial = Vec::with_capacity(n);
-        for &f in &func {
-            sum += f as f64;
-            partial.push(sum);
-        }
-        let integral = (sum / n as f64) as f32;
         if sum > 0.0 {
-            cdf.extend(partial.iter().map(|&s| (s / sum) as f32));
+            let inv = 1.0 / sum;
+            let mut partial = 0.0f64;
+            cdf.extend(func.iter().map(|&f| {
+                partial += f as f64;
+                (partial * inv) as f32
+            }));
         } else {
             cdf.extend((1..=n).map(|i| i as f32 / n as f32));
         }
@@ -104,7 +106,16 @@ impl Distribution2D {
     /// The distribution proportional to `func` (row-major, `width` values a row).
     pub fn new(func: &[f32], width: usize, height: usize) -> Self {
         assert!(width > 0 && height > 0 && func.len() == width * height);
-        let rows: Vec<Distribution1D> = func.chunks_exact(width).map(Distribution1D::new).collect();
+        Self::from_rows(
+            func.par_chunks_exact(width)
+                .map(Distribution1D::new)
+                .collect(),
+        )
+    }
+
+    /// The distribution whose rows (equal in height, top first) are `rows`: the
+    /// marginal follows their integrals. `rows` must not be empty.
+    pub fn from_rows(rows: Vec<Distribution1D>) -> Self {
         let marginal: Vec<f32> = rows.iter().map(Distribution1D::integral).collect();
         Self {
             marginal: Distribution1D::new(&marginal),

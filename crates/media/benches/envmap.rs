@@ -41,4 +41,12 @@ fn envmap(c: &mut Criterion) {
 }
 
 criterion_group!(benches, envmap);
-criterion_main!(benches);
+
+fn stages(c: &mut Criterion) {
+    let f: Vec<f32> = (0..2048 * 1024).map(|i| (i % 977) as f32 * 0.01).collect();
+    c.bench_function("distribution2d_2048x1024", |b| {
+        b.iter(|| voltrace_core::distribution::Distribution2D::new(black_box(&f), 2048, 1024))
+    });
+}
+criterion_group!(more, stages);
+criterion_main!(benches, more);

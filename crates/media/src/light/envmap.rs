@@ -12,8 +12,9 @@
 
 use super::{LightSample, ONE_MINUS_EPSILON};
 use glam::{Quat, Vec3};
+use rayon::prelude::*;
 use std::f32::consts::PI;
-use voltrace_core::distribution::Distribution2D;
+use voltrace_core::distribution::{Distribution1D, Distribution2D};
 use voltrace_core::Rgb;
 
 /// Why an image is not an environment map.
@@ -90,44 +91,62 @@ impl Envmap {
         if !(scale.is_finite() && scale >= 0.0) {
             return Err(EnvmapError::BadScale(scale));
         }
-        let mut texels = Vec::with_capacity(width * height);
-        for (i, c) in rgb.chunks_exact(3).enumerate() {
-            if !c.iter().all(|v| v.is_finite() && *v >= 0.0) {
-                return Err(EnvmapError::BadTexel {
-                    x: i % width,
-                    y: i / width,
-                    value: [c[0], c[1], c[2]],
-                });
-            }
-            texels.push(Vec3::new(c[0], c[1], c[2]) * scale);
+        // Validate (in parallel, by rows), then take the texels times the scale.
+        let bad = |c: &[f32]| !c.iter().all(|v| v.is_finite() && *v >= 0.0);
+        if let Some(y) = rgb
+            .par_chunks_exact(3 * width)
+            .position_first(|row| row.chunks_exact(3).any(bad))
+        {
+            let row = &rgb[3 * width * y..3 * width * (y + 1)];
+            let x = row.chunks_exact(3).position(bad).unwrap_or(0);
+            let c = &row[3 * x..3 * x + 3];
+            return Err(EnvmapError::BadTexel {
+                x,
+                y,
+                value: [c[0], c[1], c[2]],
+            });
         }
+        let texels: Vec<Rgb> = rgb
+            .par_chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]) * scale)
+            .collect();
         let sin_row: Vec<f32> = (0..height)
             .map(|j| (PI * (j as f32 + 0.5) / height as f32).sin())
             .collect();
-        let lum: Vec<f32> = texels.iter().map(|&c| luminance(c)).collect();
-        let plain: Vec<f32> = lum
-            .iter()
-            .enumerate()
-            .map(|(i, &l)| l * sin_row[i / width])
-            .collect();
         // The mean luminance over the sphere (texels weighted by their solid angle).
+        let weighted: f64 = texels
+            .par_chunks_exact(width)
+            .zip(&sin_row)
+            .map(|(row, &sin)| row.iter().map(|&c| luminance(c) as f64).sum::<f64>() * sin as f64)
+            .sum();
         let sin_sum: f64 = sin_row.iter().map(|&s| s as f64).sum::<f64>() * width as f64;
-        let mean = (plain.iter().map(|&v| v as f64).sum::<f64>() / sin_sum) as f32;
-        let mut compensated: Vec<f32> = lum
-            .iter()
-            .enumerate()
-            .map(|(i, &l)| (l - mean).max(0.0) * sin_row[i / width])
-            .collect();
-        if compensated.iter().all(|&v| v <= 0.0) {
-            compensated.clone_from(&plain);
-        }
+        let mean = (weighted / sin_sum) as f32;
+        // Each row's two conditional densities, built where the row is read.
+        let (plain, compensated): (Vec<_>, Vec<_>) = texels
+            .par_chunks_exact(width)
+            .zip(&sin_row)
+            .map(|(row, &sin)| {
+                let mut f: Vec<f32> = row.iter().map(|&c| luminance(c) * sin).collect();
+                let plain = Distribution1D::new(&f);
+                for (v, &c) in f.iter_mut().zip(row) {
+                    *v = (luminance(c) - mean).max(0.0) * sin;
+                }
+                (plain, Distribution1D::new(&f))
+            })
+            .unzip();
+        let plain = Distribution2D::from_rows(plain);
+        let compensated = if compensated.iter().all(|r| r.integral() <= 0.0) {
+            plain.clone()
+        } else {
+            Distribution2D::from_rows(compensated)
+        };
         Ok(Self {
             width,
             height,
             texels,
             to_world: to_world.normalize(),
-            plain: Distribution2D::new(&plain, width, height),
-            compensated: Distribution2D::new(&compensated, width, height),
+            plain,
+            compensated,
         })
     }
 
