@@ -32,7 +32,7 @@ mod medium;
 pub use analytic::{AnalyticMedium, Profile};
 pub use camera::{Camera, CameraError, Projection};
 pub use light::{
-    DirectionalLight, Envmap, EnvmapError, Light, LightSample, PointLight, SpotLight, SunSky,
-    SunSkyError, UniformSky,
+    AreaLight, AreaShape, DirectionalLight, Envmap, EnvmapError, Light, LightSample, PatchLight,
+    PointLight, SpotLight, SunSky, SunSkyError, UniformSky,
 };
 pub use medium::{GridMedium, Medium, MediumError, Temperature};

@@ -48,8 +48,8 @@ mod tracking;
 
 pub use film::Film;
 pub use integrator::{
-    step_length, FluxLimiter, Integrator, P1Options, P1Solution, P1Solver, PathTracer, RenderStats,
-    SingleScatter, P1,
+    step_length, FluxLimiter, Integrator, LightStrategy, P1Options, P1Solution, P1Solver,
+    PathTracer, RenderStats, SingleScatter, P1,
 };
 pub use layers::{add_layers, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass};

@@ -230,6 +230,8 @@ pub struct LightPass {
     pub density_lookups: u64,
     /// The directional lights that stand for each sky or environment map.
     pub sky_directions: usize,
+    /// The point lights that stand for each area light.
+    pub area_light_points: usize,
 }
 
 impl LightPass {
@@ -237,7 +239,7 @@ impl LightPass {
     /// Skies and environment maps are lit as `settings.sky_directions` directional
     /// lights each ([`Scene::with_directions`]), one grid per direction.
     pub fn build(scene: &Scene, settings: &LightGridSettings, h: f32) -> Result<Self, RenderError> {
-        let scene = &*scene.with_directions(settings.sky_directions);
+        let scene = &*scene.with_directions(settings.sky_directions, settings.area_light_points);
         let mut grids = Vec::with_capacity(scene.media.len());
         let mut lookups = 0u64;
         for medium in &scene.media {
@@ -256,6 +258,7 @@ impl LightPass {
             grids,
             density_lookups: lookups,
             sky_directions: settings.sky_directions,
+            area_light_points: settings.area_light_points,
         })
     }
 }

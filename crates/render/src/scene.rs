@@ -4,7 +4,7 @@ use crate::Surfaces;
 use glam::Vec3;
 use std::borrow::Cow;
 use voltrace_core::{Bounds3, Rgb};
-use voltrace_media::{Camera, Light, Medium};
+use voltrace_media::{AreaLight, Camera, Light, Medium};
 
 /// Everything an integrator needs to know about what is being rendered.
 #[derive(Clone, Debug)]
@@ -54,14 +54,33 @@ impl Scene {
         self.lights.iter().any(Light::is_environment)
     }
 
+    /// Whether rays can reach a light by themselves (a sky, an environment map or an
+    /// emissive surface).
+    pub fn has_reachable_lights(&self) -> bool {
+        self.lights.iter().any(Light::is_reachable)
+    }
+
+    /// The area light on surface `surface`, if it emits.
+    #[inline]
+    pub fn area_light(&self, surface: u32) -> Option<&AreaLight> {
+        self.lights.iter().find_map(|l| match l {
+            Light::Area(a) if a.surface == surface => Some(&**a),
+            _ => None,
+        })
+    }
+
     /// The scene with every sky and environment map replaced by `k` directional lights
-    /// (`Light::directions`): what the two-pass and P1 methods light with. Borrowed
-    /// when there is no environment.
-    pub fn with_directions(&self, k: usize) -> Cow<'_, Scene> {
-        if !self.has_environment() {
+    /// and every area light by `area_points` point lights (`Light::directions`): what
+    /// the two-pass and P1 methods light with. Borrowed when there is none.
+    pub fn with_directions(&self, k: usize, area_points: usize) -> Cow<'_, Scene> {
+        if !self.has_reachable_lights() {
             return Cow::Borrowed(self);
         }
-        let lights = self.lights.iter().flat_map(|l| l.directions(k)).collect();
+        let lights = self
+            .lights
+            .iter()
+            .flat_map(|l| l.directions(k, area_points))
+            .collect();
         Cow::Owned(Scene {
             lights,
             ..self.clone()

@@ -29,6 +29,9 @@ pub struct LightGridSettings {
     /// Directional lights that stand for each sky or environment map
     /// (`Light::directions`), 1..=1024. Default 8.
     pub sky_directions: usize,
+    /// Point lights that stand for each area light ([`voltrace_media::AreaLight::patches`]),
+    /// 1..=1024. Default 16.
+    pub area_light_points: usize,
 }
 
 impl Default for LightGridSettings {
@@ -39,6 +42,7 @@ impl Default for LightGridSettings {
             resolution: None,
             min_cells: 16,
             sky_directions: DEFAULT_SKY_DIRECTIONS,
+            area_light_points: DEFAULT_AREA_LIGHT_POINTS,
         }
     }
 }
@@ -98,7 +102,11 @@ impl Default for RenderSettings {
 /// The default [`LightGridSettings::sky_directions`] (docs/ACCURACY.md, "Sky light").
 pub const DEFAULT_SKY_DIRECTIONS: usize = 8;
 
-/// The most [`LightGridSettings::sky_directions`].
+/// The default [`LightGridSettings::area_light_points`].
+pub const DEFAULT_AREA_LIGHT_POINTS: usize = 16;
+
+/// The most [`LightGridSettings::sky_directions`] and
+/// [`LightGridSettings::area_light_points`].
 pub const MAX_SKY_DIRECTIONS: usize = 1024;
 
 pub(crate) const MIN_STEP_CELLS: usize = 16;
@@ -132,12 +140,16 @@ impl RenderSettings {
                 format!("{} x {}: {m}", self.width, self.height),
             );
         }
-        let k = self.light_grid.sky_directions;
-        if !(1..=MAX_SKY_DIRECTIONS).contains(&k) {
-            return bad(
-                "render.sky_directions",
-                format!("{k}: must lie in 1..={MAX_SKY_DIRECTIONS}"),
-            );
+        for (key, k) in [
+            ("render.sky_directions", self.light_grid.sky_directions),
+            (
+                "render.area_light_points",
+                self.light_grid.area_light_points,
+            ),
+        ] {
+            if !(1..=MAX_SKY_DIRECTIONS).contains(&k) {
+                return bad(key, format!("{k}: must lie in 1..={MAX_SKY_DIRECTIONS}"));
+            }
         }
         if self.spp == 0 {
             return bad("render.spp", "0: must be at least 1".into());

@@ -35,11 +35,13 @@
 //! directions by multiple importance sampling. The two-pass and P1 methods see an
 //! environment as a set of directional lights ([`Light::directions`]).
 
+mod area;
 mod envmap;
 mod sky;
 mod spot;
 mod sun_sky;
 
+pub use area::{AreaLight, AreaShape, PatchLight};
 pub use envmap::{Envmap, EnvmapError};
 pub use sky::UniformSky;
 pub use spot::SpotLight;
@@ -100,6 +102,11 @@ pub enum Light {
     Sky(UniformSky),
     /// A lat-long environment map.
     Envmap(Arc<Envmap>),
+    /// An emissive surface.
+    Area(Arc<AreaLight>),
+    /// A point of an area light, emitting about its normal (what the two-pass and P1
+    /// methods see of an area light).
+    Patch(PatchLight),
 }
 
 /// Light arriving at a point, before any attenuation.
@@ -122,8 +129,8 @@ const MIN_DISTANCE: f32 = 1e-4;
 impl Light {
     /// The light reaching `p` if nothing were in the way, for the lights that arrive
     /// from one direction: delta lights, and the centre of a sun disk with its whole
-    /// irradiance. The sky and the environment map arrive from everywhere: they give
-    /// nothing here (see [`Light::directions`]).
+    /// irradiance. The sky, environment maps and area lights arrive from many
+    /// directions: they give nothing here (see [`Light::directions`]).
     #[inline]
     pub fn sample(&self, p: Vec3) -> LightSample {
         match self {
@@ -141,7 +148,14 @@ impl Light {
                     ..s
                 }
             }
-            Light::Sky(_) | Light::Envmap(_) => LightSample {
+            Light::Patch(l) => {
+                let s = point_sample(l.position, l.intensity, p);
+                LightSample {
+                    irradiance: s.irradiance * l.cosine(-s.wi),
+                    ..s
+                }
+            }
+            Light::Sky(_) | Light::Envmap(_) | Light::Area(_) => LightSample {
                 wi: Vec3::Z,
                 distance: f32::INFINITY,
                 irradiance: Vec3::ZERO,
@@ -168,6 +182,7 @@ impl Light {
             }
             Light::Sky(sky) => sky.sample(u)?,
             Light::Envmap(map) => map.sample(u)?,
+            Light::Area(area) => area.sample(p, u)?,
             _ => self.sample(p),
         };
         (s.irradiance.max_element() > 0.0).then_some(s)
@@ -179,8 +194,8 @@ impl Light {
     pub fn is_delta(&self) -> bool {
         match self {
             Light::Directional(l) => l.cos_half_angle >= 1.0,
-            Light::Point(_) | Light::Spot(_) => true,
-            Light::Sky(_) | Light::Envmap(_) => false,
+            Light::Point(_) | Light::Spot(_) | Light::Patch(_) => true,
+            Light::Sky(_) | Light::Envmap(_) | Light::Area(_) => false,
         }
     }
 
@@ -189,6 +204,13 @@ impl Light {
     #[inline]
     pub fn is_environment(&self) -> bool {
         matches!(self, Light::Sky(_) | Light::Envmap(_))
+    }
+
+    /// Whether rays of a path can reach this light by themselves (an environment or an
+    /// emissive surface), so that light sampling is weighed against them.
+    #[inline]
+    pub fn is_reachable(&self) -> bool {
+        matches!(self, Light::Sky(_) | Light::Envmap(_) | Light::Area(_))
     }
 
     /// Radiance seen along the direction `d` by a ray that leaves the scene.
@@ -223,9 +245,17 @@ impl Light {
     /// directions cannot resolve (degree sqrt(n) and up) 20-fold: under a uniform sky
     /// the directions' in-scattered light at HG g = 0.85 is then within 6% of the sky's
     /// at 8 directions and 2.4% at 64, against a factor of 3 with the bare phase
-    /// function. Directions of under 0.01 sr (a bright blob's) stay deltas. Any other
-    /// light is returned as it is.
-    pub fn directions(&self, k: usize) -> Vec<Light> {
+    /// function. Directions of under 0.01 sr (a bright blob's) stay deltas. An area
+    /// light becomes `area_points` point lights on it ([`AreaLight::patches`]). Any
+    /// other light is returned as it is.
+    pub fn directions(&self, k: usize, area_points: usize) -> Vec<Light> {
+        if let Light::Area(area) = self {
+            return area
+                .patches(area_points)
+                .into_iter()
+                .map(Light::Patch)
+                .collect();
+        }
         if !self.is_environment() {
             return vec![self.clone()];
         }
@@ -264,7 +294,7 @@ impl Light {
 const SMALL_CELL: f32 = 0.01;
 
 /// The golden ratio's fractional part: the second coordinate of the Fibonacci lattice.
-const GOLDEN: f32 = 0.618_034;
+pub(crate) const GOLDEN: f32 = 0.618_034;
 
 /// The largest f32 below 1.
 pub(crate) const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
@@ -345,7 +375,7 @@ mod tests {
     fn environment_directions_keep_the_fluence() {
         let sky = Light::Sky(UniformSky::new(Vec3::splat(0.5), None));
         for k in [1, 7, 64] {
-            let dirs = sky.directions(k);
+            let dirs = sky.directions(k, 1);
             let fluence: f32 = dirs
                 .iter()
                 .map(|l| match l {
@@ -359,6 +389,6 @@ mod tests {
             position: Vec3::ZERO,
             intensity: Vec3::ONE,
         });
-        assert_eq!(sun.directions(16), vec![sun]);
+        assert_eq!(sun.directions(16, 16), vec![sun]);
     }
 }

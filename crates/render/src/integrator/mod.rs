@@ -8,7 +8,7 @@ mod path;
 mod single_scatter;
 
 pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1};
-pub use path::PathTracer;
+pub use path::{LightStrategy, PathTracer};
 pub use single_scatter::{step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};

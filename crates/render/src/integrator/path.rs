@@ -41,7 +41,7 @@ use rand::Rng as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 use voltrace_core::{rng::Rng, PhaseFunction, Ray, Rgb};
-use voltrace_media::Light;
+use voltrace_media::{Light, LightSample};
 
 /// The most scattering events of a path when `max_depth` is unlimited (`None`): 65 536,
 /// 20 ms of a path's time; at albedo 0.999 the longest of 1e6 paths on a thick slab had
@@ -67,6 +67,22 @@ pub struct PathTracer {
     /// sampling, weight p / ((1 - a) p + a q)); 0 (the default)
     /// turns it off. Unbiased at any value below 1.
     pub lobe_mix: f32,
+    /// How lights that rays can also reach (skies, environment maps, area lights) are
+    /// estimated: both strategies weighed by the power heuristic (the default), or one
+    /// alone (for tests and measurements of the weighting).
+    pub strategy: LightStrategy,
+}
+
+/// The estimators of the light from skies, environment maps and area lights.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LightStrategy {
+    /// Light sampling and the path's own directions, by multiple importance sampling.
+    #[default]
+    Mis,
+    /// Light sampling alone (environment maps drawn from their plain distribution).
+    LightOnly,
+    /// The path's own directions alone.
+    PathOnly,
 }
 
 impl Default for PathTracer {
@@ -76,6 +92,7 @@ impl Default for PathTracer {
             rr_depth: 5,
             lobe_split: DEFAULT_LOBE_SPLIT,
             lobe_mix: DEFAULT_LOBE_MIX,
+            strategy: LightStrategy::Mis,
         }
     }
 }
@@ -105,10 +122,10 @@ fn lobe_pdf(scene: &Scene, g: f32, p: Vec3, w: Vec3) -> f32 {
 }
 
 /// The lights a light lobe can aim at: those with one direction from each point (not
-/// the sky or an environment map).
+/// the sky, an environment map or an area light).
 #[inline]
 fn lobe_lights(scene: &Scene) -> impl Iterator<Item = &Light> + Clone {
-    scene.lights.iter().filter(|l| !l.is_environment())
+    scene.lights.iter().filter(|l| !l.is_reachable())
 }
 
 /// The k-th of [`lobe_lights`].
@@ -123,13 +140,50 @@ fn lobe_light(scene: &Scene, k: usize) -> &Light {
 /// path's own direction sampling of density `pdf_path` (Veach 1997): 1 for a light only
 /// light sampling reaches (a delta, the sun's disk).
 #[inline]
-fn light_weight(light: &Light, pdf_light: f32, pdf_path: f32) -> f32 {
-    if !light.is_environment() {
+fn light_weight(strategy: LightStrategy, light: &Light, pdf_light: f32, pdf_path: f32) -> f32 {
+    if !light.is_reachable() {
         return 1.0;
     }
-    let (a, b) = (pdf_light * pdf_light, pdf_path * pdf_path);
-    if a + b > 0.0 {
-        a / (a + b)
+    match strategy {
+        LightStrategy::Mis => power_heuristic(pdf_light, pdf_path),
+        LightStrategy::LightOnly => 1.0,
+        LightStrategy::PathOnly => 0.0,
+    }
+}
+
+/// The weight of light that a path's own direction of density `pdf_path` reaches,
+/// against light sampling of density `pdf_light` ([`light_weight`]'s complement).
+#[inline]
+fn path_weight(strategy: LightStrategy, pdf_path: f32, pdf_light: f32) -> f32 {
+    match strategy {
+        LightStrategy::Mis => power_heuristic(pdf_path, pdf_light),
+        LightStrategy::LightOnly => 0.0,
+        LightStrategy::PathOnly => 1.0,
+    }
+}
+
+/// A light sample for `strategy` (light sampling alone draws an environment map from
+/// its plain distribution, which covers every direction it lights).
+#[inline]
+fn sample_light(
+    strategy: LightStrategy,
+    light: &Light,
+    p: Vec3,
+    u: [f32; 2],
+) -> Option<LightSample> {
+    match (strategy, light) {
+        (LightStrategy::LightOnly, Light::Envmap(map)) => map.sample_uncompensated(u),
+        _ => light.sample_li(p, u),
+    }
+}
+
+/// The power heuristic's weight of a strategy of density `a` against one of density
+/// `b`: a^2 / (a^2 + b^2).
+#[inline]
+fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 {
+        a2 / (a2 + b2)
     } else {
         0.0
     }
@@ -139,7 +193,7 @@ fn light_weight(light: &Light, pdf_light: f32, pdf_path: f32) -> f32 {
 /// against its own light sampling when the direction came from a scattering event of
 /// density `pdf` (power heuristic); in full after the camera or a delta bounce.
 #[inline]
-fn escaped_environment(scene: &Scene, d: Vec3, pdf: Option<f32>) -> Rgb {
+fn escaped_environment(strategy: LightStrategy, scene: &Scene, d: Vec3, pdf: Option<f32>) -> Rgb {
     scene
         .lights
         .iter()
@@ -148,14 +202,7 @@ fn escaped_environment(scene: &Scene, d: Vec3, pdf: Option<f32>) -> Rgb {
             let le = l.escaped_radiance(d);
             match pdf {
                 None => le,
-                Some(pdf) => {
-                    let (a, b) = (pdf * pdf, l.pdf_li(d) * l.pdf_li(d));
-                    if a + b > 0.0 {
-                        le * (a / (a + b))
-                    } else {
-                        Vec3::ZERO
-                    }
-                }
+                Some(pdf) => le * path_weight(strategy, pdf, l.pdf_li(d)),
             }
         })
         .sum()
@@ -243,7 +290,7 @@ impl PathTracer {
         // With an environment, the path goes on one flight past its last event to
         // find the sky its own direction sees (the other half of the light-sampling
         // MIS); without one it ends there.
-        let environment = scene.has_environment();
+        let environment = scene.has_reachable_lights();
         let mut ray = *camera_ray;
         let mut beta = Vec3::ONE;
         let mut l = Vec3::ZERO;
@@ -271,10 +318,25 @@ impl PathTracer {
                                 }
                                 l += beta * scene.background;
                             }
-                            l += beta * escaped_environment(scene, ray.d, last_pdf);
+                            l += beta * escaped_environment(self.strategy, scene, ray.d, last_pdf);
                             break;
                         }
-                        Some(h) => (h.p, Err(h)),
+                        Some(h) => {
+                            // An emissive surface: its radiance, weighed against light
+                            // sampling from the last event.
+                            if let Some(area) = scene.area_light(h.surface) {
+                                let le = area.radiance_toward(h.n, wo);
+                                let w = match last_pdf {
+                                    None => 1.0,
+                                    Some(pdf) => {
+                                        let pl = area.pdf(ray.o, h.p, h.n);
+                                        path_weight(self.strategy, pdf, pl)
+                                    }
+                                };
+                                l += beta * le * w;
+                            }
+                            (h.p, Err(h))
+                        }
                     },
                 };
             if depth >= max_depth {
@@ -336,7 +398,9 @@ impl PathTracer {
                         depth += 1;
                         c.events += 1;
                         for light in &scene.lights {
-                            let Some(ls) = light.sample_li(p, [rng.gen(), rng.gen()]) else {
+                            let Some(ls) =
+                                sample_light(self.strategy, light, p, [rng.gen(), rng.gen()])
+                            else {
                                 continue;
                             };
                             let f = material.eval_cos(wo, ls.wi, n);
@@ -355,7 +419,12 @@ impl PathTracer {
                                 &mut s.segments,
                                 &mut c.density,
                             );
-                            let w = light_weight(light, ls.pdf, material.pdf(wo, ls.wi, n));
+                            let w = light_weight(
+                                self.strategy,
+                                light,
+                                ls.pdf,
+                                material.pdf(wo, ls.wi, n),
+                            );
                             l += beta * f * ls.irradiance * (tr * w);
                         }
                         let last = depth >= max_depth;
@@ -399,7 +468,7 @@ impl PathTracer {
     ) -> Rgb {
         let mut l = Vec3::ZERO;
         for light in &scene.lights {
-            let Some(ls) = light.sample_li(p, [rng.gen(), rng.gen()]) else {
+            let Some(ls) = sample_light(self.strategy, light, p, [rng.gen(), rng.gen()]) else {
                 continue;
             };
             let phase_value = phase.eval(wo, ls.wi);
@@ -419,8 +488,9 @@ impl PathTracer {
                 &mut s.segments,
                 &mut c.shadow_density,
             );
-            let w = if light.is_environment() {
+            let w = if light.is_reachable() {
                 light_weight(
+                    self.strategy,
                     light,
                     ls.pdf,
                     self.direction_pdf(scene, lobe, phase, p, wo, ls.wi),
@@ -943,6 +1013,7 @@ mod tests {
         rr_depth: 5,
         lobe_split: 0.0,
         lobe_mix: 0.0,
+        strategy: LightStrategy::Mis,
     };
 
     #[test]

@@ -109,7 +109,10 @@ impl SingleScatter {
         cancel: &AtomicBool,
     ) -> (Film, RenderStats) {
         let start = Instant::now();
-        let lit = scene.with_directions(settings.light_grid.sky_directions);
+        let lit = scene.with_directions(
+            settings.light_grid.sky_directions,
+            settings.light_grid.area_light_points,
+        );
         let eye = EyeRays::new(&lit, scene, pass, p1, settings);
         let (film, counts, done) = render_pixels(
             &scene.camera,
@@ -322,8 +325,13 @@ impl<'a> EyeRays<'a> {
         counts: &mut Counts,
     ) -> Rgb {
         let scene = self.scene;
+        // An area light's own radiance (it is a point light set in `scene`).
+        let emitted = self
+            .seen
+            .area_light(hit.surface)
+            .map_or(Vec3::ZERO, |a| a.radiance_toward(hit.n, wo));
         let Some(material) = scene.surfaces.materials.get(hit.surface as usize) else {
-            return Vec3::ZERO;
+            return emitted;
         };
         let n = hit.shading_n;
         if material.is_specular() {
@@ -337,9 +345,9 @@ impl<'a> EyeRays<'a> {
                     l += lobe.weight * li;
                 }
             }
-            return l;
+            return emitted + l;
         }
-        let mut l = Vec3::ZERO;
+        let mut l = emitted;
         for (li, light) in scene.lights.iter().enumerate() {
             let ls = light.sample(hit.p);
             let f = material.eval_cos(wo, ls.wi, n);

@@ -58,6 +58,8 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
     } else {
         background
     };
+    let (surfaces, area_lights) = surfaces::surfaces(desc, src, base)?;
+    lights.extend(area_lights);
     let media = desc
         .media
         .iter()
@@ -70,7 +72,7 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
             lights,
             camera,
             background,
-            surfaces: surfaces::surfaces(desc, src, base)?,
+            surfaces,
         },
         settings,
         integrator,

@@ -34,6 +34,7 @@ pub(crate) fn render_settings(r: &RenderDesc, src: &Source) -> Result<RenderSett
             scale: r.light_grid_scale,
             resolution: r.light_grid_resolution,
             sky_directions: r.sky_directions,
+            area_light_points: r.area_light_points,
             ..LightGridSettings::default()
         },
         specular_depth: r.specular_depth,
@@ -95,6 +96,7 @@ pub(crate) fn integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, Sce
             rr_depth: r.rr_depth,
             lobe_split: r.path_lobe_split,
             lobe_mix: r.path_lobe_mix,
+            ..PathTracer::default()
         }),
         IntegratorKind::P1 => p1_integrator(r, src)?,
     })

@@ -7,27 +7,93 @@ use crate::desc::{MaterialDesc, SceneDesc, Spectrum, SurfaceDesc};
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, Vec3};
 use std::path::Path;
+use std::sync::Arc;
 use voltrace_geometry::{GeometryBuilder, Material, TriangleMesh};
+use voltrace_media::{AreaLight, Light};
 use voltrace_render::Surfaces;
 
 /// Builds every `[[surface]]` of the scene.
+/// Builds every `[[surface]]` of the scene, and the area lights of those that emit.
 pub(crate) fn surfaces(
     desc: &SceneDesc,
     src: &Source,
     base: &Path,
-) -> Result<Surfaces, SceneError> {
+) -> Result<(Surfaces, Vec<Light>), SceneError> {
     let mut builder = GeometryBuilder::default();
     let mut materials = Vec::with_capacity(desc.surfaces.len());
+    let mut lights = Vec::new();
     for (i, s) in desc.surfaces.iter().enumerate() {
         let at = format!("surface[{i}]");
         materials.push(material(s.material(), src, &format!("{at}.material"))?);
-        shape(s, src, &at, base, i as u32, &mut builder)?;
+        let triangles = shape(s, src, &at, base, i as u32, &mut builder)?;
+        if let Some(light) = area_light(s, src, &at, i as u32, triangles)? {
+            lights.push(Light::Area(Arc::new(light)));
+        }
     }
-    Ok(Surfaces {
-        geometry: builder.build(),
-        materials,
-    })
+    Ok((
+        Surfaces {
+            geometry: builder.build(),
+            materials,
+        },
+        lights,
+    ))
 }
+
+/// The area light of surface `s` if it emits; `triangles` are its shape's (none for a
+/// sphere).
+fn area_light(
+    s: &SurfaceDesc,
+    src: &Source,
+    at: &str,
+    surface: u32,
+    triangles: Vec<[Vec3; 3]>,
+) -> Result<Option<AreaLight>, SceneError> {
+    let (emission, two_sided) = match *s {
+        SurfaceDesc::Sphere { emission, .. } => (emission, false),
+        SurfaceDesc::Rectangle {
+            emission,
+            two_sided,
+            ..
+        }
+        | SurfaceDesc::Disk {
+            emission,
+            two_sided,
+            ..
+        }
+        | SurfaceDesc::Mesh {
+            emission,
+            two_sided,
+            ..
+        } => (emission, two_sided),
+        _ => (None, false),
+    };
+    let Some(emission) = emission else {
+        return Ok(None);
+    };
+    let radiance = colour(src, &format!("{at}.emission"), emission)?;
+    if radiance == Vec3::ZERO {
+        return Ok(None);
+    }
+    if let SurfaceDesc::Sphere { center, radius, .. } = *s {
+        return Ok(Some(AreaLight::sphere(
+            vec3(center),
+            radius,
+            radiance,
+            surface,
+        )));
+    }
+    AreaLight::triangles(triangles, radiance, two_sided, surface)
+        .map(Some)
+        .ok_or_else(|| {
+            src.error(
+                &format!("{at}.emission"),
+                "the surface has no area to emit from",
+            )
+        })
+}
+
+/// Sides of the polygon that stands for a disk.
+const DISK_SIDES: usize = 64;
 
 /// The material `m` at `at` (`surface[0].material`).
 fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneError> {
@@ -64,7 +130,8 @@ fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneE
     }
 }
 
-/// Adds the shape of surface `s` (number `surface`, at `at`) to `b`.
+/// Adds the shape of surface `s` (number `surface`, at `at`) to `b`; returns the
+/// triangles of a rectangle, disk or mesh that emits (for its area light).
 fn shape(
     s: &SurfaceDesc,
     src: &Source,
@@ -72,7 +139,7 @@ fn shape(
     base: &Path,
     surface: u32,
     b: &mut GeometryBuilder,
-) -> Result<(), SceneError> {
+) -> Result<Vec<[Vec3; 3]>, SceneError> {
     let point = |v: [f32; 3], key: &str| -> Result<Vec3, SceneError> {
         finite(src, &format!("{at}.{key}"), &v)?;
         Ok(vec3(v))
@@ -84,7 +151,48 @@ fn shape(
         SurfaceDesc::Sphere { center, radius, .. } => {
             let center = point(*center, "center")?;
             b.sphere(center, *radius, surface)
-                .map_err(|e| invalid("radius", e))
+                .map_err(|e| invalid("radius", e))?;
+            Ok(Vec::new())
+        }
+        SurfaceDesc::Rectangle { center, u, v, .. } => {
+            let (c, u, v) = (point(*center, "center")?, point(*u, "u")?, point(*v, "v")?);
+            if u.cross(v).length_squared() == 0.0 {
+                return Err(src.error(
+                    &format!("{at}.v"),
+                    "u and v must span a rectangle (non-zero, not parallel)",
+                ));
+            }
+            let corners = [c - u - v, c + u - v, c + u + v, c - u + v];
+            let triangles = vec![
+                [corners[0], corners[1], corners[2]],
+                [corners[0], corners[2], corners[3]],
+            ];
+            add_triangles(b, &triangles, surface).map_err(|e| invalid("u", e))?;
+            Ok(triangles)
+        }
+        SurfaceDesc::Disk {
+            center,
+            normal,
+            radius,
+            ..
+        } => {
+            let c = point(*center, "center")?;
+            let n = point(*normal, "normal")?.normalize_or_zero();
+            if n == Vec3::ZERO {
+                return Err(src.error(&format!("{at}.normal"), "must not be zero"));
+            }
+            if !(radius.is_finite() && *radius > 0.0) {
+                return Err(src.error(&format!("{at}.radius"), format!("{radius}: must be > 0")));
+            }
+            let (e1, e2) = n.any_orthonormal_pair();
+            let rim = |k: usize| {
+                let a = 2.0 * std::f32::consts::PI * k as f32 / DISK_SIDES as f32;
+                c + (e1 * a.cos() + e2 * a.sin()) * *radius
+            };
+            let triangles: Vec<[Vec3; 3]> =
+                (0..DISK_SIDES).map(|k| [c, rim(k), rim(k + 1)]).collect();
+            add_triangles(b, &triangles, surface).map_err(|e| invalid("radius", e))?;
+            Ok(triangles)
         }
         SurfaceDesc::Plane {
             point: p, normal, ..
@@ -92,14 +200,19 @@ fn shape(
             let p = point(*p, "point")?;
             let normal = point(*normal, "normal")?;
             b.plane(p, normal, surface)
-                .map_err(|e| invalid("normal", e))
+                .map_err(|e| invalid("normal", e))?;
+            Ok(Vec::new())
         }
         SurfaceDesc::Box { min, max, .. } => {
             let (min, max) = (point(*min, "min")?, point(*max, "max")?);
-            b.cuboid(min, max, surface).map_err(|e| invalid("max", e))
+            b.cuboid(min, max, surface).map_err(|e| invalid("max", e))?;
+            Ok(Vec::new())
         }
         SurfaceDesc::Mesh {
-            file, transform: t, ..
+            file,
+            transform: t,
+            emission,
+            ..
         } => {
             let mesh = TriangleMesh::load_obj(&base.join(file))
                 .map_err(|e| src.error(&format!("{at}.file"), e.to_string()))?;
@@ -109,7 +222,15 @@ fn shape(
                 .transpose()?
                 .unwrap_or(Affine3A::IDENTITY);
             b.mesh(&mesh, &place, surface)
-                .map_err(|e| invalid("file", e))
+                .map_err(|e| invalid("file", e))?;
+            if emission.is_none() {
+                return Ok(Vec::new());
+            }
+            Ok(mesh
+                .indices
+                .chunks_exact(3)
+                .map(|t| [0, 1, 2].map(|k| place.transform_point3(mesh.positions[t[k] as usize])))
+                .collect())
         }
         SurfaceDesc::Terrain(t) => {
             let d = voltrace_gen::TerrainParams::default();
@@ -139,9 +260,24 @@ fn shape(
                 &Affine3A::from_translation(Vec3::new(0.0, 0.0, z0)),
                 surface,
             )
-            .map_err(|e| invalid("size", e))
+            .map_err(|e| invalid("size", e))?;
+            Ok(Vec::new())
         }
     }
+}
+
+/// Adds flat triangles to `b` as a mesh of surface `surface`.
+fn add_triangles(
+    b: &mut GeometryBuilder,
+    triangles: &[[Vec3; 3]],
+    surface: u32,
+) -> Result<(), voltrace_geometry::GeometryError> {
+    let mesh = TriangleMesh {
+        positions: triangles.iter().flatten().copied().collect(),
+        normals: Vec::new(),
+        indices: (0..3 * triangles.len() as u32).collect(),
+    };
+    b.mesh(&mesh, &Affine3A::IDENTITY, surface)
 }
 
 #[cfg(test)]
@@ -150,8 +286,53 @@ mod tests {
     use crate::build::tests::{desc_of, source, MINIMAL};
 
     fn surfaces_of(tables: &str) -> Result<Surfaces, String> {
+        lit_surfaces_of(tables).map(|(s, _)| s)
+    }
+
+    fn lit_surfaces_of(tables: &str) -> Result<(Surfaces, Vec<Light>), String> {
         let text = format!("{MINIMAL}{tables}\n");
         surfaces(&desc_of(&text), &source(&text), Path::new(".")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn emissive_surfaces_are_area_lights() {
+        let (s, lights) = lit_surfaces_of(
+            "[[surface]]\ntype = \"rectangle\"\ncenter = [0, 0, 2]\nu = [0.5, 0, 0]\nv = [0, 0.25, 0]\nemission = 4\n\
+             [[surface]]\ntype = \"sphere\"\ncenter = [1, 0, 0]\nradius = 0.1\nemission = [1, 2, 3]\n\
+             [[surface]]\ntype = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 0, -1]\nradius = 0.5\nemission = 1\ntwo_sided = true\n\
+             [[surface]]\ntype = \"sphere\"\ncenter = [3, 0, 0]",
+        )
+        .unwrap();
+        assert_eq!((s.materials.len(), lights.len()), (4, 3));
+        let area = |i: usize| match &lights[i] {
+            Light::Area(a) => a.clone(),
+            other => panic!("{other:?}"),
+        };
+        assert!((area(0).area() - 0.5).abs() < 1e-6 && area(0).radiance == Vec3::splat(4.0));
+        assert_eq!((area(1).surface, area(1).radiance), (1, Vec3::new(1.0, 2.0, 3.0)));
+        // The 64-gon's area, a little under pi r^2.
+        let polygon = 32.0 * (2.0 * std::f32::consts::PI / 64.0).sin() * 0.25;
+        assert!((area(2).area() - polygon).abs() < 1e-5 && area(2).two_sided);
+        // The rectangle faces u x v = +z: a ray down onto it meets surface 0.
+        let hit = s
+            .geometry
+            .intersect(&voltrace_core::Ray::new(Vec3::new(0.1, 0.1, 3.0), Vec3::NEG_Z), 10.0)
+            .unwrap();
+        assert_eq!(hit.surface, 0);
+        assert!((hit.n - Vec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn bad_emission_names_its_key() {
+        let e = lit_surfaces_of("[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nemission = -1").unwrap_err();
+        assert!(e.starts_with("s.toml:7: surface[0].emission: "), "{e}");
+        let e = lit_surfaces_of("[[surface]]\ntype = \"rectangle\"\ncenter = [0, 0, 0]\nu = [1, 0, 0]\nv = [2, 0, 0]\nemission = 1").unwrap_err();
+        assert_eq!(e, "s.toml:8: surface[0].v: u and v must span a rectangle (non-zero, not parallel)");
+        let text = format!("{MINIMAL}[[surface]]\ntype = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nemission = 1\n");
+        let e = crate::parse(&text, "s.toml".as_ref()).unwrap_err().to_string();
+        assert!(e.starts_with("s.toml:8: surface[0].emission: unknown field `emission`"), "{e}");
+        let e = lit_surfaces_of("[[surface]]\ntype = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 0, 1]\nradius = 0").unwrap_err();
+        assert!(e.starts_with("s.toml:8: surface[0].radius: 0: must be > 0"), "{e}");
     }
 
     #[test]
@@ -197,8 +378,8 @@ mod tests {
     fn wrong_keys_are_parse_errors_at_their_line() {
         for (table, want) in [
             ("type = \"sphere\"", "s.toml:4: surface[0]: missing field `center`"),
-            ("type = \"sphere\"\ncenter = [0, 0, 0]\nmin = [0, 0, 0]", "s.toml:7: surface[0].min: unknown field `min`, expected one of `center`, `radius`, `material`"),
-            ("type = \"cone\"", "s.toml:5: surface[0].type: unknown variant `cone`, expected one of `sphere`, `plane`, `box`, `mesh`, `terrain`"),
+            ("type = \"sphere\"\ncenter = [0, 0, 0]\nmin = [0, 0, 0]", "s.toml:7: surface[0].min: unknown field `min`, expected one of `center`, `radius`, `material`, `emission`"),
+            ("type = \"cone\"", "s.toml:5: surface[0].type: unknown variant `cone`, expected one of `sphere`, `rectangle`, `disk`, `plane`, `box`, `mesh`, `terrain`"),
             ("type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"diffuse\", ior = 2 }", "s.toml:8: surface[0].material.ior: unknown field `ior`, expected `albedo`"),
             ("type = \"mesh\"", "s.toml:4: surface[0]: missing field `file`"),
         ] {

@@ -33,6 +33,8 @@ pub struct RenderDesc {
     pub light_grid_resolution: Option<[usize; 3]>,
     /// Two-pass and P1: directional lights standing for each sky or environment map.
     pub sky_directions: usize,
+    /// Two-pass and P1: point lights standing for each area light.
+    pub area_light_points: usize,
     /// Path tracer: most scattering events (-1 unlimited).
     pub max_depth: i64,
     /// Path tracer: Russian roulette starts after this many scattering events.
@@ -88,6 +90,7 @@ impl Default for RenderDesc {
             light_grid_scale: s.light_grid.scale,
             light_grid_resolution: None,
             sky_directions: s.light_grid.sky_directions,
+            area_light_points: s.light_grid.area_light_points,
             max_depth: -1,
             rr_depth: 5,
             path_lobe_split: voltrace_render::PathTracer::default().lobe_split,

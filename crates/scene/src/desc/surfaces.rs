@@ -17,6 +17,43 @@ pub enum SurfaceDesc {
         /// The material.
         #[serde(default)]
         material: MaterialDesc,
+        /// Emitted radiance (an area light), outward.
+        emission: Option<Spectrum>,
+    },
+    /// `"rectangle"`: the parallelogram center +- u +- v, facing u x v.
+    Rectangle {
+        /// Centre.
+        center: [f32; 3],
+        /// Half of one edge.
+        u: [f32; 3],
+        /// Half of the other edge.
+        v: [f32; 3],
+        /// The material.
+        #[serde(default)]
+        material: MaterialDesc,
+        /// Emitted radiance (an area light), toward u x v.
+        emission: Option<Spectrum>,
+        /// Whether both sides emit. Default false.
+        #[serde(default)]
+        two_sided: bool,
+    },
+    /// `"disk"`: facing its normal (a 64-sided polygon).
+    Disk {
+        /// Centre.
+        center: [f32; 3],
+        /// Normal.
+        normal: [f32; 3],
+        /// Radius. Default 1.
+        #[serde(default = "one")]
+        radius: f32,
+        /// The material.
+        #[serde(default)]
+        material: MaterialDesc,
+        /// Emitted radiance (an area light), toward the normal.
+        emission: Option<Spectrum>,
+        /// Whether both sides emit. Default false.
+        #[serde(default)]
+        two_sided: bool,
     },
     /// `"plane"`: infinite.
     Plane {
@@ -47,6 +84,11 @@ pub enum SurfaceDesc {
         /// The material.
         #[serde(default)]
         material: MaterialDesc,
+        /// Emitted radiance (an area light), toward each triangle's winding normal.
+        emission: Option<Spectrum>,
+        /// Whether both sides emit. Default false.
+        #[serde(default)]
+        two_sided: bool,
     },
     /// `"terrain"`: a generated height field.
     Terrain(TerrainDesc),
@@ -58,6 +100,8 @@ impl SurfaceDesc {
     pub fn material(&self) -> &MaterialDesc {
         match self {
             Self::Sphere { material, .. }
+            | Self::Rectangle { material, .. }
+            | Self::Disk { material, .. }
             | Self::Plane { material, .. }
             | Self::Box { material, .. }
             | Self::Mesh { material, .. } => material,

@@ -304,7 +304,7 @@ impl P1 {
     /// each.
     pub fn solve(&self, scene: &Scene, pass: &LightPass) -> Result<P1Solution, RenderError> {
         // Lit as the light pass was: skies and environment maps as directional lights.
-        let scene = &*scene.with_directions(pass.sky_directions);
+        let scene = &*scene.with_directions(pass.sky_directions, pass.area_light_points);
         let o = &self.options;
         let bad = |message: &str| RenderError::Settings {
             key: "render.integrator",
@@ -575,8 +575,10 @@ impl Colour {
                 Light::Directional(d) => d.irradiance,
                 Light::Point(p) => p.intensity,
                 Light::Spot(s) => s.intensity,
-                // Environments reach P1 as directional lights (`Scene::with_directions`).
-                Light::Sky(_) | Light::Envmap(_) => Vec3::ZERO,
+                Light::Patch(p) => p.intensity,
+                // Environments and area lights reach P1 as directional and point lights
+                // (`Scene::with_directions`).
+                Light::Sky(_) | Light::Envmap(_) | Light::Area(_) => Vec3::ZERO,
             })
             .filter(|c| *c != Vec3::ZERO)
             .map(|c| c / c.dot(Vec3::splat(1.0 / 3.0)))
