@@ -3,6 +3,7 @@
 //! `cargo test -p voltrace-render --test integration <module>::`.
 
 mod analytic;
+mod area;
 mod common;
 mod determinism;
 mod emission;

@@ -309,14 +309,20 @@ mod tests {
             other => panic!("{other:?}"),
         };
         assert!((area(0).area() - 0.5).abs() < 1e-6 && area(0).radiance == Vec3::splat(4.0));
-        assert_eq!((area(1).surface, area(1).radiance), (1, Vec3::new(1.0, 2.0, 3.0)));
+        assert_eq!(
+            (area(1).surface, area(1).radiance),
+            (1, Vec3::new(1.0, 2.0, 3.0))
+        );
         // The 64-gon's area, a little under pi r^2.
         let polygon = 32.0 * (2.0 * std::f32::consts::PI / 64.0).sin() * 0.25;
         assert!((area(2).area() - polygon).abs() < 1e-5 && area(2).two_sided);
         // The rectangle faces u x v = +z: a ray down onto it meets surface 0.
         let hit = s
             .geometry
-            .intersect(&voltrace_core::Ray::new(Vec3::new(0.1, 0.1, 3.0), Vec3::NEG_Z), 10.0)
+            .intersect(
+                &voltrace_core::Ray::new(Vec3::new(0.1, 0.1, 3.0), Vec3::NEG_Z),
+                10.0,
+            )
             .unwrap();
         assert_eq!(hit.surface, 0);
         assert!((hit.n - Vec3::Z).length() < 1e-6);
@@ -324,15 +330,31 @@ mod tests {
 
     #[test]
     fn bad_emission_names_its_key() {
-        let e = lit_surfaces_of("[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nemission = -1").unwrap_err();
+        let e =
+            lit_surfaces_of("[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nemission = -1")
+                .unwrap_err();
         assert!(e.starts_with("s.toml:7: surface[0].emission: "), "{e}");
         let e = lit_surfaces_of("[[surface]]\ntype = \"rectangle\"\ncenter = [0, 0, 0]\nu = [1, 0, 0]\nv = [2, 0, 0]\nemission = 1").unwrap_err();
-        assert_eq!(e, "s.toml:8: surface[0].v: u and v must span a rectangle (non-zero, not parallel)");
+        assert_eq!(
+            e,
+            "s.toml:8: surface[0].v: u and v must span a rectangle (non-zero, not parallel)"
+        );
         let text = format!("{MINIMAL}[[surface]]\ntype = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nemission = 1\n");
-        let e = crate::parse(&text, "s.toml".as_ref()).unwrap_err().to_string();
-        assert!(e.starts_with("s.toml:8: surface[0].emission: unknown field `emission`"), "{e}");
-        let e = lit_surfaces_of("[[surface]]\ntype = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 0, 1]\nradius = 0").unwrap_err();
-        assert!(e.starts_with("s.toml:8: surface[0].radius: 0: must be > 0"), "{e}");
+        let e = crate::parse(&text, "s.toml".as_ref())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("s.toml:8: surface[0].emission: unknown field `emission`"),
+            "{e}"
+        );
+        let e = lit_surfaces_of(
+            "[[surface]]\ntype = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 0, 1]\nradius = 0",
+        )
+        .unwrap_err();
+        assert!(
+            e.starts_with("s.toml:8: surface[0].radius: 0: must be > 0"),
+            "{e}"
+        );
     }
 
     #[test]
