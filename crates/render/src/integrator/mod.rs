@@ -3,6 +3,7 @@
 //! [`RenderSettings`] and return a [`Film`].
 
 mod fast_march;
+mod forward_peak;
 mod p1;
 mod path;
 mod single_scatter;

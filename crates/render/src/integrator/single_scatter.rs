@@ -19,6 +19,7 @@
 //! Scene file: `[render] integrator = "single_scatter"` (the default).
 
 use super::fast_march::FastMarch;
+use super::forward_peak::ForwardPeak;
 use super::p1::{DirectSplit, P1Solution};
 use super::RenderStats;
 use crate::light_grid::LightPass;
@@ -159,69 +160,11 @@ pub(super) fn directional_phase(
             phase.eval(wo, d.direction) * direct.weight,
             direct.smooth_phase(wo, d.direction),
         ],
-        (Some(_), Some(&ForwardPeak::Split { f, g_star, .. })) => [
-            (1.0 - f) * PhaseFunction::HenyeyGreenstein { g: g_star }.eval(wo, d.direction),
-            0.0,
-        ],
+        (Some(_), Some(peak)) => [peak.smooth_phase(wo, d.direction), 0.0],
         (Some(spread), _) => [
             phase.spread(spread).eval(wo, d.direction) * direct.weight,
             direct.spread(spread).smooth_phase(wo, d.direction),
         ],
-    }
-}
-
-/// The forward peak of the phase function, f = chi_2 (delta-Eddington, docs/THEORY.md
-/// §11.2), scattered from whatever lies straight behind each point of an eye ray: the
-/// sky and the surfaces there reach the eye through the peak with their own
-/// transmittance, so along the whole ray they add `f albedo tau T` times the radiance
-/// behind (tau, T the ray's optical depth and transmittance through the medium). The
-/// directions that stand for a sky then scatter with the rest, (1 - f) HG(g*),
-/// g* = (g - f) / (1 - f), which they resolve. Used by the two-pass method for one grid
-/// medium of mean cosine at least [`FORWARD_PEAK_MIN_G`] lit by a sky.
-/// P1's delta-scaled medium (`ForwardPeak::Scaled`) already transports the peak:
-/// there the radiance behind is seen through T* = T^(1 / (1 + a)), every number of
-/// scatterings into the peak (delta_scaling.rs).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) enum ForwardPeak {
-    /// The two-pass method: one scattering into the peak.
-    Split { f: f32, g_star: f32, albedo: Rgb },
-    /// P1: the scaled medium's transmittance, a = `decay`.
-    Scaled { decay: f32 },
-}
-
-/// Phase functions with a mean cosine below this have no peak to split.
-const FORWARD_PEAK_MIN_G: f32 = 0.3;
-
-impl ForwardPeak {
-    fn of(scene: &Scene) -> Option<Self> {
-        let sky = scene.lights.iter().any(|l| match l {
-            Light::Directional(d) => d.phase_spread().is_some(),
-            _ => false,
-        });
-        let [Medium::Grid(m)] = &scene.media[..] else {
-            return None;
-        };
-        let g = m.phase.mean_cosine();
-        if !sky || m.albedo_grid.is_some() || m.emits() || g < FORWARD_PEAK_MIN_G {
-            return None;
-        }
-        let f = m.phase.legendre_moments(3)[2].clamp(0.0, 0.99) as f32;
-        Some(Self::Split {
-            f,
-            g_star: ((g - f) / (1.0 - f)).clamp(-0.99, 0.99),
-            albedo: m.albedo,
-        })
-    }
-
-    /// The factor on the radiance behind a ray of transmittance `tr`: 1 + f albedo tau
-    /// (two-pass), T* / T (P1).
-    #[inline]
-    fn behind(&self, tr: f32) -> Rgb {
-        let tau = -tr.max(1e-30).ln();
-        match *self {
-            ForwardPeak::Split { f, albedo, .. } => Vec3::ONE + albedo * (f * tau),
-            ForwardPeak::Scaled { decay } => Vec3::splat((tau * decay / (1.0 + decay)).exp()),
-        }
     }
 }
 
@@ -243,7 +186,7 @@ struct EyeRays<'a> {
     single_grid: Option<usize>,
     /// The specialised march, where the scene allows it.
     fast: Option<FastMarch<'a>>,
-    /// The forward peak's light from straight behind (two-pass under a sky).
+    /// The forward peak's light from behind (under a sky).
     peak: Option<ForwardPeak>,
 }
 
@@ -256,15 +199,11 @@ impl<'a> EyeRays<'a> {
         settings: &'a RenderSettings,
     ) -> Self {
         let direct = p1.map_or(DirectSplit::IDENTITY, |s| s.direct);
-        let peak = if direct.decay > 0.0 {
+        let peak = match (p1, direct.decay > 0.0) {
             // P1 under a sky: the forward peak is the scaled medium's transmission.
-            ForwardPeak::of(scene).map(|_| ForwardPeak::Scaled {
-                decay: direct.decay,
-            })
-        } else if p1.is_none() {
-            ForwardPeak::of(scene)
-        } else {
-            None
+            (Some(_), true) => ForwardPeak::of(scene, seen, Some(direct.decay)),
+            (None, _) => ForwardPeak::of(scene, seen, None),
+            (Some(_), false) => None,
         };
         let grids: Vec<usize> = (0..scene.media.len())
             .filter(|&i| scene.media[i].as_grid().is_some())
@@ -299,9 +238,15 @@ impl<'a> EyeRays<'a> {
         let hit = self.scene.surfaces.geometry.intersect(ray, f32::INFINITY);
         let t_max = hit.map_or(f32::INFINITY, |h| h.t);
         let (l, tr) = self.march(ray, t_max, s, counts);
-        let through = self.peak.map_or(Vec3::splat(tr), |p| tr * p.behind(tr));
+        let through = self.peak.as_ref().map_or(Vec3::splat(tr), |p| p.behind(tr));
         match hit {
-            None => (l + through * self.seen.seen_radiance(ray.d), tr),
+            None => {
+                let peak = self
+                    .peak
+                    .as_ref()
+                    .map_or(Vec3::ZERO, |p| p.from_sky(tr, ray.d));
+                (l + tr * self.seen.seen_radiance(ray.d) + peak, tr)
+            }
             Some(h) => {
                 let behind = if tr > 0.0 {
                     self.shade(&h, -ray.d, depth, s, counts)
