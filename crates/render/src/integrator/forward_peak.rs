@@ -79,7 +79,7 @@ impl ForwardPeak {
     /// The forward part's light from the sky behind a ray of transmittance `tr` along
     /// `d`.
     #[inline]
-    pub(super) fn from_sky(&self, tr: f32, d: Vec3) -> Rgb {
+    pub(super) fn sky_behind(&self, tr: f32, d: Vec3) -> Rgb {
         self.forward_weight(tr) * self.sky.radiance(d)
     }
 

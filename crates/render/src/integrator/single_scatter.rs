@@ -244,7 +244,7 @@ impl<'a> EyeRays<'a> {
                 let peak = self
                     .peak
                     .as_ref()
-                    .map_or(Vec3::ZERO, |p| p.from_sky(tr, ray.d));
+                    .map_or(Vec3::ZERO, |p| p.sky_behind(tr, ray.d));
                 (l + tr * self.seen.seen_radiance(ray.d) + peak, tr)
             }
             Some(h) => {
