@@ -99,7 +99,7 @@ impl Default for RenderSettings {
 }
 
 /// Axes of fewer voxels than this count as this many when the step is set in voxels.
-/// The default [`LightGridSettings::sky_directions`] (docs/ACCURACY.md, "Sky light").
+/// The default [`LightGridSettings::sky_directions`] (docs/ACCURACY.md, "Sky and area lights").
 pub const DEFAULT_SKY_DIRECTIONS: usize = 8;
 
 /// The default [`LightGridSettings::area_light_points`].

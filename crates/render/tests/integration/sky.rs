@@ -4,7 +4,7 @@
 //! against the directional light of the same irradiance. Path tolerances are 4
 //! standard errors from the film's own variance (fixed seeds: a run always passes or
 //! always fails); the two-pass and P1 tolerances are the quadrature errors measured
-//! (docs/ACCURACY.md, "Sky light").
+//! (docs/ACCURACY.md, "Sky and area lights").
 
 use crate::common::{blob_camera, blob_medium_with};
 use glam::{Quat, Vec3};
@@ -148,7 +148,7 @@ fn white_furnace_renders_the_sky_in_every_pixel() {
         // exact orders, diffuses with Marshak's vacuum condition: 3.3% (isotropic)
         // and 7.2% (g = 0.8) off at worst, measured. Issue 19 asks for 1%, which needs
         // the sky's diffuse radiance in the boundary condition: not met yet
-        // (docs/ACCURACY.md, "Sky light"); this bound guards the present state.
+        // (docs/ACCURACY.md, "Sky and area lights"); this bound guards the present state.
         assert!(worst < 0.08, "{phase:?}: p1 off the furnace by {worst}");
     }
 }
