@@ -135,19 +135,8 @@ impl AreaLight {
                     pdf: 1.0 / solid_angle,
                 })
             }
-            AreaShape::Triangles {
-                triangles,
-                by_area,
-                area,
-            } => {
-                let (v, _, i) = by_area.sample(u[0]);
-                // Reuse the choice's position within its piece as a fresh number.
-                let n = by_area.len() as f32;
-                let u0 = (v * n - i as f32).clamp(0.0, 1.0);
-                let t = &triangles[i];
-                let (b0, b1) = uniform_triangle([u0, u[1]]);
-                let y = t[0] * b0 + t[1] * b1 + t[2] * (1.0 - b0 - b1);
-                let normal = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+            AreaShape::Triangles { area, .. } => {
+                let (y, normal) = self.point_on(u);
                 let to = y - p;
                 let d2 = to.length_squared();
                 if d2 <= 0.0 {
@@ -221,6 +210,7 @@ impl AreaLight {
     }
 
     /// A point of the light uniform in area and its normal.
+    #[inline]
     fn point_on(&self, u: [f32; 2]) -> (Vec3, Vec3) {
         match &self.shape {
             AreaShape::Sphere { center, radius } => {
@@ -234,6 +224,7 @@ impl AreaLight {
                 triangles, by_area, ..
             } => {
                 let (v, _, i) = by_area.sample(u[0]);
+                // Reuse the choice's position within its piece as a fresh number.
                 let n = by_area.len() as f32;
                 let u0 = (v * n - i as f32).clamp(0.0, 1.0);
                 let t = &triangles[i];
