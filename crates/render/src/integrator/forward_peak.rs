@@ -12,7 +12,9 @@
 //! scatterings). "The sky seen through the forward part" is the sky convolved with
 //! its lobe, q = (p - (1 - f) HG(g*)) / f, tabulated per render over directions
 //! ([`PeakSky`]), so that a horizon stays sharp only as far as the lobe allows. A
-//! surface behind the ray is taken as seen straight along it.
+//! surface behind the ray is taken as seen straight along it, and so is an
+//! environment with a bright blob (some of its directions deltas, which scatter with
+//! the whole phase function: convolved, the blob's peak would count twice).
 
 use crate::Scene;
 use glam::Vec3;
@@ -33,18 +35,29 @@ pub(super) struct ForwardPeak {
     /// P1's a: the true optical depth is (1 + a) tau* (delta_scaling.rs); `None` in the
     /// two-pass method.
     decay: Option<f32>,
-    sky: PeakSky,
+    /// The sky convolved with the forward lobe (`None`: seen straight behind).
+    sky: Option<PeakSky>,
 }
 
 impl ForwardPeak {
-    /// The split for `lit` (the scene as lit, its skies as directional lights) when
-    /// it has one grid medium of mean cosine >= 0.3 and a sky; the sky convolved from
-    /// `seen`'s environment. `decay`: P1's scaling.
-    pub(super) fn of(lit: &Scene, seen: &Scene, decay: Option<f32>) -> Option<Self> {
+    /// The split for `lit` (the scene as lit, its skies as `k` directional lights
+    /// each) when it has one grid medium of mean cosine >= 0.3 and a sky whose every
+    /// direction is a spread disk; the sky convolved from `seen`'s environment.
+    /// `decay`: P1's scaling. Under an environment with a bright blob (directions of
+    /// under 0.01 sr, which scatter with the phase function itself, peak included) the
+    /// forward part sees the sky straight behind, not convolved: convolved, the blob's
+    /// peak would count twice over the whole lobe.
+    pub(super) fn of(lit: &Scene, seen: &Scene, decay: Option<f32>, k: usize) -> Option<Self> {
         let sky = lit.lights.iter().any(|l| match l {
             Light::Directional(d) => d.phase_spread().is_some(),
             _ => false,
         });
+        let blob = seen
+            .lights
+            .iter()
+            .filter(|l| l.is_environment())
+            .flat_map(|l| l.directions(k, 1))
+            .any(|l| matches!(l, Light::Directional(d) if d.phase_spread().is_none()));
         let [Medium::Grid(m)] = &lit.media[..] else {
             return None;
         };
@@ -59,7 +72,7 @@ impl ForwardPeak {
             g_star,
             albedo: m.albedo,
             decay,
-            sky: PeakSky::new(seen, &m.phase, f, g_star),
+            sky: (!blob).then(|| PeakSky::new(seen, &m.phase, f, g_star)),
         })
     }
 
@@ -77,10 +90,11 @@ impl ForwardPeak {
     }
 
     /// The forward part's light from the sky behind a ray of transmittance `tr` along
-    /// `d`.
+    /// `d`; `straight` is the environment's radiance along `d`.
     #[inline]
-    pub(super) fn sky_behind(&self, tr: f32, d: Vec3) -> Rgb {
-        self.forward_weight(tr) * self.sky.radiance(d)
+    pub(super) fn sky_behind(&self, tr: f32, d: Vec3, straight: impl Fn() -> Rgb) -> Rgb {
+        let sky = self.sky.as_ref().map_or_else(straight, |s| s.radiance(d));
+        self.forward_weight(tr) * sky
     }
 
     /// albedo f tau T (two-pass), T* - T (P1).

@@ -199,10 +199,11 @@ impl<'a> EyeRays<'a> {
         settings: &'a RenderSettings,
     ) -> Self {
         let direct = p1.map_or(DirectSplit::IDENTITY, |s| s.direct);
+        let k = settings.light_grid.sky_directions;
         let peak = match (p1, direct.decay > 0.0) {
             // P1 under a sky: the forward peak is the scaled medium's transmission.
-            (Some(_), true) => ForwardPeak::of(scene, seen, Some(direct.decay)),
-            (None, _) => ForwardPeak::of(scene, seen, None),
+            (Some(_), true) => ForwardPeak::of(scene, seen, Some(direct.decay), k),
+            (None, _) => ForwardPeak::of(scene, seen, None, k),
             (Some(_), false) => None,
         };
         let grids: Vec<usize> = (0..scene.media.len())
@@ -241,10 +242,9 @@ impl<'a> EyeRays<'a> {
         let through = self.peak.as_ref().map_or(Vec3::splat(tr), |p| p.behind(tr));
         match hit {
             None => {
-                let peak = self
-                    .peak
-                    .as_ref()
-                    .map_or(Vec3::ZERO, |p| p.sky_behind(tr, ray.d));
+                let peak = self.peak.as_ref().map_or(Vec3::ZERO, |p| {
+                    p.sky_behind(tr, ray.d, || self.seen.environment_radiance(ray.d))
+                });
                 (l + tr * self.seen.seen_radiance(ray.d) + peak, tr)
             }
             Some(h) => {
