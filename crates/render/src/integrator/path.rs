@@ -287,9 +287,9 @@ impl PathTracer {
     ) -> (Rgb, f32) {
         let geometry = &scene.surfaces.geometry;
         let max_depth = self.max_depth.unwrap_or(UNLIMITED_DEPTH);
-        // With an environment, the path goes on one flight past its last event to
-        // find the sky its own direction sees (the other half of the light-sampling
-        // MIS); without one it ends there.
+        // With a sky, a map or an area light, the path goes on one flight past its
+        // last event to find the light its own direction reaches (the other half of
+        // the light-sampling MIS); without one it ends there.
         let environment = scene.has_reachable_lights();
         let mut ray = *camera_ray;
         let mut beta = Vec3::ONE;
