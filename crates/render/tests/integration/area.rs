@@ -3,7 +3,8 @@
 //! method, and the path tracer's multiple importance sampling: light sampling alone,
 //! the path's own directions alone and their power-heuristic combination have equal
 //! means, and the combination has the least variance, on a small bright light and on a
-//! large dim one. Path tolerances are standard errors from the film's own variance.
+//! large dim one. And a spot light's cone and edge on the floor. Path tolerances are
+//! standard errors from the film's own variance.
 
 use glam::Vec3;
 use std::f64::consts::PI;
@@ -195,6 +196,69 @@ fn mis_beats_either_strategy_alone_with_the_same_mean() {
                 "{name}: mis variance {} vs {label} {}",
                 mis.2,
                 other.2
+            );
+        }
+    }
+}
+
+#[test]
+fn a_spot_lights_its_cone_and_falls_off_at_its_edge() {
+    // A spot 1 above the floor, pointing down: half-angle 30 degrees, falloff over the
+    // last 5. At angle theta from the axis the floor gets I cos^3(theta) / h^2 times
+    // the falloff (1 inside 25 degrees, smoothstep in the cosine to 0 at 30).
+    let spot = voltrace_media::SpotLight {
+        position: Vec3::new(0.0, 0.0, 1.0),
+        intensity: Vec3::splat(2.0),
+        axis: Vec3::NEG_Z,
+        cos_edge: 30f32.to_radians().cos(),
+        cos_falloff_start: 25f32.to_radians().cos(),
+    };
+    let mut b = GeometryBuilder::default();
+    b.plane(Vec3::ZERO, Vec3::Z, 0).unwrap();
+    let geometry = b.build();
+    for degrees in [0.0f32, 20.0, 27.5, 31.0] {
+        let t = degrees.to_radians();
+        let x = t.tan();
+        let scene = Scene {
+            media: vec![],
+            lights: vec![Light::Spot(spot)],
+            camera: Camera::new(
+                Vec3::new(x, 0.0, 0.5),
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::Y,
+                Projection::Orthographic { height: 1e-3 },
+                1.0,
+            )
+            .unwrap(),
+            background: Vec3::ZERO,
+            surfaces: Surfaces {
+                geometry: geometry.clone(),
+                materials: vec![Material::Diffuse {
+                    albedo: Vec3::splat(ALBEDO),
+                }],
+            },
+        };
+        let c = t.cos();
+        let (ce, cs) = (spot.cos_edge, spot.cos_falloff_start);
+        let falloff = if c >= cs {
+            1.0
+        } else if c <= ce {
+            0.0
+        } else {
+            let s = (c - ce) / (cs - ce);
+            s * s * (3.0 - 2.0 * s)
+        };
+        let want = (ALBEDO / std::f32::consts::PI * 2.0 * c * c * c * falloff) as f64;
+        for i in [
+            path(LightStrategy::Mis),
+            Integrator::SingleScatter(SingleScatter),
+        ] {
+            let f = i.render(&scene, &settings(2, 1), &|_| {}).unwrap();
+            let got = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / f.rgb.len() as f64;
+            assert!(
+                (got - want).abs() <= 2e-3 * want.max(1e-3),
+                "{} at {degrees} degrees: {got} vs {want}",
+                i.name()
             );
         }
     }
