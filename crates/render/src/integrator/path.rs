@@ -128,12 +128,17 @@ fn lobe_lights(scene: &Scene) -> impl Iterator<Item = &Light> + Clone {
     scene.lights.iter().filter(|l| !l.is_reachable())
 }
 
-/// The k-th of [`lobe_lights`].
+/// A direction from the light lobe at `p`: a light of [`lobe_lights`] picked by `pick`
+/// in [0, 1) (uniformly), then HG(g) about its direction (density [`lobe_pdf`]); `None`
+/// without such a light.
 #[inline]
-fn lobe_light(scene: &Scene, k: usize) -> &Light {
-    lobe_lights(scene)
-        .nth(k)
-        .expect("k below the lobe lights' count")
+fn sample_lobe(scene: &Scene, g: f32, p: Vec3, pick: f32, u: [f32; 2]) -> Option<Vec3> {
+    let n = lobe_lights(scene).count();
+    let k = ((pick * n as f32) as usize).min(n.checked_sub(1)?);
+    let light = lobe_lights(scene).nth(k)?;
+    // HG's sample scatters the reverse of its wo: the direction is centred on w_L.
+    let lobe = PhaseFunction::HenyeyGreenstein { g };
+    lobe.sample(-light.sample(p).wi, u).map(|s| s.wi)
 }
 
 /// The power-heuristic weight of a light sample of density `pdf_light` against the
@@ -568,15 +573,10 @@ impl PathTracer {
         s: &mut Scratch,
         c: &mut Counts,
     ) -> Rgb {
-        let n = lobe_lights(scene).count();
-        let k = ((rng.gen::<f32>() * n as f32) as usize).min(n - 1);
-        let lobe = PhaseFunction::HenyeyGreenstein { g };
-        // HG's sample scatters the reverse of its wo: the direction is centred on w_L.
-        let Some(ls) = lobe.sample(-lobe_light(scene, k).sample(p).wi, [rng.gen(), rng.gen()])
-        else {
+        let pick = rng.gen::<f32>();
+        let Some(w) = sample_lobe(scene, g, p, pick, [rng.gen(), rng.gen()]) else {
             return Vec3::ZERO;
         };
-        let w = ls.wi;
         let pp = phase.eval(wo, w);
         if pp <= 0.0 {
             return Vec3::ZERO;
@@ -623,11 +623,7 @@ impl PathTracer {
         };
         let pick: f32 = rng.gen();
         let wi = if pick < self.lobe_mix {
-            let n = lobe_lights(scene).count();
-            let k = ((pick / self.lobe_mix * n as f32) as usize).min(n - 1);
-            let lobe = PhaseFunction::HenyeyGreenstein { g };
-            lobe.sample(-lobe_light(scene, k).sample(p).wi, [rng.gen(), rng.gen()])?
-                .wi
+            sample_lobe(scene, g, p, pick / self.lobe_mix, [rng.gen(), rng.gen()])?
         } else {
             phase.sample(wo, [rng.gen(), rng.gen()])?.wi
         };
