@@ -46,12 +46,20 @@ impl ForwardPeak {
     /// `decay`: P1's scaling. Under an environment with a bright blob (directions of
     /// under 0.01 sr, which scatter with the phase function itself, peak included) the
     /// forward part sees the sky straight behind, not convolved: convolved, the blob's
-    /// peak would count twice over the whole lobe.
-    pub(super) fn of(lit: &Scene, seen: &Scene, decay: Option<f32>, k: usize) -> Option<Self> {
-        let sky = lit.lights.iter().any(|l| match l {
-            Light::Directional(d) => d.phase_spread().is_some(),
-            _ => false,
-        });
+    /// peak would count twice over the whole lobe. `ambient`: P1 takes a uniform sky
+    /// as ambient light (p1/ambient.rs), a sky that has no directions in `lit`.
+    pub(super) fn of(
+        lit: &Scene,
+        seen: &Scene,
+        decay: Option<f32>,
+        k: usize,
+        ambient: bool,
+    ) -> Option<Self> {
+        let sky = ambient
+            || lit.lights.iter().any(|l| match l {
+                Light::Directional(d) => d.phase_spread().is_some(),
+                _ => false,
+            });
         let blob = seen
             .lights
             .iter()

@@ -110,7 +110,12 @@ impl SingleScatter {
         cancel: &AtomicBool,
     ) -> (Film, RenderStats) {
         let start = Instant::now();
-        let lit = scene.with_directions(
+        // P1 lights the medium without a uniform sky it takes as ambient light.
+        let base = match p1 {
+            Some(s) if s.has_ambient() => super::p1::ambient::without_uniform_sky(scene),
+            _ => std::borrow::Cow::Borrowed(scene),
+        };
+        let lit = base.with_directions(
             settings.light_grid.sky_directions,
             settings.light_grid.area_light_points,
         );
@@ -202,8 +207,8 @@ impl<'a> EyeRays<'a> {
         let k = settings.light_grid.sky_directions;
         let peak = match (p1, direct.decay > 0.0) {
             // P1 under a sky: the forward peak is the scaled medium's transmission.
-            (Some(_), true) => ForwardPeak::of(scene, seen, Some(direct.decay), k),
-            (None, _) => ForwardPeak::of(scene, seen, None, k),
+            (Some(s), true) => ForwardPeak::of(scene, seen, Some(direct.decay), k, s.has_ambient()),
+            (None, _) => ForwardPeak::of(scene, seen, None, k, false),
             (Some(_), false) => None,
         };
         let grids: Vec<usize> = (0..scene.media.len())

@@ -144,13 +144,55 @@ fn white_furnace_renders_the_sky_in_every_pixel() {
             "{phase:?}: path {mean:.5} +- {se:.5}, p1 worst pixel {:.2}%",
             100.0 * worst
         );
-        // The sky reaches P1 as 8 directional lights whose light, scattered past the
-        // exact orders, diffuses with Marshak's vacuum condition: 3.3% (isotropic)
-        // and 7.2% (g = 0.8) off at worst, measured. Issue 19 asks for 1%, which needs
-        // the sky's diffuse radiance in the boundary condition: not met yet
-        // (docs/ACCURACY.md, "Sky and area lights"); this bound guards the present state.
-        assert!(worst < 0.08, "{phase:?}: p1 off the furnace by {worst}");
+        // P1 takes a uniform sky as ambient light (docs/THEORY.md §11.2): exact here
+        // but for f32 rounding (as 8 directional lights it was 3.3% and 7.2% off).
+        assert!(worst < 0.01, "{phase:?}: p1 off the furnace by {worst}");
     }
+}
+
+#[test]
+fn p1_under_a_uniform_sky_loses_what_an_absorbing_medium_absorbs() {
+    // Albedo 0.8 under a uniform sky: the medium is darker than the sky by the light
+    // it absorbs, which P1 carries as the deficit field of a medium emitting the sky's
+    // radiance (p1/ambient.rs). Without the deficit the blob would render the sky.
+    let Medium::Grid(mut m) = blob_medium_with(PhaseFunction::HenyeyGreenstein { g: 0.6 }) else {
+        unreachable!()
+    };
+    m.albedo = Vec3::splat(0.8);
+    let s = scene(vec![Medium::Grid(m)], vec![sky(0.5)], blob_camera());
+    let reference = render(&path(None), &s, &blob_settings(16, 256, 8));
+    let p1 = render(&Integrator::P1(P1::default()), &s, &blob_settings(16, 1, 8));
+    // Over the pixels the blob covers well (alpha > 0.5): the mean darkening below the
+    // sky, 0.5 - L, in path (with its standard error) and P1.
+    let (mut sum_path, mut sum_p1, mut var, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    let variance = reference.variance.as_ref().unwrap();
+    for (((c, v), a), q) in reference
+        .rgb
+        .iter()
+        .zip(variance)
+        .zip(&reference.alpha)
+        .zip(&p1.rgb)
+    {
+        if *a > 0.5 {
+            sum_path += 0.5 - c.x as f64;
+            sum_p1 += 0.5 - q.x as f64;
+            var += v.x as f64;
+            n += 1;
+        }
+    }
+    let (dark_path, dark_p1) = (sum_path / n as f64, sum_p1 / n as f64);
+    let se = var.sqrt() / n as f64;
+    println!("darkening: path {dark_path:.5} +- {se:.5}, p1 {dark_p1:.5} ({n} pixels)");
+    assert!(
+        n > 30 && dark_path > 20.0 * se,
+        "{n} pixels, {dark_path} +- {se}"
+    );
+    // Measured 0.5%; the tolerance allows P1's error of the multiply scattered light
+    // (3 to 5% on block means, docs/ACCURACY.md) plus 4 standard errors of path.
+    assert!(
+        (dark_p1 - dark_path).abs() < 0.05 * dark_path + 4.0 * se,
+        "darkening: p1 {dark_p1} vs path {dark_path} +- {se}"
+    );
 }
 
 #[test]

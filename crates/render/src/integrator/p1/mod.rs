@@ -48,6 +48,7 @@
 //!
 //! Scene file: `[render] integrator = "p1"` and the `p1_*` keys (docs/SCENES.md).
 
+pub(crate) mod ambient;
 mod assembly;
 mod delta_scaling;
 mod harmonics;
@@ -260,6 +261,13 @@ impl P1 {
         transport_scene(scene, self.scaling(m))
     }
 
+    /// The scene whose light pass [`P1::solve`] takes: `scene` (from
+    /// [`P1::transport_scene`]) without a uniform sky that P1 takes as ambient light
+    /// (docs/THEORY.md §11.2).
+    pub fn lit_scene<'a>(&self, scene: &'a Scene) -> std::borrow::Cow<'a, Scene> {
+        ambient::without_uniform_sky(scene)
+    }
+
     /// The delta-Eddington split of `m` (none without `delta_scaling`).
     fn scaling(&self, m: &GridMedium) -> DeltaScaling {
         if self.options.delta_scaling {
@@ -279,7 +287,7 @@ impl P1 {
     ) -> Result<(Film, RenderStats), RenderError> {
         let transport = self.transport_scene(scene);
         let scene = transport.as_ref();
-        let (pass, light_pass_seconds) = timed_light_pass(scene, settings)?;
+        let (pass, light_pass_seconds) = timed_light_pass(&self.lit_scene(scene), settings)?;
         let start = Instant::now();
         let solution = self.solve(scene, &pass)?;
         let solve_seconds = start.elapsed().as_secs_f64();
@@ -299,17 +307,27 @@ impl P1 {
 
     /// Builds and solves the P1 system for `scene`'s (single) medium. `scene` is the one
     /// P1 transports light in ([`P1::transport_scene`] of the scene to render: the same
-    /// scene unless its phase function has a forward peak) and `pass` its light pass;
-    /// skies and environment maps light it as `pass.sky_directions` directional lights
-    /// each.
+    /// scene unless its phase function has a forward peak) and `pass` its light pass,
+    /// built from [`P1::lit_scene`]; skies and environment maps light it as
+    /// `pass.sky_directions` directional lights each, a uniform sky over the whole
+    /// sphere (in a scene without surfaces) as ambient light (docs/THEORY.md §11.2).
     pub fn solve(&self, scene: &Scene, pass: &LightPass) -> Result<P1Solution, RenderError> {
+        let ambient = ambient::uniform_sky(scene);
         // Lit as the light pass was: skies and environment maps as directional lights.
-        let scene = &*scene.with_directions(pass.sky_directions, pass.area_light_points);
+        let lit = self.lit_scene(scene);
+        let scene = &*lit.with_directions(pass.sky_directions, pass.area_light_points);
         let o = &self.options;
         let bad = |message: &str| RenderError::Settings {
             key: "render.integrator",
             message: message.into(),
         };
+        if pass.grids.len() != scene.media.len()
+            || pass.grids.iter().any(|g| g.len() != scene.lights.len())
+        {
+            return Err(bad(
+                "the light pass was built for another scene (build it from P1::lit_scene)",
+            ));
+        }
         let [Medium::Grid(m)] = &scene.media[..] else {
             return Err(bad("p1 renders scenes with exactly one medium"));
         };
@@ -339,16 +357,38 @@ impl P1 {
             iterations += it;
             residual = residual.max(res);
         }
-        let fields = match colour {
-            Colour::Shared(colour) => ChannelFields::Shared {
-                field: fields.pop().unwrap_or_default(),
-                colour,
-            },
-            Colour::PerChannel => {
-                let [r, g, b]: [ChannelField; 3] = fields
-                    .try_into()
-                    .map_err(|_| bad("p1 solved the wrong number of channels"))?;
-                ChannelFields::PerChannel([r, g, b])
+        let fields = ChannelFields::new(colour, fields)?;
+        // The uniform sky's deficit: the medium emitting its radiance, lit by nothing.
+        let ambient = match ambient {
+            None => None,
+            Some(radiance) => {
+                let deficit = match ambient::deficit_medium(m, radiance) {
+                    None => None,
+                    Some(emitting) => {
+                        let dark = Scene {
+                            media: vec![Medium::Grid(emitting.clone())],
+                            lights: Vec::new(),
+                            ..scene.clone()
+                        };
+                        let dark_pass = LightPass {
+                            grids: vec![Vec::new()],
+                            density_lookups: 0,
+                            ..*pass
+                        };
+                        let colour = Colour::of_emission(&emitting, radiance);
+                        let mut fields = Vec::with_capacity(3);
+                        for channel in colour.channels() {
+                            let (field, it, res) = self.solve_channel(
+                                &grid, &dark, &dark_pass, &emitting, scaling, channel,
+                            )?;
+                            fields.push(field);
+                            iterations += it;
+                            residual = residual.max(res);
+                        }
+                        Some(ChannelFields::new(colour, fields)?)
+                    }
+                };
+                Some(Ambient { radiance, deficit })
             }
         };
         Ok(P1Solution {
@@ -356,6 +396,7 @@ impl P1 {
             bounds: grid.bounds,
             inv_cell: grid.cell.recip(),
             fields,
+            ambient,
             g_star: scaling.g_star,
             direct: scaling.direct_split(m),
             iterations,
@@ -596,6 +637,17 @@ impl Colour {
         }
     }
 
+    /// The colour of the uniform sky's deficit (`emitting` emits `radiance` alone):
+    /// once, in the sky's colour, where the albedo is grey.
+    fn of_emission(emitting: &GridMedium, radiance: Rgb) -> Self {
+        let a = emitting.albedo;
+        if emitting.albedo_grid.is_none() && a.x == a.y && a.y == a.z {
+            Colour::Shared(radiance / radiance.dot(Vec3::splat(1.0 / 3.0)))
+        } else {
+            Colour::PerChannel
+        }
+    }
+
     /// The weights of the RGB channels in each solve.
     fn channels(&self) -> Vec<Vec3> {
         match self {
@@ -626,6 +678,55 @@ enum ChannelFields {
     PerChannel([ChannelField; 3]),
 }
 
+impl ChannelFields {
+    /// The fields solved for `colour`'s channels, in order.
+    fn new(colour: Colour, mut fields: Vec<ChannelField>) -> Result<Self, RenderError> {
+        Ok(match colour {
+            Colour::Shared(colour) => ChannelFields::Shared {
+                field: fields.pop().unwrap_or_default(),
+                colour,
+            },
+            Colour::PerChannel => {
+                let [r, g, b]: [ChannelField; 3] =
+                    fields.try_into().map_err(|_| RenderError::Settings {
+                        key: "render.integrator",
+                        message: "p1 solved the wrong number of channels".into(),
+                    })?;
+                ChannelFields::PerChannel([r, g, b])
+            }
+        })
+    }
+
+    /// Per RGB channel, `channel` of each channel's field.
+    #[inline]
+    fn each(&self, channel: impl Fn(&ChannelField) -> f32) -> Rgb {
+        match self {
+            ChannelFields::Shared { field, colour } => *colour * channel(field),
+            ChannelFields::PerChannel(fields) => Vec3::from_array(fields.each_ref().map(channel)),
+        }
+    }
+
+    /// Per RGB channel, `at` of each channel's field.
+    #[inline]
+    fn each4(&self, at: impl Fn(&ChannelField) -> Vec4) -> [Vec4; 3] {
+        match self {
+            ChannelFields::Shared { field, colour } => {
+                let f = at(field);
+                [f * colour.x, f * colour.y, f * colour.z]
+            }
+            ChannelFields::PerChannel(fields) => fields.each_ref().map(at),
+        }
+    }
+}
+
+/// A uniform sky taken as ambient light ([`ambient`]): its radiance, and the field of
+/// the medium emitting it (the deficit; `None` where the medium absorbs nothing).
+#[derive(Clone, Debug)]
+struct Ambient {
+    radiance: Rgb,
+    deficit: Option<ChannelFields>,
+}
+
 /// The solved diffuse field over one medium's box.
 #[derive(Clone, Debug)]
 pub struct P1Solution {
@@ -634,6 +735,8 @@ pub struct P1Solution {
     inv_cell: Vec3,
     /// Per cell: (phi, E.x, E.y, E.z), x fastest.
     fields: ChannelFields,
+    /// The uniform sky taken as ambient light, if any.
+    ambient: Option<Ambient>,
     /// The mean cosine the field is scattered toward the eye with (g* of the scaled
     /// medium, or the phase function's g).
     g_star: f32,
@@ -653,18 +756,30 @@ impl P1Solution {
 
     /// Fluence and flux (phi, E) at a medium-space point, per RGB channel: trilinear
     /// between cell centres, held at the edges.
+    /// With a uniform sky taken as ambient, its fluence `4 pi L_u` less the deficit's
+    /// field is added.
     #[inline]
     pub fn sample(&self, p: Vec3) -> [Vec4; 3] {
         let at = |field: &ChannelField| {
             sample_cell_centred(&field.total, self.dims, self.bounds.min, self.inv_cell, p)
         };
-        match &self.fields {
-            ChannelFields::Shared { field, colour } => {
-                let f = at(field);
-                [f * colour.x, f * colour.y, f * colour.z]
+        let mut f = self.fields.each4(at);
+        if let Some(a) = &self.ambient {
+            let deficit = a.deficit.as_ref().map(|d| d.each4(at));
+            for c in 0..3 {
+                f[c].x += 4.0 * std::f32::consts::PI * a.radiance[c];
+                if let Some(d) = &deficit {
+                    f[c] -= d[c];
+                }
             }
-            ChannelFields::PerChannel(fields) => fields.each_ref().map(at),
         }
+        f
+    }
+
+    /// Whether a uniform sky is taken as ambient light: the eye pass then lights the
+    /// medium with [`P1::lit_scene`], without that sky.
+    pub(crate) fn has_ambient(&self) -> bool {
+        self.ambient.is_some()
     }
 
     /// The multiply-scattered source per unit sigma_s per RGB channel at a medium-space
@@ -678,9 +793,26 @@ impl P1Solution {
     ///   `phi HG(g* |E| / phi)` (Legendre coefficients multiply), whose first-order
     ///   expansion is P1's `(phi + 3 g* E . wo) / (4 pi)`.
     ///
-    /// Without anisotropy (g* = 0) that is `phi / (4 pi)`.
+    /// Without anisotropy (g* = 0) that is `phi / (4 pi)`. A uniform sky taken as
+    /// ambient adds its radiance less the deficit's field scattered the same way.
     #[inline]
     pub fn in_scattered(&self, p_medium: Vec3, wo_medium: Vec3) -> Rgb {
+        let scattered = self.scattered(&self.fields, p_medium, wo_medium);
+        match &self.ambient {
+            None => scattered,
+            Some(a) => {
+                let deficit = a
+                    .deficit
+                    .as_ref()
+                    .map_or(Vec3::ZERO, |d| self.scattered(d, p_medium, wo_medium));
+                (scattered + a.radiance - deficit).max(Vec3::ZERO)
+            }
+        }
+    }
+
+    /// The in-scattered source of `fields` (see [`P1Solution::in_scattered`]).
+    #[inline]
+    fn scattered(&self, fields: &ChannelFields, p_medium: Vec3, wo_medium: Vec3) -> Rgb {
         let g_star = self.g_star;
         let channel = |field: &ChannelField| -> f32 {
             let total = sample_cell_centred(
@@ -710,10 +842,7 @@ impl P1Solution {
                 + scattered_higher(&higher, g_star, wo_medium);
             (lobe(total - once, g_star, wo_medium) + once_scattered).max(0.0)
         };
-        match &self.fields {
-            ChannelFields::Shared { field, colour } => *colour * channel(field),
-            ChannelFields::PerChannel(fields) => Vec3::from_array(fields.each_ref().map(channel)),
-        }
+        fields.each(channel)
     }
 }
 
