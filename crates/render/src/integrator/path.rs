@@ -38,6 +38,7 @@ use crate::tracking::{delta_track, ratio_track};
 use crate::{Film, RenderSettings, Scene};
 use glam::Vec3;
 use rand::Rng as _;
+use std::f32::consts::PI;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 use voltrace_core::{rng::Rng, PhaseFunction, Ray, Rgb};
@@ -216,6 +217,10 @@ fn escaped_environment(strategy: LightStrategy, scene: &Scene, d: Vec3, pdf: Opt
 /// Light-lobe sampling applies where the phase function's mean cosine is at least this
 /// (below it the next-event phase factor is too flat to pay).
 const LIGHT_LOBE_MIN_G: f32 = 0.5;
+
+/// The least probability that a medium event's shadow ray toward an environment is
+/// traced (Russian roulette by its phase value; its weight is at most the inverse).
+const MIN_SHADOW_SURVIVAL: f32 = 0.05;
 
 /// Per-row scratch.
 #[derive(Default)]
@@ -480,6 +485,17 @@ impl PathTracer {
             if phase_value <= 0.0 {
                 continue;
             }
+            // An environment's shadow ray survives with probability of its phase
+            // value relative to isotropic scattering: the rest of a forward peak's
+            // directions carry little light.
+            let survival = if light.is_environment() {
+                (phase_value * 4.0 * PI).clamp(MIN_SHADOW_SURVIVAL, 1.0)
+            } else {
+                1.0
+            };
+            if survival < 1.0 && rng.gen::<f32>() >= survival {
+                continue;
+            }
             let shadow = Ray::new(p, ls.wi);
             if scene.surfaces.geometry.occluded(&shadow, ls.distance) {
                 continue;
@@ -503,7 +519,7 @@ impl PathTracer {
             } else {
                 1.0
             };
-            l += ls.irradiance * (phase_value * tr * w);
+            l += ls.irradiance * (phase_value * tr * w / survival);
         }
         l
     }
