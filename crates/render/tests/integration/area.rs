@@ -3,8 +3,9 @@
 //! method, and the path tracer's multiple importance sampling: light sampling alone,
 //! the path's own directions alone and their power-heuristic combination have equal
 //! means, and the combination has the least variance, on a small bright light and on a
-//! large dim one. And a spot light's cone and edge on the floor. Path tolerances are
-//! standard errors from the film's own variance.
+//! large dim one. A spot light's cone and edge on the floor; a sphere and a point light
+//! inside an absorbing medium. Path tolerances are standard errors from the film's own
+//! variance.
 
 use glam::Vec3;
 use std::f64::consts::PI;
@@ -261,5 +262,85 @@ fn a_spot_lights_its_cone_and_falls_off_at_its_edge() {
                 i.name()
             );
         }
+    }
+}
+
+#[test]
+fn lights_inside_an_absorbing_medium_light_the_floor_through_it() {
+    // A sphere light and a point light inside a homogeneous absorber (albedo 0,
+    // sigma_t 0.5) that fills [-3, 3]^2 x [0, 2] over the floor, the camera inside it
+    // too: E = I cos / D^2 exp(-sigma_t D) for the point, seen through
+    // exp(-sigma_t eye). The sphere is small (R / D = 0.04): E = pi L R^2 cos / D^2
+    // exp(-sigma_t (D - 2R/3)), its light crossing D - R sqrt(1 - rho^2) of the medium
+    // at impact parameter rho R, 2R/3 less on average over its disk (to about 0.1%).
+    let sigma_t = 0.5f32;
+    let absorber = {
+        let bounds =
+            voltrace_core::Bounds3::new(Vec3::new(-3.0, -3.0, 0.0), Vec3::new(3.0, 3.0, 2.0));
+        let g = voltrace_core::DenseGrid::constant(1.0, bounds).unwrap();
+        voltrace_media::Medium::Grid(
+            voltrace_media::GridMedium::new(
+                g.into(),
+                sigma_t,
+                Vec3::ZERO,
+                voltrace_core::PhaseFunction::Isotropic,
+                None,
+            )
+            .unwrap(),
+        )
+    };
+    let (r, d, x, l, eye) = (0.05f32, 1.0f32, 0.7f32, 400.0f32, 0.5f32);
+    let big_d = ((x * x + d * d) as f64).sqrt();
+    let attenuation = (-(sigma_t as f64) * (big_d + eye as f64)).exp();
+    let mut sphere = floor_scene(
+        AreaLight::sphere(Vec3::new(0.0, 0.0, d), r, Vec3::splat(l), 1),
+        x,
+        eye,
+        0.004,
+    );
+    sphere.media = vec![absorber.clone()];
+    let nearer = (sigma_t as f64 * 2.0 * r as f64 / 3.0).exp();
+    let e_sphere = PI * (l * r * r * d) as f64 / big_d.powi(3) * attenuation * nearer;
+    let intensity = PI as f32 * l * r * r;
+    let mut point = floor_scene(
+        AreaLight::sphere(Vec3::new(0.0, 0.0, d), r, Vec3::splat(l), 1),
+        x,
+        eye,
+        0.004,
+    );
+    point.media = vec![absorber];
+    point.lights = vec![Light::Point(voltrace_media::PointLight {
+        position: Vec3::new(0.0, 0.0, d),
+        intensity: Vec3::splat(intensity),
+    })];
+    // The point light sits inside the (black) sphere; the sphere does not emit here.
+    point.surfaces.geometry = {
+        let mut b = GeometryBuilder::default();
+        b.plane(Vec3::ZERO, Vec3::Z, 0).unwrap();
+        b.build()
+    };
+    let e_point = intensity as f64 * d as f64 / big_d.powi(3) * attenuation;
+    for (name, scene, e) in [("sphere", &sphere, e_sphere), ("point", &point, e_point)] {
+        let want = ALBEDO as f64 / PI * e;
+        let (mean, se, _) = stats(
+            &path(LightStrategy::Mis)
+                .render(scene, &settings(4, 1024), &|_| {})
+                .unwrap(),
+        );
+        println!("{name} in a medium: path {mean:.5} +- {se:.5} vs {want:.5}");
+        assert!(
+            (mean - want).abs() < 4.0 * se + 2e-3 * want,
+            "{name}: path {mean} +- {se} vs {want}"
+        );
+        let f = Integrator::SingleScatter(SingleScatter)
+            .render(scene, &settings(4, 1), &|_| {})
+            .unwrap();
+        let got = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / f.rgb.len() as f64;
+        let err = (got - want) / want;
+        println!(
+            "{name} in a medium: single_scatter {got:.5} ({:+.2}%)",
+            100.0 * err
+        );
+        assert!(err.abs() < 0.01, "{name}: two-pass {got} vs {want}");
     }
 }
