@@ -11,21 +11,58 @@
 //! | mirror and glass bounces per path (`specular_depth`) | 64 | `VOLTRACE_MAX_SPECULAR_DEPTH` |
 //! | live particles | 10^7 | `VOLTRACE_MAX_PARTICLES` (or `max_particles` in the file, up to it) |
 
-/// A request beyond a [`Limit`]: the value asked for, the limit in force and the
-/// environment variable that raises it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "{value} {what} exceed the limit of {limit}; raise it with the environment variable {env} if the machine has the memory and time"
-)]
-pub struct LimitError {
-    /// The value asked for.
-    pub value: u64,
-    /// What is limited (the limit's [`Limit::what`]).
-    pub what: &'static str,
-    /// The limit in force when checked.
-    pub limit: u64,
-    /// The environment variable that overrides the limit.
-    pub env: &'static str,
+/// A request beyond a [`Limit`] or the memory budget, or a limit's environment
+/// variable that does not hold a number.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum LimitError {
+    /// More than the limit in force.
+    #[error(
+        "{value} {what} exceed the limit of {limit}; raise it with the environment variable {env} if the machine has the memory and time"
+    )]
+    Exceeded {
+        /// The value asked for.
+        value: u64,
+        /// What is limited (the limit's [`Limit::what`]).
+        what: &'static str,
+        /// The limit in force when checked.
+        limit: u64,
+        /// The environment variable that overrides the limit.
+        env: &'static str,
+    },
+    /// The environment variable is set to something other than a whole number.
+    #[error("the environment variable {env} is {text:?}: it must be a whole number of {what} (or unset for the default, {default})")]
+    Invalid {
+        /// The variable.
+        env: &'static str,
+        /// What it holds.
+        text: String,
+        /// What it counts.
+        what: &'static str,
+        /// The default it would otherwise have.
+        default: u64,
+    },
+    /// A buffer larger than the memory budget.
+    #[error(
+        "{what} would take {} ({bytes} bytes), over the memory budget of {} ({budget_source}); \
+         lower it, or set the environment variable {MEMORY_ENV} to raise the budget if the machine has the memory",
+        gib(*bytes),
+        gib(*budget)
+    )]
+    Memory {
+        /// What would be allocated (names the key or flag that asks for it).
+        what: String,
+        /// Its size.
+        bytes: u64,
+        /// The budget in force.
+        budget: u64,
+        /// Where the budget comes from.
+        budget_source: &'static str,
+    },
+}
+
+/// `bytes` in GiB, for messages.
+fn gib(bytes: u64) -> String {
+    format!("{:.2} GiB", bytes as f64 / (1u64 << 30) as f64)
 }
 
 /// A limit: its default and the environment variable that overrides it.
@@ -40,20 +77,25 @@ pub struct Limit {
 }
 
 impl Limit {
-    /// The limit in force: the environment variable if it holds a number, else the
-    /// default.
-    pub fn get(&self) -> u64 {
-        std::env::var(self.env)
-            .ok()
-            .and_then(|s| s.trim().parse().ok())
-            .unwrap_or(self.default)
+    /// The limit in force: the environment variable if set, else the default. A
+    /// variable that is set but not a whole number is an error.
+    pub fn get(&self) -> Result<u64, LimitError> {
+        match std::env::var(self.env) {
+            Err(_) => Ok(self.default),
+            Ok(text) => text.trim().parse().map_err(|_| LimitError::Invalid {
+                env: self.env,
+                text,
+                what: self.what,
+                default: self.default,
+            }),
+        }
     }
 
     /// A [`LimitError`] naming the limit and how to raise it when `value` exceeds it.
     pub fn check(&self, value: u64) -> Result<(), LimitError> {
-        let limit = self.get();
+        let limit = self.get()?;
         if value > limit {
-            Err(LimitError {
+            Err(LimitError::Exceeded {
                 value,
                 what: self.what,
                 limit,
@@ -63,6 +105,72 @@ impl Limit {
             Ok(())
         }
     }
+}
+
+/// The environment variable that sets the memory budget, in bytes.
+pub const MEMORY_ENV: &str = "VOLTRACE_MAX_MEMORY";
+
+/// The memory budget in force, in bytes, and where it comes from: `VOLTRACE_MAX_MEMORY`
+/// if set, else three quarters of the machine's memory (the smaller of its physical
+/// memory and a cgroup limit; 16 GiB where neither can be read).
+pub fn memory_budget() -> Result<(u64, &'static str), LimitError> {
+    if let Ok(text) = std::env::var(MEMORY_ENV) {
+        return text
+            .trim()
+            .parse()
+            .map(|b| (b, "set by VOLTRACE_MAX_MEMORY"))
+            .map_err(|_| LimitError::Invalid {
+                env: MEMORY_ENV,
+                text,
+                what: "bytes",
+                default: default_memory_budget(),
+            });
+    }
+    Ok((default_memory_budget(), "3/4 of this machine's memory"))
+}
+
+/// Three quarters of the machine's memory (see [`memory_budget`]).
+fn default_memory_budget() -> u64 {
+    machine_memory().unwrap_or(16 << 30) / 4 * 3
+}
+
+/// The machine's memory: physical (`/proc/meminfo`), or a smaller cgroup limit.
+fn machine_memory() -> Option<u64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = meminfo
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    let physical = kib.checked_mul(1024)?;
+    let cgroup = std::fs::read_to_string("/sys/fs/cgroup/memory.max")
+        .ok()
+        .and_then(|s| s.trim().parse::<u64>().ok());
+    Some(cgroup.map_or(physical, |c| c.min(physical)))
+}
+
+/// Checks that a buffer of `bytes` fits the memory budget before it is allocated;
+/// `what` names it and the key or flag that asks for it.
+pub fn check_memory(what: impl FnOnce() -> String, bytes: u64) -> Result<(), LimitError> {
+    let (budget, budget_source) = memory_budget()?;
+    if bytes > budget {
+        Err(LimitError::Memory {
+            what: what(),
+            bytes,
+            budget,
+            budget_source,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// `count` items of `size` bytes, or `u64::MAX` on overflow (which no budget admits).
+pub fn bytes_of(count: u64, size: u64) -> u64 {
+    count.checked_mul(size).unwrap_or(u64::MAX)
 }
 
 /// Voxels in one grid.
@@ -120,9 +228,53 @@ mod tests {
         };
         assert!(l.check(10).is_ok());
         let e = l.check(11).unwrap_err();
-        assert_eq!((e.value, e.limit), (11, 10));
+        assert!(matches!(
+            e,
+            LimitError::Exceeded {
+                value: 11,
+                limit: 10,
+                ..
+            }
+        ));
         let e = e.to_string();
         assert!(e.contains("11 widgets exceed the limit of 10"), "{e}");
         assert!(e.contains("VOLTRACE_TEST_LIMIT_UNSET"), "{e}");
+    }
+
+    #[test]
+    fn a_variable_that_is_not_a_number_is_an_error_naming_it() {
+        // Each test its own variable: tests run in parallel threads.
+        for (env, text) in [
+            ("VOLTRACE_TEST_LIMIT_WORDS", "lots"),
+            ("VOLTRACE_TEST_LIMIT_NEGATIVE", "-1"),
+            ("VOLTRACE_TEST_LIMIT_FLOAT", "1e9"),
+        ] {
+            std::env::set_var(env, text);
+            let l = Limit {
+                what: "widgets",
+                default: 10,
+                env,
+            };
+            let e = l.check(1).unwrap_err();
+            assert!(matches!(e, LimitError::Invalid { .. }), "{e:?}");
+            let e = e.to_string();
+            assert!(e.contains(env) && e.contains(text), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_memory_budget_refuses_what_does_not_fit_and_names_it() {
+        let (budget, _) = memory_budget().unwrap();
+        assert!(budget >= 1 << 20, "{budget}");
+        assert!(check_memory(|| "small".into(), 1024).is_ok());
+        let e = check_memory(|| "render.width x render.height: the film".into(), u64::MAX)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("render.width x render.height") && e.contains(MEMORY_ENV),
+            "{e}"
+        );
+        assert_eq!(bytes_of(u64::MAX, 2), u64::MAX);
+        assert_eq!(bytes_of(3, 4), 12);
     }
 }

@@ -28,8 +28,9 @@ use std::path::PathBuf;
 /// `VOLTRACE_MAX_VOXELS`: 2^31 voxels, 8 GiB of f32.
 pub const DEFAULT_MAX_VOXELS: u64 = crate::limits::VOXELS.default;
 
-/// The voxel limit in force (see [`DEFAULT_MAX_VOXELS`]).
-pub fn max_voxels() -> u64 {
+/// The voxel limit in force (see [`DEFAULT_MAX_VOXELS`]); an error if
+/// `VOLTRACE_MAX_VOXELS` is set to something other than a number.
+pub fn max_voxels() -> Result<u64, crate::LimitError> {
     crate::limits::VOXELS.get()
 }
 
@@ -42,7 +43,7 @@ pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
         .iter()
         .try_fold(1u64, |acc, &n| acc.checked_mul(n as u64))
         .unwrap_or(u64::MAX);
-    let limit = max_voxels();
+    let limit = max_voxels()?;
     if voxels > limit {
         return Err(GridError::TooLarge {
             dims,
@@ -50,6 +51,10 @@ pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
             limit,
         });
     }
+    crate::limits::check_memory(
+        || format!("a grid of {dims:?} voxels"),
+        crate::limits::bytes_of(voxels, 4),
+    )?;
     Ok(voxels as usize)
 }
 
@@ -117,6 +122,9 @@ pub(crate) fn write_f32_le(w: &mut impl std::io::Write, data: &[f32]) -> std::io
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GridError {
+    /// A limit or the memory budget refuses the grid, or its variable is malformed.
+    #[error(transparent)]
+    Limit(#[from] crate::LimitError),
     /// A dimension is zero.
     #[error("grid dimensions {dims:?} have a zero side")]
     ZeroSize {

@@ -367,11 +367,12 @@ impl SparseGridBuilder {
         let slot = self.table[cell];
         if slot == 0 || slot >= CONSTANT_TAG {
             let stored = self.bricks.len() as u64 * BRICK_VOXELS as u64;
-            if stored > max_voxels() || self.bricks.len() as u64 >= CONSTANT_TAG as u64 - 1 {
+            let limit = max_voxels()?;
+            if stored > limit || self.bricks.len() as u64 >= CONSTANT_TAG as u64 - 1 {
                 return Err(GridError::TooLarge {
                     dims: self.lattice.dims,
                     voxels: stored,
-                    limit: max_voxels(),
+                    limit,
                 });
             }
             let fill = if slot == 0 {

@@ -232,7 +232,9 @@ pub(crate) fn vdb_density(
         Layout::Dense => false,
         Layout::Sparse => true,
         Layout::Auto => {
-            box_voxels > voltrace_core::grid::max_voxels()
+            box_voxels
+                > voltrace_core::grid::max_voxels()
+                    .map_err(|e| src.error(&file_key, e.to_string()))?
                 || (box_voxels > AUTO_SPARSE_VOXELS && 2 * stored_voxels(&g, &voxels) < box_voxels)
         }
     };
