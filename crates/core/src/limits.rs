@@ -170,7 +170,7 @@ pub fn check_memory(what: impl FnOnce() -> String, bytes: u64) -> Result<(), Lim
 
 /// `count` items of `size` bytes, or `u64::MAX` on overflow (which no budget admits).
 pub fn bytes_of(count: u64, size: u64) -> u64 {
-    count.checked_mul(size).unwrap_or(u64::MAX)
+    count.saturating_mul(size)
 }
 
 /// Voxels in one grid.
