@@ -19,9 +19,13 @@
 //!   faces instead of holding edge values in a half-cell shell; the columns grid is
 //!   light-aligned rather than density-aligned.
 //!
-//! Resolution: `light_grid_scale` (cells per density voxel, default 1) or
-//! `light_grid_resolution` (cells `[nx, ny, nz]` of the medium's box); the columns grid
-//! uses the same spacing, measured along each of its axes.
+//! Resolution: `light_grid_scale` (cells per density voxel) or `light_grid_resolution`
+//! (cells `[nx, ny, nz]` of the medium's box); the columns grid uses the same spacing,
+//! measured along each of its axes. Unset, one cell per voxel as far as
+//! `light_grid_budget` allows: the budget's nodes are shared by all grids of the pass,
+//! and a grid that would hold more has its spacing widened, the same factor on every
+//! axis (the pass records the coarsest factor, [`LightPass::coarsened`]); an explicit
+//! resolution that does not fit is an error naming its key and the budget.
 
 use crate::march::{optical_depth, Media};
 use crate::settings::{LightGridMethod, LightGridSettings};
@@ -30,9 +34,6 @@ use glam::{Affine3A, Mat3, Vec3};
 use rayon::prelude::*;
 use voltrace_core::{Bounds3, DensityGrid, Ray};
 use voltrace_media::{AnalyticMedium, GridMedium, Light, Medium};
-
-/// Most nodes one light grid may hold.
-pub const MAX_LIGHT_GRID_NODES: usize = 1 << 28;
 
 /// Optical depth stored at nodes that a surface hides from the light: exp(-40) ~ 4e-18,
 /// a shadow, yet finite so interpolation across the shadow's edge stays smooth.
@@ -173,6 +174,11 @@ pub struct LightGrid {
 }
 
 impl LightGrid {
+    /// Nodes the grid holds.
+    pub fn nodes(&self) -> usize {
+        self.tau.data.len()
+    }
+
     /// Optical depth toward the light at a medium-space point.
     #[inline]
     pub fn tau_at(&self, p_medium: Vec3) -> f32 {
@@ -232,6 +238,9 @@ pub struct LightPass {
     pub sky_directions: usize,
     /// The point lights that stand for each area light.
     pub area_light_points: usize,
+    /// The largest factor by which the automatic resolution's spacing was widened to
+    /// fit `light_grid_budget` (1: none).
+    pub coarsened: f32,
 }
 
 impl LightPass {
@@ -242,11 +251,21 @@ impl LightPass {
         let scene = &*scene.with_directions(settings.sky_directions, settings.area_light_points);
         let mut grids = Vec::with_capacity(scene.media.len());
         let mut lookups = 0u64;
+        // Each grid's share of the budget.
+        let share = NodeBudget {
+            nodes: settings.budget / (scene.media.len() * scene.lights.len()).max(1),
+            total: settings.budget,
+        };
+        let mut coarsened = 1.0f32;
         for medium in &scene.media {
             let mut per_light = Vec::with_capacity(scene.lights.len());
             for light in &scene.lights {
                 let (grid, n) = match medium {
-                    Medium::Grid(m) => build_one(scene, m, light, settings, h)?,
+                    Medium::Grid(m) => {
+                        let (grid, n, f) = build_one(scene, m, light, settings, share, h)?;
+                        coarsened = coarsened.max(f);
+                        (grid, n)
+                    }
                     Medium::Analytic(m) => build_analytic(scene, m, light, settings, h)?,
                 };
                 lookups += n;
@@ -259,6 +278,7 @@ impl LightPass {
             density_lookups: lookups,
             sky_directions: settings.sky_directions,
             area_light_points: settings.area_light_points,
+            coarsened,
         })
     }
 }
@@ -276,7 +296,7 @@ pub const SPARSE_LIGHT_NODES_FLOOR: usize = 1 << 22;
 fn light_cells(m: &GridMedium, s: &LightGridSettings) -> [usize; 3] {
     s.resolution.unwrap_or_else(|| {
         let cells = m.density.dims().map(|n| {
-            ((n as f32 * s.scale).round() as usize)
+            ((n as f32 * s.scale.unwrap_or(1.0)).round() as usize)
                 .max(s.min_cells)
                 .max(1)
         });
@@ -304,23 +324,94 @@ pub(crate) fn capped_cells(cells: [usize; 3], budget: usize, min_cells: usize) -
     })
 }
 
+/// One light grid's share of `light_grid_budget`, and the whole budget.
+#[derive(Clone, Copy, Debug)]
+struct NodeBudget {
+    nodes: usize,
+    total: usize,
+}
+
+impl NodeBudget {
+    /// Fits a grid of `nodes(f)` nodes at spacing factor `f` (1: as asked) for `m`
+    /// to the share: `Ok(1)` when it fits, the widening factor when the resolution is
+    /// automatic (which also holds at most [`AUTO_NODES_PER_VOXEL`] nodes per stored
+    /// density value, at least [`SPARSE_LIGHT_NODES_FLOOR`]), else an error naming the
+    /// key that set it.
+    fn fit(
+        &self,
+        m: &GridMedium,
+        s: &LightGridSettings,
+        nodes: impl Fn(f32) -> f64,
+    ) -> Result<f32, RenderError> {
+        let asked = nodes(1.0);
+        let automatic = s.resolution.is_none() && s.scale.is_none();
+        let stored = m.density.memory_bytes() / 4;
+        let cap = if automatic {
+            self.nodes
+                .min((stored * AUTO_NODES_PER_VOXEL).max(SPARSE_LIGHT_NODES_FLOOR))
+        } else {
+            self.nodes
+        };
+        if asked <= cap as f64 {
+            return Ok(1.0);
+        }
+        let key = match (s.resolution, s.scale) {
+            (Some(_), _) => Some("render.light_grid_resolution"),
+            (None, Some(_)) => Some("render.light_grid_scale"),
+            (None, None) => None,
+        };
+        if let Some(key) = key {
+            return Err(RenderError::Settings {
+                key,
+                message: format!(
+                    "a light grid would hold {asked:.0} nodes, over its share ({}) of \
+                     render.light_grid_budget ({} nodes); lower {}, or raise the budget",
+                    self.nodes,
+                    self.total,
+                    key.trim_start_matches("render.")
+                ),
+            });
+        }
+        // Widen until it fits (the node count falls about as f^-3).
+        let mut f = (asked / cap as f64).cbrt() as f32;
+        while nodes(f) > cap as f64 {
+            f *= 1.05;
+        }
+        Ok(f)
+    }
+}
+
+/// The automatic light grid holds at most this many nodes per value the density
+/// stores (a light-aligned grid over a box holds up to about 5 times the box's).
+const AUTO_NODES_PER_VOXEL: usize = 8;
+
+/// The light grid of `m` for `light`, and the widening factor of its spacing that
+/// fitted it to `budget` (1: none).
 fn build_one(
     scene: &Scene,
     m: &GridMedium,
     light: &Light,
     s: &LightGridSettings,
+    budget: NodeBudget,
     h: f32,
-) -> Result<(LightGrid, u64), RenderError> {
+) -> Result<(LightGrid, u64, f32), RenderError> {
     let cells = light_cells(m, s);
     let bounds = m.density.bounds();
     let spacing = bounds.extent() / Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
     let grid_media = scene.media.iter().filter_map(Medium::as_grid).count();
     match (s.method, light) {
         (LightGridMethod::Columns, Light::Directional(l)) if grid_media == 1 => {
-            columns(scene, m, l.direction, spacing, h)
+            let frame = ColumnFrame::new(m, l.direction, spacing);
+            let f = budget.fit(m, s, |f| frame.nodes(f))?;
+            let (grid, n) = columns(scene, m, &frame, f, h)?;
+            Ok((grid, n, f))
         }
         _ => {
-            let mut tau = NodeGrid::new(bounds, cells)?;
+            let at = |f: f32| cells.map(|c| ((c as f32 / f).ceil() as usize).max(1));
+            let f = budget.fit(m, s, |f| {
+                at(f).iter().map(|&c| (c + 1) as f64).product::<f64>()
+            })?;
+            let mut tau = NodeGrid::new(bounds, at(f))?;
             let n = march_nodes(scene, m.world_from_medium(), light, h, &mut tau);
             Ok((
                 LightGrid {
@@ -329,6 +420,7 @@ fn build_one(
                     column_shadow: None,
                 },
                 n,
+                f,
             ))
         }
     }
@@ -351,7 +443,7 @@ fn build_analytic(
         s.resolution.unwrap_or_else(|| {
             // The grid spacing the feature length, counted along the box.
             let ext = m.bounds.extent();
-            let cell = ext.max_element() / (128.0 * s.scale).max(1.0);
+            let cell = ext.max_element() / (128.0 * s.scale.unwrap_or(1.0)).max(1.0);
             [ext.x, ext.y, ext.z].map(|e| ((e / cell).ceil() as usize).max(s.min_cells.min(4)))
         })
     } else {
@@ -504,34 +596,57 @@ fn column(
     count
 }
 
+/// The frame of a light-aligned grid: its axes (the light's travel direction, then
+/// two across), the medium's box in it, and the spacing along each axis.
+struct ColumnFrame {
+    dir_world: Vec3,
+    along_light: Vec3,
+    grid_from_medium: Affine3A,
+    box_in_grid: Bounds3,
+    spacing: Vec3,
+}
+
+impl ColumnFrame {
+    fn new(m: &GridMedium, dir_world: Vec3, spacing: Vec3) -> Self {
+        let toward_light = m.medium_from_world().transform_vector3(dir_world);
+        let along_light = -toward_light.normalize();
+        let (e1, e2) = along_light.any_orthonormal_pair();
+        // grid_from_medium: rows are the grid axes (travel direction, then across).
+        let grid_from_medium =
+            Affine3A::from_mat3(Mat3::from_cols(along_light, e1, e2).transpose());
+        let along = |e: Vec3| 1.0 / (e / spacing).length();
+        Self {
+            dir_world,
+            along_light,
+            grid_from_medium,
+            box_in_grid: m.density.bounds().transformed(&grid_from_medium),
+            spacing: Vec3::new(along(along_light), along(e1), along(e2)),
+        }
+    }
+
+    /// Cells along each axis at `f` times the spacing.
+    fn cells(&self, f: f32) -> [usize; 3] {
+        let ext = self.box_in_grid.extent();
+        [0, 1, 2].map(|a| ((ext[a] / (self.spacing[a] * f)).ceil() as usize).max(1))
+    }
+
+    /// Nodes at `f` times the spacing.
+    fn nodes(&self, f: f32) -> f64 {
+        self.cells(f).iter().map(|&c| (c + 1) as f64).product()
+    }
+}
+
 fn columns(
     scene: &Scene,
     m: &GridMedium,
-    dir_world: Vec3,
-    spacing: Vec3,
+    frame: &ColumnFrame,
+    f: f32,
     h: f32,
 ) -> Result<(LightGrid, u64), RenderError> {
-    let toward_light = m.medium_from_world().transform_vector3(dir_world);
-    let along_light = -toward_light.normalize();
-    let (e1, e2) = along_light.any_orthonormal_pair();
-    // grid_from_medium: rows are the grid axes (travel direction, then across).
-    let grid_from_medium = Affine3A::from_mat3(Mat3::from_cols(along_light, e1, e2).transpose());
+    let (dir_world, along_light, grid_from_medium) =
+        (frame.dir_world, frame.along_light, frame.grid_from_medium);
     let bounds = m.density.bounds();
-    let box_in_grid = bounds.transformed(&grid_from_medium);
-    let along = |e: Vec3| 1.0 / (e / spacing).length();
-    let sp = Vec3::new(along(along_light), along(e1), along(e2));
-    let ext = box_in_grid.extent();
-    let cells = [0, 1, 2].map(|a| ((ext[a] / sp[a]).ceil() as usize).max(1));
-    let nodes = cells.iter().map(|c| c + 1).product::<usize>();
-    if nodes > MAX_LIGHT_GRID_NODES {
-        return Err(RenderError::Settings {
-            key: "render.light_grid_scale",
-            message: format!(
-                "the light grid would hold {nodes} nodes (limit {MAX_LIGHT_GRID_NODES}); lower light_grid_scale"
-            ),
-        });
-    }
-    let mut tau = NodeGrid::new(box_in_grid, cells)?;
+    let mut tau = NodeGrid::new(frame.box_in_grid, frame.cells(f))?;
     // World length of one medium-space unit along the light: sigma_t is per world unit.
     let world_per_unit = m
         .world_from_medium()

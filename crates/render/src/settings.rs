@@ -19,8 +19,9 @@ pub enum LightGridMethod {
 pub struct LightGridSettings {
     /// Propagation method.
     pub method: LightGridMethod,
-    /// Cells per axis relative to the density's voxels (1 = the density's resolution).
-    pub scale: f32,
+    /// Cells per axis relative to the density's voxels, as set (`None`: automatic, one
+    /// per voxel as far as [`budget`](Self::budget) allows).
+    pub scale: Option<f32>,
     /// Explicit cell counts `[nx, ny, nz]`, overriding `scale`.
     pub resolution: Option<[usize; 3]>,
     /// At least this many cells along each axis (so a one-voxel homogeneous box still
@@ -32,17 +33,26 @@ pub struct LightGridSettings {
     /// Point lights that stand for each area light ([`voltrace_media::AreaLight::patches`]),
     /// 1..=1024. Default 16.
     pub area_light_points: usize,
+    /// Nodes all light grids of a render may hold together (4 bytes each; pass 1's
+    /// time grows with them): the automatic resolution is lowered to fit, and an
+    /// explicit one that does not fit is an error. Default [`DEFAULT_LIGHT_GRID_BUDGET`].
+    pub budget: usize,
 }
+
+/// The default [`LightGridSettings::budget`]: 2^27 nodes (512 MiB, about 5 s of pass 1
+/// on two cores).
+pub const DEFAULT_LIGHT_GRID_BUDGET: usize = 1 << 27;
 
 impl Default for LightGridSettings {
     fn default() -> Self {
         Self {
             method: LightGridMethod::Columns,
-            scale: 1.0,
+            scale: None,
             resolution: None,
             min_cells: 16,
             sky_directions: DEFAULT_SKY_DIRECTIONS,
             area_light_points: DEFAULT_AREA_LIGHT_POINTS,
+            budget: DEFAULT_LIGHT_GRID_BUDGET,
         }
     }
 }
@@ -189,12 +199,33 @@ impl RenderSettings {
             return bad("render.specular_depth", m.to_string());
         }
         let lg = &self.light_grid;
-        if !(lg.scale.is_finite() && lg.scale > 0.0 && lg.scale <= 8.0) {
+        if let Some(scale) = lg.scale {
+            if !(scale.is_finite() && scale > 0.0 && scale <= 8.0) {
+                return bad(
+                    "render.light_grid_scale",
+                    format!("{scale}: must lie in (0, 8]"),
+                );
+            }
+        }
+        if !(1 << 10..=1 << 34).contains(&lg.budget) {
             return bad(
-                "render.light_grid_scale",
-                format!("{}: must lie in (0, 8]", lg.scale),
+                "render.light_grid_budget",
+                format!("{} nodes: must lie in 2^10..=2^34", lg.budget),
             );
         }
+        voltrace_core::limits::check_memory(
+            || {
+                format!(
+                    "render.light_grid_budget ({} nodes of light grids)",
+                    lg.budget
+                )
+            },
+            voltrace_core::limits::bytes_of(lg.budget as u64, 4),
+        )
+        .map_err(|e| RenderError::Settings {
+            key: "render.light_grid_budget",
+            message: e.to_string(),
+        })?;
         if let Some(r) = lg.resolution {
             if r.iter().any(|&n| n == 0 || n > 4096) {
                 return bad(

@@ -8,7 +8,7 @@ mod p1;
 mod path;
 mod single_scatter;
 
-pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1};
+pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET};
 pub use path::{LightStrategy, PathTracer};
 pub use single_scatter::{step_length, SingleScatter};
 
@@ -32,6 +32,11 @@ pub struct RenderStats {
     pub light_lookups: u64,
     /// Seconds in pass 1 (light grids).
     pub light_pass_seconds: f64,
+    /// Pass 1: the factor by which the automatic light grids' spacing was widened to
+    /// fit `render.light_grid_budget` (1: not at all; 0: no light pass).
+    pub light_grid_coarsened: f32,
+    /// P1: the grid's cells.
+    pub p1_dims: Option<[usize; 3]>,
     /// Seconds in pass 2 (eye rays).
     pub eye_pass_seconds: f64,
     /// P1: seconds building and solving the diffusion system.

@@ -74,6 +74,7 @@ impl SingleScatter {
             film,
             RenderStats {
                 light_pass_seconds,
+                light_grid_coarsened: pass.coarsened,
                 ..stats
             },
         ))

@@ -194,7 +194,7 @@ fn analytic_fog_with_a_grid_cloud_is_deterministic() {
     let scene = fog_and_cloud();
     let s = RenderSettings {
         light_grid: LightGridSettings {
-            scale: 0.25,
+            scale: Some(0.25),
             ..Default::default()
         },
         ..settings(20)

@@ -226,7 +226,7 @@ fn a_grid_cloud_shadows_analytic_fog() {
             min_transmittance: 0.0,
             ..Default::default()
         };
-        settings.light_grid.scale = scale;
+        settings.light_grid.scale = Some(scale);
         let film = Integrator::SingleScatter(SingleScatter)
             .render(&scene, &settings, &|_| {})
             .unwrap();

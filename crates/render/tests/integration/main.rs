@@ -4,6 +4,7 @@
 
 mod analytic;
 mod area;
+mod budgets;
 mod common;
 mod determinism;
 mod emission;

@@ -526,7 +526,7 @@ fn build(spec: &SceneSpec) -> (Scene, RenderSettings) {
             },
             // At least 16 cells per axis either way; keeps analytic boxes (128 cells
             // along their longest side at scale 1) small.
-            scale: 0.125,
+            scale: Some(0.125),
             resolution: s.light_grid_resolution,
             ..LightGridSettings::default()
         },

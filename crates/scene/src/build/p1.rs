@@ -20,6 +20,7 @@ pub(crate) fn p1_integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, 
         max_iterations: r.p1_max_iterations,
         grid_scale: r.p1_grid_scale,
         resolution: r.p1_resolution,
+        budget: r.p1_budget,
     };
     P1::new(options).map(Integrator::P1).map_err(|e| match e {
         RenderError::Settings { key, message } => src.error(key, message),

@@ -33,6 +33,7 @@ pub(crate) fn render_settings(r: &RenderDesc, src: &Source) -> Result<RenderSett
             method: r.light_grid_method,
             scale: r.light_grid_scale,
             resolution: r.light_grid_resolution,
+            budget: r.light_grid_budget,
             sky_directions: r.sky_directions,
             area_light_points: r.area_light_points,
             ..LightGridSettings::default()

@@ -27,8 +27,11 @@ pub struct RenderDesc {
     /// How the light grid is filled.
     #[serde(with = "LightGridMethodName")]
     pub light_grid_method: LightGridMethod,
-    /// Light grid cells per density voxel.
-    pub light_grid_scale: f32,
+    /// Light grid cells per density voxel (unset: one per voxel as far as
+    /// `light_grid_budget` allows).
+    pub light_grid_scale: Option<f32>,
+    /// Nodes all light grids may hold together.
+    pub light_grid_budget: usize,
     /// Explicit light grid cells.
     pub light_grid_resolution: Option<[usize; 3]>,
     /// Two-pass and P1: directional lights standing for each sky or environment map.
@@ -50,8 +53,10 @@ pub struct RenderDesc {
     pub p1_tolerance: f64,
     /// P1: iteration limit.
     pub p1_max_iterations: usize,
-    /// P1: cells per density voxel.
-    pub p1_grid_scale: f32,
+    /// P1: cells per density voxel (unset: 0.5 as far as `p1_budget` allows).
+    pub p1_grid_scale: Option<f32>,
+    /// P1: most cells of the automatic grid.
+    pub p1_budget: usize,
     /// P1: explicit cells.
     pub p1_resolution: Option<[usize; 3]>,
     /// P1: the flux limiter.
@@ -88,6 +93,7 @@ impl Default for RenderDesc {
             min_transmittance: s.min_transmittance,
             light_grid_method: LightGridMethod::Columns,
             light_grid_scale: s.light_grid.scale,
+            light_grid_budget: s.light_grid.budget,
             light_grid_resolution: None,
             sky_directions: s.light_grid.sky_directions,
             area_light_points: s.light_grid.area_light_points,
@@ -98,7 +104,8 @@ impl Default for RenderDesc {
             p1_solver: P1Solver::Multigrid,
             p1_tolerance: 1e-5,
             p1_max_iterations: 5000,
-            p1_grid_scale: 0.5,
+            p1_grid_scale: None,
+            p1_budget: voltrace_render::P1Options::default().budget,
             p1_resolution: None,
             p1_flux_limiter: FluxLimiter::Sum,
             p1_series_order: None,

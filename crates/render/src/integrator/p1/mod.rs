@@ -105,6 +105,13 @@ pub enum FluxLimiter {
 /// P1 grid cells per density voxel by default.
 const DEFAULT_GRID_SCALE: f32 = 0.5;
 
+/// The default [`P1Options::budget`]: 2^22 cells (161^3).
+pub const P1_CELL_BUDGET: usize = 1 << 22;
+
+/// Memory per P1 cell, bytes: the fields, sources, operator and multigrid levels, and
+/// the swept orders' moments (measured, docs/PERFORMANCE.md).
+pub const P1_BYTES_PER_CELL: u64 = 300;
+
 /// Re-solves with the limited coefficients after the plain solve.
 const LIMITER_PASSES: usize = 4;
 
@@ -124,10 +131,15 @@ pub struct P1Options {
     pub tolerance: f64,
     /// Give up (with an error) after this many iterations.
     pub max_iterations: usize,
-    /// P1 grid cells per density voxel along each axis (at least 16 per axis).
-    pub grid_scale: f32,
+    /// P1 grid cells per density voxel along each axis (at least 16 per axis), as set
+    /// (`None`: 0.5 as far as [`budget`](Self::budget) allows).
+    pub grid_scale: Option<f32>,
     /// Explicit P1 grid cells `[nx, ny, nz]`, overriding `grid_scale`.
     pub resolution: Option<[usize; 3]>,
+    /// Cells the P1 grid may hold (about [`P1_BYTES_PER_CELL`] bytes each, and the
+    /// solve's time grows with them): the automatic grid is coarsened to fit, and an
+    /// explicit one that does not fit is an error. Default [`P1_CELL_BUDGET`].
+    pub budget: usize,
     /// Flux limiter.
     pub flux_limiter: FluxLimiter,
     /// Solve by the paper's perturbation series in beta = 1 - albedo, to this order,
@@ -159,8 +171,9 @@ impl Default for P1Options {
             solver: P1Solver::Multigrid,
             tolerance: 1e-5,
             max_iterations: 5000,
-            grid_scale: DEFAULT_GRID_SCALE,
+            grid_scale: None,
             resolution: None,
+            budget: P1_CELL_BUDGET,
             flux_limiter: FluxLimiter::Sum,
             series_order: None,
             sigma_floor: 3.0,
@@ -197,10 +210,18 @@ impl P1 {
                 format!("{}: must lie in 1..=1000000", o.max_iterations),
             );
         }
-        if !(o.grid_scale > 0.0 && o.grid_scale <= 4.0) {
+        if let Some(scale) = o.grid_scale {
+            if !(scale > 0.0 && scale <= 4.0) {
+                return bad(
+                    "render.p1_grid_scale",
+                    format!("{scale}: must lie in (0, 4]"),
+                );
+            }
+        }
+        if !(1 << 12..=1 << 30).contains(&o.budget) {
             return bad(
-                "render.p1_grid_scale",
-                format!("{}: must lie in (0, 4]", o.grid_scale),
+                "render.p1_budget",
+                format!("{} cells: must lie in 2^12..=2^30", o.budget),
             );
         }
         if let Some(order) = o.series_order {
@@ -244,6 +265,48 @@ impl P1 {
             }
         }
         Ok(Self { options })
+    }
+
+    /// The P1 grid's cells for medium `m`: `p1_resolution`, else `p1_grid_scale` cells
+    /// per voxel, else the default scale coarsened (the same factor on every axis) to
+    /// `p1_budget` cells. An explicit grid over the budget or the memory budget is an
+    /// error naming its key.
+    pub fn dims(&self, m: &GridMedium) -> Result<[usize; 3], RenderError> {
+        let o = &self.options;
+        let (dims, key) = match (o.resolution, o.grid_scale) {
+            (Some(r), _) => (r, Some("render.p1_resolution")),
+            (None, Some(s)) => (automatic_dims(s, m), Some("render.p1_grid_scale")),
+            (None, None) => {
+                let dims = automatic_dims(DEFAULT_GRID_SCALE, m);
+                (crate::light_grid::capped_cells(dims, o.budget, 16), None)
+            }
+        };
+        let cells = dims.iter().map(|&n| n as u64).product::<u64>();
+        let bad = |key: &'static str, message: String| RenderError::Settings { key, message };
+        if let Some(key) = key {
+            if cells > o.budget as u64 {
+                return Err(bad(
+                    key,
+                    format!(
+                        "a P1 grid of {dims:?} holds {cells} cells, over render.p1_budget \
+                         ({} cells); lower {}, or raise the budget",
+                        o.budget,
+                        key.trim_start_matches("render.")
+                    ),
+                ));
+            }
+        }
+        voltrace_core::limits::check_memory(
+            || {
+                format!(
+                    "the P1 grid of {dims:?} cells ({})",
+                    key.unwrap_or("render.p1_budget")
+                )
+            },
+            voltrace_core::limits::bytes_of(cells, P1_BYTES_PER_CELL),
+        )
+        .map_err(|e| bad(key.unwrap_or("render.p1_budget"), e.to_string()))?;
+        Ok(dims)
     }
 
     /// The options.
@@ -298,6 +361,8 @@ impl P1 {
             film,
             RenderStats {
                 light_pass_seconds,
+                light_grid_coarsened: pass.coarsened,
+                p1_dims: Some(solution.dims),
                 solve_seconds,
                 solver,
                 ..stats
@@ -342,9 +407,7 @@ impl P1 {
                         .into(),
             });
         }
-        let dims = o
-            .resolution
-            .unwrap_or_else(|| automatic_dims(o.grid_scale, m));
+        let dims = self.dims(m)?;
         voltrace_core::grid::check_dims(dims)?;
         let grid = Grid::new(dims, m.density.bounds());
         let scaling = self.scaling(m);

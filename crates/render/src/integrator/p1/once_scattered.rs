@@ -571,7 +571,7 @@ pub(super) fn once_scattered_field(
     // order swept at the default scale and interpolated: the field is smooth on that
     // scale (docs/ACCURACY.md). An explicit p1_resolution is swept as given.
     let dims = match options.resolution {
-        None if options.grid_scale > DEFAULT_GRID_SCALE => {
+        None if options.grid_scale.is_some_and(|s| s > DEFAULT_GRID_SCALE) => {
             let density_dims = m.density.dims();
             [0, 1, 2].map(|a| {
                 let default = (density_dims[a] as f32 * DEFAULT_GRID_SCALE).round() as usize;
