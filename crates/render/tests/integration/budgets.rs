@@ -152,14 +152,14 @@ fn the_automatic_p1_grid_fits_its_budget_and_an_explicit_one_over_it_is_an_error
         budget: 1 << 15,
         ..P1Options::default()
     };
-    let dims = P1::new(small.clone()).unwrap().dims(m).unwrap();
+    let dims = P1::new(small).unwrap().dims(m).unwrap();
     let cells: usize = dims.iter().product();
-    assert!(cells <= 1 << 15 && cells >= 1 << 13, "{dims:?}");
+    assert!((1 << 13..=1 << 15).contains(&cells), "{dims:?}");
     for (options, key) in [
         (
             P1Options {
                 grid_scale: Some(0.5),
-                ..small.clone()
+                ..small
             },
             "render.p1_grid_scale",
         ),
