@@ -6,6 +6,7 @@ use crate::VdbError;
 use std::path::{Path, PathBuf};
 
 /// A cursor over a file's bytes.
+#[derive(Clone)]
 pub(crate) struct Reader<'a> {
     data: &'a [u8],
     pos: usize,

@@ -3,6 +3,7 @@
 //! `Archive::readGrid`, `RootNode`/`InternalNode`/`LeafNode::readTopology` and
 //! `readBuffers`, and `io::readCompressedValues`.
 
+use rayon::prelude::*;
 use crate::bytes::Reader;
 use crate::codec::{self, CodecError};
 use crate::grid::{
@@ -370,18 +371,39 @@ fn read_grid(
     }
     let mut leaves: Vec<Leaf> = children.into_iter().flat_map(|c| c.1).collect();
     r.seek(tree_gd.block_pos, "the grid's leaf buffers")?;
+    // Where each leaf's buffer starts (its header read, its data skipped), then the
+    // buffers decoded in parallel, each by a reader of its own.
+    let mut starts = Vec::with_capacity(leaves.len());
     for leaf in &mut leaves {
         let mask = r.mask(8, "a leaf's value mask")?;
         leaf.value_mask.copy_from_slice(&mask);
-        let values = read_values(
+        starts.push(r.pos());
+        read_values(
             &mut r,
             &codec,
             LEAF_VOXELS,
             &leaf.value_mask,
             "a leaf buffer",
+            Decode::Skip,
         )?;
-        leaf.values.copy_from_slice(&values);
     }
+    leaves
+        .par_iter_mut()
+        .zip(starts)
+        .try_for_each(|(leaf, start)| {
+            let mut r = r.clone();
+            r.seek(start, "a leaf buffer")?;
+            let values = read_values(
+                &mut r,
+                &codec,
+                LEAF_VOXELS,
+                &leaf.value_mask,
+                "a leaf buffer",
+                Decode::Values,
+            )?;
+            leaf.values.copy_from_slice(&values);
+            Ok::<(), VdbError>(())
+        })?;
     if r.pos() > tree_gd.end_pos {
         return Err(r.corrupt(format!(
             "grid \"{}\" runs past its end offset {}",
@@ -426,7 +448,7 @@ fn read_internal(
     };
     let child_mask = r.mask(words, what)?;
     let value_mask = r.mask(words, what)?;
-    let values = read_values(r, codec, size, &value_mask, what)?;
+    let values = read_values(r, codec, size, &value_mask, what, Decode::Values)?;
     // Children cover 2^child_log2 voxels: 128 under the upper node, 8 under the lower
     let child_log2 = if log2 == 5 { 7 } else { 3 };
     let dim = 1u32 << log2;
@@ -475,12 +497,22 @@ fn read_internal(
 /// `io::readCompressedValues`: a node's `count` values, of which only the active ones
 /// may be stored (mask compression), the others rebuilt from the background, one or
 /// two stored inactive values and a selection mask.
+/// Whether [`read_values`] decodes a buffer or only moves past it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Decode {
+    Values,
+    Skip,
+}
+
+/// A value buffer of `count` values (OpenVDB's `readCompressedValues`); with
+/// [`Decode::Skip`] its header is checked and its data skipped, and nothing returned.
 fn read_values(
     r: &mut Reader,
     codec: &Codec,
     count: usize,
     value_mask: &[u64],
     what: &str,
+    decode: Decode,
 ) -> Result<Vec<f32>, VdbError> {
     let start = r.pos();
     let meta = r.u8(what)?;
@@ -523,8 +555,11 @@ fn read_values(
     let bytes = if codec.half && stored == 0 {
         Vec::new()
     } else {
-        read_data(r, codec.compression, stored * width, what, start)?
+        read_data(r, codec.compression, stored * width, what, start, decode)?
     };
+    if decode == Decode::Skip {
+        return Ok(Vec::new());
+    }
     let vals: Vec<f32> = match (codec.half, codec.value_type) {
         (true, _) => bytes
             .chunks_exact(2)
@@ -566,9 +601,18 @@ fn read_data(
     n: usize,
     what: &str,
     start: u64,
+    decode: Decode,
 ) -> Result<Vec<u8>, VdbError> {
+    let uncompressed = |r: &mut Reader| -> Result<Vec<u8>, VdbError> {
+        let b = r.bytes(n, what)?;
+        Ok(if decode == Decode::Skip {
+            Vec::new()
+        } else {
+            b.to_vec()
+        })
+    };
     if compression & (COMPRESS_BLOSC | COMPRESS_ZIP) == 0 {
-        return Ok(r.bytes(n, what)?.to_vec());
+        return uncompressed(r);
     }
     let size = r.i64(what)?;
     if size <= 0 {
@@ -578,7 +622,7 @@ fn read_data(
                 "{what}: an uncompressed chunk of {raw} bytes where {n} were expected"
             )));
         }
-        return Ok(r.bytes(n, what)?.to_vec());
+        return uncompressed(r);
     }
     if size as u64 > r.remaining() as u64 {
         return Err(VdbError::Truncated {
@@ -589,6 +633,9 @@ fn read_data(
         });
     }
     let chunk = r.bytes(size as usize, what)?;
+    if decode == Decode::Skip {
+        return Ok(Vec::new());
+    }
     let decoded = if compression & COMPRESS_BLOSC != 0 {
         codec::blosc_decompress(chunk, n)
     } else {
