@@ -17,6 +17,7 @@ mod bench;
 mod compare;
 mod frames;
 mod noise;
+mod output;
 mod particles;
 mod render;
 mod roofline;
@@ -30,7 +31,8 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "voltrace", version, about)]
 struct Cli {
-    /// Worker threads (default: all cores). Images do not depend on it.
+    /// Worker threads (default: all cores), at most 4 x the cores and at most 1024.
+    /// Images do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -72,11 +74,47 @@ impl std::fmt::Display for Interrupted {
 
 impl std::error::Error for Interrupted {}
 
+/// The most worker threads `--threads` may ask for: 4 x the cores, at most 1024.
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.saturating_mul(4).clamp(1, 1024)
+}
+
+/// Checks every `VOLTRACE_MAX_*` variable (the limits and the memory budget) parses,
+/// so that a malformed one is one clear error at the start, whatever the command.
+fn check_limit_variables() -> Result<(), voltrace_core::limits::LimitError> {
+    use voltrace_core::limits::{self as l};
+    for limit in [
+        l::VOXELS,
+        l::PIXELS,
+        l::SPP,
+        l::DEPTH,
+        l::SPECULAR_DEPTH,
+        l::PARTICLES,
+    ] {
+        limit.get()?;
+    }
+    l::memory_budget()?;
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = check_limit_variables() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     if let Some(n) = cli.threads {
         if n == 0 {
             eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        let max = max_threads();
+        if n > max {
+            eprintln!(
+                "error: --threads {n}: at most {max} (4 x the {} cores of this machine, and never more than 1024)",
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            );
             return ExitCode::from(2);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new()

@@ -130,14 +130,75 @@ fn overrides(a: &RenderArgs) -> Overrides {
     }
 }
 
+/// The outputs of a render to `out`: the PNG and the EXR (unless skipped).
+fn outputs(a: &RenderArgs, out: &Path) -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    if !a.no_png {
+        v.push(out.with_extension("png"));
+    }
+    if !a.no_exr {
+        v.push(out.with_extension("exr"));
+    }
+    v
+}
+
+/// Checks `-o` and the flags that choose the outputs before anything is rendered.
+fn check_outputs(a: &RenderArgs) -> Result<()> {
+    if a.no_png && a.no_exr {
+        anyhow::bail!("--no-png with --no-exr: nothing would be written (drop one of them)");
+    }
+    crate::output::check_file(
+        "-o",
+        &a.output,
+        &["png", "exr", ""],
+        &outputs(a, &a.output),
+        &[&a.scene],
+    )
+}
+
+/// Removes stale temporary files of dead runs writing `files` (by name).
+fn clean_stale(files: &[PathBuf]) {
+    let Some(first) = files.first() else { return };
+    let names: Vec<String> = files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    crate::output::clean_stale(&crate::output::folder_of(first), |n| {
+        names.iter().any(|m| m == n)
+    });
+}
+
+/// `OUT.partial.EXT` for `OUT.EXT`: where an interrupted render goes when a complete
+/// image is there already.
+fn partial_path(path: &Path) -> PathBuf {
+    let ext = crate::output::extension(path);
+    path.with_extension(format!("partial.{ext}"))
+}
+
+/// Writes the film to `files` (`.png` and/or `.exr`): each to a temporary file first,
+/// then all renamed into place together.
+fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result<()> {
+    let mut staged = crate::output::Staged::new();
+    for f in files {
+        if crate::output::extension(f) == "png" {
+            staged.write(f, |t| write_png(t, film, loaded))?;
+        } else {
+            staged.write(f, |t| write_exr(t, film))?;
+        }
+    }
+    staged.commit()
+}
+
 pub fn run(a: RenderArgs) -> Result<()> {
     check_layers(&a)?;
-    let png = a.output.with_extension("png");
-    let exr = a.output.with_extension("exr");
     if let Some(range) = &a.frames {
         let range = crate::frames::frame_range("--frames", range)?;
         return animate(&a, range);
     }
+    check_outputs(&a)?;
+    let files = outputs(&a, &a.output);
+    let partials: Vec<PathBuf> = files.iter().map(|f| partial_path(f)).collect();
+    clean_stale(&[files.clone(), partials.clone()].concat());
     let o = overrides(&a);
     let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
@@ -145,19 +206,25 @@ pub fn run(a: RenderArgs) -> Result<()> {
     if !stats.interrupted {
         add_layers(&a, &mut film, &loaded)?;
     }
-    if !a.no_png {
-        write_png(&png, &film, &loaded)?;
-    }
-    if !a.no_exr {
-        write_exr(&exr, &film)?;
-    }
+    // An interrupted render never replaces a complete image: beside one, it is written
+    // as OUT.partial.png / .exr.
+    let beside = stats.interrupted && files.iter().any(|f| f.exists());
+    let written = if beside { &partials } else { &files };
+    write_outputs(written, &film, &loaded)?;
     if stats.interrupted {
+        let names: Vec<String> = written.iter().map(|f| f.display().to_string()).collect();
         return Err(crate::Interrupted(format!(
-            "interrupted: wrote the {} of {} samples per pixel done{}",
+            "interrupted: wrote the {} of {} samples per pixel done{} to {}{}",
             stats.samples_done,
             loaded.settings.spp,
             if stats.samples_done == 0 {
                 " (rows not reached are black, alpha 0)"
+            } else {
+                ""
+            },
+            names.join(", "),
+            if beside {
+                " (beside the existing image, which is kept)"
             } else {
                 ""
             }
@@ -165,13 +232,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         .into());
     }
     if !a.quiet {
-        let outputs: Vec<String> = [
-            (!a.no_png).then(|| png.display().to_string()),
-            (!a.no_exr).then(|| exr.display().to_string()),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
+        let outputs: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         // Path: the mean scattering events per camera path, in the summary line, and the
         // shadow rays' density lookups on a second line.
         let events = (stats.rays > 0 && loaded.integrator.name() == "path").then(|| {
@@ -223,6 +284,9 @@ fn frame_path(out: &Path, frame: usize, ext: &str) -> PathBuf {
 /// frame's random streams are keyed by the frame too. An interrupt discards the frame
 /// in progress (frames on disk are always whole), so a rerun resumes there.
 fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
+    if a.no_png && a.no_exr {
+        anyhow::bail!("--no-png with --no-exr: nothing would be written (drop one of them)");
+    }
     let text = std::fs::read_to_string(&a.scene)
         .with_context(|| format!("{}: cannot read scene file", a.scene.display()))?;
     let per_frame = voltrace_scene::has_frame_placeholder(&text);
@@ -238,9 +302,24 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
     let tile = window(a, loaded.settings.width, loaded.settings.height)?;
     loaded.settings.window = tile;
     if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+        if !crate::output::names_a_folder(&a.output) {
+            std::fs::create_dir_all(dir).with_context(|| {
+                format!(
+                    "-o {}: cannot create the output folder {}",
+                    a.output.display(),
+                    dir.display()
+                )
+            })?;
+        }
     }
+    crate::output::check_file("-o", &a.output, &["png", "exr", ""], &[], &[&a.scene])?;
+    let stem = a
+        .output
+        .file_stem()
+        .map_or("frame".into(), |s| s.to_string_lossy().into_owned());
+    crate::output::clean_stale(&crate::output::folder_of(&a.output), |n| {
+        n.starts_with(&format!("{stem}_")) && (n.ends_with(".png") || n.ends_with(".exr"))
+    });
     if loaded.camera_path.is_none() && !per_frame && !a.quiet {
         eprintln!(
             "note: the scene has no camera keyframes and no {{frame}}: every frame is the same"
@@ -271,12 +350,11 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
             .into());
         }
         add_layers(a, &mut film, &loaded)?;
-        if !a.no_png {
-            write_png(&png, &film, &loaded)?;
-        }
-        if !a.no_exr {
-            write_exr(&exr, &film)?;
-        }
+        let files: Vec<PathBuf> = [(!a.no_png).then(|| png.clone()), (!a.no_exr).then(|| exr.clone())]
+            .into_iter()
+            .flatten()
+            .collect();
+        write_outputs(&files, &film, &loaded)?;
         done += 1;
         if !a.quiet {
             eprintln!(
@@ -325,6 +403,7 @@ fn handle_interrupts() {
 /// Renders with a progress bar (hidden when stderr is not a terminal or `quiet`). A
 /// first Ctrl-C stops it early with the samples done (`RenderStats::interrupted`).
 pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f64)> {
+    check_render_memory(&loaded.settings, rayon::current_num_threads())?;
     handle_interrupts();
     let bar = if quiet {
         ProgressBar::hidden()
@@ -352,6 +431,46 @@ pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f
     bar.finish_and_clear();
     let (film, stats) = result?;
     Ok((film, stats, start.elapsed().as_secs_f64()))
+}
+
+/// Bytes a rendered pixel takes, at most, while rendering and writing: the running
+/// sums (56), the film (colour, alpha, variance: 32) and the output buffers (RGBA,
+/// PNG, EXR planes: 40).
+pub const BYTES_PER_PIXEL: u64 = 128;
+
+/// Checks, before anything is allocated, that the film and the sample buffers a render
+/// of `settings` on `threads` threads allocates fit the memory budget, with checked
+/// arithmetic (a size that overflows fits no budget). Errors name the keys and flags.
+pub fn check_render_memory(settings: &voltrace_render::RenderSettings, threads: usize) -> Result<()> {
+    use voltrace_core::limits::{bytes_of, check_memory};
+    let [x0, y0, x1, y1] = settings.pixel_window();
+    let (w, h) = (x1.saturating_sub(x0) as u64, y1.saturating_sub(y0) as u64);
+    let pixels = w.checked_mul(h).unwrap_or(u64::MAX);
+    check_memory(
+        || {
+            format!(
+                "render.width x render.height (--width, --height): the film of {w} x {h} pixels at {BYTES_PER_PIXEL} bytes each"
+            )
+        },
+        bytes_of(pixels, BYTES_PER_PIXEL),
+    )?;
+    let spp = settings.spp as u64;
+    // Each thread holds the sub-pixel offsets of one pixel's samples (8 bytes each)
+    check_memory(
+        || {
+            format!(
+                "render.spp (--spp) {spp}: the sample offsets of {threads} threads at 8 bytes a sample"
+            )
+        },
+        bytes_of(spp, 8).saturating_mul(threads.max(1) as u64),
+    )?;
+    // Sample indices (spp x passes) and the sample count (pixels x spp) must fit
+    if spp.checked_mul(16).is_none() || pixels.checked_mul(spp).is_none() {
+        anyhow::bail!(
+            "render.spp (--spp) {spp}: {spp} samples per pixel x {pixels} pixels overflow a 64-bit count"
+        );
+    }
+    Ok(())
 }
 
 /// As [`render`], an interrupt being an error (timings of part of a render mean
