@@ -1,7 +1,8 @@
 //! `voltrace compare`.
 
-use anyhow::{bail, Result};
-use std::path::PathBuf;
+use anyhow::{bail, Context, Result};
+use std::io::Read;
+use std::path::{Path, PathBuf};
 
 /// Compare two EXR renders.
 #[derive(clap::Args, Debug)]
@@ -18,9 +19,31 @@ pub struct CompareArgs {
     pub scale: f64,
 }
 
+/// Reads an OpenEXR file's RGBA, first checking it is one (its magic number), so that
+/// a PNG or anything else is named as such.
+fn read_exr(path: &Path) -> Result<(usize, usize, Vec<f32>)> {
+    let mut magic = [0u8; 4];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    if magic != [0x76, 0x2f, 0x31, 0x01] {
+        bail!(
+            "{} is not an OpenEXR file (compare reads the .exr a render writes)",
+            path.display()
+        );
+    }
+    Ok(voltrace_image::read_exr_rgba(path)?)
+}
+
 pub fn run(a: CompareArgs) -> Result<()> {
-    let (wt, ht, test) = voltrace_image::read_exr_rgba(&a.test)?;
-    let (wr, hr, reference) = voltrace_image::read_exr_rgba(&a.reference)?;
+    if !(a.scale.is_finite() && a.scale > 0.0) {
+        bail!("--scale {}: must be a positive number", a.scale);
+    }
+    if let Some(out) = &a.output {
+        crate::output::check_file("-o", out, &["png"], &[], &[&a.test, &a.reference])?;
+    }
+    let (wt, ht, test) = read_exr(&a.test)?;
+    let (wr, hr, reference) = read_exr(&a.reference)?;
     if (wt, ht) != (wr, hr) {
         bail!(
             "{} is {wt}x{ht} but {} is {wr}x{hr}",
@@ -51,7 +74,13 @@ pub fn run(a: CompareArgs) -> Result<()> {
         100.0 * e.mean_relative_error
     );
     if let Some(out) = a.output {
-        voltrace_image::write_error_png(&out, wt, ht, &test, &reference, 4, a.scale)?;
+        let mut staged = crate::output::Staged::new();
+        staged.write(&out, |t| {
+            Ok(voltrace_image::write_error_png(
+                t, wt, ht, &test, &reference, 4, a.scale,
+            )?)
+        })?;
+        staged.commit()?;
         println!("error image          {}", out.display());
     }
     Ok(())

@@ -77,27 +77,43 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         normalize: !a.no_normalize,
         edge_fade: a.edge_fade,
     };
-    let ext = a.output.extension().and_then(|e| e.to_str()).unwrap_or("");
-    if !matches!(ext, "npy" | "vol" | "vdb") {
-        bail!(
-            "{}: the output must end in .npy, .vol or .vdb",
-            a.output.display()
-        );
+    crate::output::check_file("-o", &a.output, &["npy", "vol", "vdb"], &[], &[])?;
+    let ext = crate::output::extension(&a.output);
+    let ext = ext.as_str();
+    crate::output::clean_stale(&crate::output::folder_of(&a.output), |n| {
+        Some(n) == a.output.file_name().and_then(|f| f.to_str())
+    });
+    {
+        use voltrace_core::limits::{bytes_of, check_memory};
+        let voxels = (nx as u64)
+            .checked_mul(ny as u64)
+            .and_then(|v| v.checked_mul(nz as u64))
+            .unwrap_or(u64::MAX);
+        // The grid and the spectral synthesis's complex field (about 16 bytes a voxel)
+        check_memory(
+            || format!("--dims {nx},{ny},{nz}: {voxels} voxels at 16 bytes each"),
+            bytes_of(voxels, 16),
+        )?;
     }
     let data = voltrace_gen::cloud(&params).context("noise generation failed")?;
     let filled = data.iter().filter(|&&v| v > 0.0).count() as f64 / data.len() as f64;
     // The box a scene gives these grids by default: longest side 1, at the origin
     let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
     let bounds = Bounds3::new(Vec3::ZERO, n / n.max_element());
-    match ext {
-        "npy" => npy::write(&a.output, dims, &data)?,
-        "vol" => vol::write(&a.output, dims, &data, bounds)?,
-        _ => {
-            let grid = DenseGrid::new(dims, data, bounds)?;
-            let vdb = VdbGrid::from_dense_grid("density", &grid, Affine3A::IDENTITY)?;
-            voltrace_vdb::write(&a.output, &[vdb], &WriteOptions::default())?
+    let mut staged = crate::output::Staged::new();
+    staged.write(&a.output, |t| {
+        match ext {
+            "npy" => npy::write(t, dims, &data)?,
+            "vol" => vol::write(t, dims, &data, bounds)?,
+            _ => {
+                let grid = DenseGrid::new(dims, data, bounds)?;
+                let vdb = VdbGrid::from_dense_grid("density", &grid, Affine3A::IDENTITY)?;
+                voltrace_vdb::write(t, &[vdb], &WriteOptions::default())?
+            }
         }
-    }
+        Ok(())
+    })?;
+    staged.commit()?;
     eprintln!(
         "{}: {:?} voxels, {:.1}% non-zero",
         a.output.display(),

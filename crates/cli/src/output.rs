@@ -103,25 +103,6 @@ pub fn check_file(
             Path::new(out).join("image.png").display()
         );
     }
-    let ext = extension(out);
-    if !exts.is_empty() && !exts.contains(&ext.as_str()) {
-        let list: Vec<String> = exts
-            .iter()
-            .map(|e| {
-                if e.is_empty() {
-                    "none".to_string()
-                } else {
-                    format!(".{e}")
-                }
-            })
-            .collect();
-        bail!(
-            "{flag} {}: unknown extension {:?}; expected {}",
-            out.display(),
-            ext,
-            list.join(", ")
-        );
-    }
     let own = [out.to_path_buf()];
     let written = if written.is_empty() { &own[..] } else { written };
     for w in written {
@@ -141,6 +122,25 @@ pub fn check_file(
                 );
             }
         }
+    }
+    let ext = extension(out);
+    if !exts.is_empty() && !exts.contains(&ext.as_str()) {
+        let list: Vec<String> = exts
+            .iter()
+            .map(|e| {
+                if e.is_empty() {
+                    "none".to_string()
+                } else {
+                    format!(".{e}")
+                }
+            })
+            .collect();
+        bail!(
+            "{flag} {}: unknown extension {:?}; expected {}",
+            out.display(),
+            ext,
+            list.join(", ")
+        );
     }
     check_folder_writable(flag, out, &folder_of(out))
 }
@@ -263,6 +263,12 @@ impl Staged {
         let tmp = temp_for(dest);
         self.files.push((tmp.clone(), dest.to_path_buf()));
         write(&tmp).map_err(|e| {
+            let full = format!("{e:#}");
+            let tmp_name = tmp.file_name().unwrap_or_default().to_string_lossy();
+            if !full.contains(tmp_name.as_ref()) {
+                return e.context(format!("cannot write {}", dest.display()));
+            }
+            // Name the file the user asked for, not the temporary one
             let mut cause = e.root_cause().to_string();
             if let Some(i) = cause.find(" at path ") {
                 cause.truncate(i);

@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use voltrace_core::grid::npy;
 use voltrace_core::Affine3A;
@@ -46,14 +47,34 @@ struct FrameSummary {
     stats: SplatStats,
 }
 
+/// Set by the first SIGINT / SIGTERM: the run stops after the frame in progress is
+/// written.
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// Whether `name` is one of the frame files this command writes.
+fn is_frame_file(name: &str) -> bool {
+    ["density_", "temperature_", "frame_"]
+        .iter()
+        .any(|p| name.starts_with(p))
+        && (name.ends_with(".npy") || name.ends_with(".vdb"))
+}
+
 pub fn run(a: ParticlesArgs) -> Result<()> {
     let system = voltrace_scene::particles::load_particles(&a.file)?;
     let frames = match &a.frames {
         Some(s) => crate::frames::frame_range("--frames", s)?,
         None => 0..system.frames,
     };
-    std::fs::create_dir_all(&a.output)
-        .with_context(|| format!("{}: cannot create the output folder", a.output.display()))?;
+    crate::output::prepare_folder("-o", &a.output, &[&a.file])?;
+    crate::output::clean_stale(&a.output, is_frame_file);
+    let _ = ctrlc::set_handler(|| {
+        if CANCEL.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupt: finishing the frame in progress (interrupt again to quit at once)"
+        );
+    });
 
     let bar = if a.quiet {
         ProgressBar::hidden()
@@ -72,7 +93,12 @@ pub fn run(a: ParticlesArgs) -> Result<()> {
         .simulation()
         .with_context(|| format!("{}", a.file.display()))?;
     let mut written = Vec::new();
+    let mut interrupted = None;
     for frame in 0..frames.end {
+        if CANCEL.load(Ordering::SeqCst) {
+            interrupted = Some(frame);
+            break;
+        }
         sim.advance_to(frame)?;
         bar.set_position(frame as u64);
         if frame < frames.start {
@@ -104,11 +130,22 @@ pub fn run(a: ParticlesArgs) -> Result<()> {
                 density.transform.clone(),
             )?;
             temperature.metadata = density.metadata.clone();
-            voltrace_vdb::write(&paths[0], &[density, temperature], &WriteOptions::default())?;
+            let mut staged = crate::output::Staged::new();
+            staged.write(&paths[0], |t| {
+                Ok(voltrace_vdb::write(
+                    t,
+                    &[density, temperature],
+                    &WriteOptions::default(),
+                )?)
+            })?;
+            staged.commit()?;
         } else {
+            // Both grids to temporary files, then both renamed: never a mismatched pair
+            let mut staged = crate::output::Staged::new();
             for (path, grid) in paths.iter().zip([&splat.density, &splat.temperature]) {
-                npy::write(path, dims, grid.data())?;
+                staged.write(path, |t| Ok(npy::write(t, dims, grid.data())?))?;
             }
+            staged.commit()?;
         }
         written.push(FrameSummary {
             frame,
@@ -135,6 +172,14 @@ pub fn run(a: ParticlesArgs) -> Result<()> {
             start.elapsed().as_secs_f64(),
             sim.emitted()
         );
+    }
+    if let Some(frame) = interrupted {
+        return Err(crate::Interrupted(format!(
+            "interrupted before frame {frame}: {} frames written to {} (frames before {frame} are whole); run again to resume",
+            written.len(),
+            a.output.display()
+        ))
+        .into());
     }
     Ok(())
 }

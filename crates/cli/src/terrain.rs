@@ -62,22 +62,24 @@ pub fn run(a: TerrainArgs) -> Result<()> {
         sea_level: a.sea_level,
         falloff: a.falloff,
     };
-    let ext = a.output.extension().and_then(|e| e.to_str()).unwrap_or("");
-    if ext != "obj" && ext != "npy" {
-        bail!(
-            "{}: the output must end in .obj or .npy",
-            a.output.display()
-        );
-    }
+    crate::output::check_file("-o", &a.output, &["obj", "npy"], &[], &[])?;
+    let ext = crate::output::extension(&a.output);
+    crate::output::clean_stale(&crate::output::folder_of(&a.output), |n| {
+        Some(n) == a.output.file_name().and_then(|f| f.to_str())
+    });
     let heights = voltrace_gen::terrain(&params).context("terrain generation failed")?;
     let n = params.size;
     let what = if ext == "npy" {
-        npy::write(&a.output, [n, n, 1], &heights)?;
+        let mut staged = crate::output::Staged::new();
+        staged.write(&a.output, |t| Ok(npy::write(t, [n, n, 1], &heights)?))?;
+        staged.commit()?;
         format!("{n} x {n} heights")
     } else {
         let mesh = TriangleMesh::height_field(&heights, n, n, [x0, y0], [x1, y1])
             .context("cannot mesh the height field")?;
-        write_obj(&a.output, &mesh, &params)?;
+        let mut staged = crate::output::Staged::new();
+        staged.write(&a.output, |t| write_obj(t, &mesh, &params))?;
+        staged.commit()?;
         format!(
             "{} vertices, {} triangles",
             mesh.positions.len(),
