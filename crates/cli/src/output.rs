@@ -145,9 +145,10 @@ pub fn check_file(
     check_folder_writable(flag, out, &folder_of(out))
 }
 
-/// Checks an output folder option before any work and creates it if missing: `out`
-/// is not an existing file, can be created, is writable, and is none of `inputs`.
-pub fn prepare_folder(flag: &str, out: &Path, inputs: &[&Path]) -> Result<()> {
+/// Checks an output folder option before any work: `out` is not an existing file, is
+/// none of `inputs`, and is a writable folder or can be created (its nearest existing
+/// ancestor is a writable folder). It is created later, by whoever writes in it.
+pub fn check_folder(flag: &str, out: &Path, inputs: &[&Path]) -> Result<()> {
     for input in inputs {
         if same_file(out, input) {
             bail!(
@@ -163,10 +164,14 @@ pub fn prepare_folder(flag: &str, out: &Path, inputs: &[&Path]) -> Result<()> {
             out.display()
         );
     }
-    std::fs::create_dir_all(out).map_err(|e| {
-        anyhow::anyhow!("{flag} {}: cannot create the folder: {e}", out.display())
-    })?;
-    check_folder_writable(flag, out, out)
+    let mut existing = out.to_path_buf();
+    while !existing.exists() {
+        existing = folder_of(&existing);
+        if existing == Path::new(".") && !existing.exists() {
+            break;
+        }
+    }
+    check_folder_writable(flag, out, &existing)
 }
 
 /// A counter making temporary names unique within the process.

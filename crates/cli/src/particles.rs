@@ -60,12 +60,15 @@ fn is_frame_file(name: &str) -> bool {
 }
 
 pub fn run(a: ParticlesArgs) -> Result<()> {
+    crate::output::check_folder("-o", &a.output, &[&a.file])?;
     let system = voltrace_scene::particles::load_particles(&a.file)?;
     let frames = match &a.frames {
         Some(s) => crate::frames::frame_range("--frames", s)?,
         None => 0..system.frames,
     };
-    crate::output::prepare_folder("-o", &a.output, &[&a.file])?;
+    std::fs::create_dir_all(&a.output).with_context(|| {
+        format!("-o {}: cannot create the output folder", a.output.display())
+    })?;
     crate::output::clean_stale(&a.output, is_frame_file);
     let _ = ctrlc::set_handler(|| {
         if CANCEL.swap(true, Ordering::SeqCst) {

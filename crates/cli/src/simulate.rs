@@ -47,7 +47,7 @@ pub struct SimulateArgs {
 static CANCEL: AtomicBool = AtomicBool::new(false);
 
 pub fn run(a: SimulateArgs) -> Result<()> {
-    crate::output::prepare_folder("-o", &a.output, &[&a.file])?;
+    crate::output::check_folder("-o", &a.output, &[&a.file])?;
     let mut cfg = SimConfig::load(&a.file)?;
     if a.vdb {
         cfg.output.vdb = true;

@@ -8,6 +8,7 @@ mod cli;
 mod common;
 mod determinism;
 mod exr_layers;
+mod hardening;
 mod interrupt;
 mod particles;
 mod simulate;
