@@ -89,6 +89,9 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             .checked_mul(ny as u64)
             .and_then(|v| v.checked_mul(nz as u64))
             .unwrap_or(u64::MAX);
+        voltrace_core::limits::VOXELS
+            .check(voxels)
+            .map_err(|e| anyhow::anyhow!("--dims {nx},{ny},{nz}: {e}"))?;
         // The grid and the spectral synthesis's complex field (about 16 bytes a voxel)
         check_memory(
             || format!("--dims {nx},{ny},{nz}: {voxels} voxels at 16 bytes each"),

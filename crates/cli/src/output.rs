@@ -125,21 +125,24 @@ pub fn check_file(
     }
     let ext = extension(out);
     if !exts.is_empty() && !exts.contains(&ext.as_str()) {
-        let list: Vec<String> = exts
+        let dotted: Vec<String> = exts
             .iter()
-            .map(|e| {
-                if e.is_empty() {
-                    "none".to_string()
-                } else {
-                    format!(".{e}")
-                }
-            })
+            .filter(|e| !e.is_empty())
+            .map(|e| format!(".{e}"))
             .collect();
+        let list = match dotted.split_last() {
+            Some((last, [])) => last.clone(),
+            Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+            None => String::new(),
+        };
         bail!(
-            "{flag} {}: unknown extension {:?}; expected {}",
+            "{flag} {}: unknown extension {ext:?}; the output must end in {list}{}",
             out.display(),
-            ext,
-            list.join(", ")
+            if exts.contains(&"") {
+                ", or have no extension"
+            } else {
+                ""
+            }
         );
     }
     check_folder_writable(flag, out, &folder_of(out))
