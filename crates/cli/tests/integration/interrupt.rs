@@ -159,7 +159,7 @@ fn kill_at_any_moment_leaves_the_old_file_or_a_whole_new_one() {
     let (code, err, _) = wait(start(&scene, &out), Duration::from_secs(300));
     assert_eq!(code, Some(0), "{err}");
     let whole = t0.elapsed().as_millis() as u64;
-    let (mut old, mut new) = (0, 0);
+    let (mut old, mut new, mut mismatched) = (0, 0, 0);
     for step in 0..10u64 {
         let delay_ms = whole * (75 + 5 * step) / 100;
         for ext in ["png", "exr"] {
@@ -169,6 +169,13 @@ fn kill_at_any_moment_leaves_the_old_file_or_a_whole_new_one() {
         std::thread::sleep(Duration::from_millis(delay_ms));
         child.kill().unwrap(); // SIGKILL: no handler runs
         child.wait().unwrap();
+        let olds = ["png", "exr"]
+            .iter()
+            .filter(|ext| std::fs::read(out.with_extension(ext)).unwrap() == b"old image")
+            .count();
+        if olds == 1 {
+            mismatched += 1;
+        }
         for ext in ["png", "exr"] {
             let path = out.with_extension(ext);
             let bytes = std::fs::read(&path).unwrap();
@@ -191,14 +198,25 @@ fn kill_at_any_moment_leaves_the_old_file_or_a_whole_new_one() {
             }
         }
     }
-    let leftovers = std::fs::read_dir(dir.path())
-        .unwrap()
-        .filter(|e| {
-            let name = e.as_ref().unwrap().file_name();
-            name.to_string_lossy().starts_with(".tmp")
-        })
-        .count();
+    // Temporary files of the killed runs (named `.img.png.<pid>.<random>.tmp`, or the
+    // library writer's `..img.exr.<pid>.<random>.tmp.<random>.tmp`) are removed by the
+    // next run writing the same outputs, their processes being gone.
+    let temporaries = || {
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .filter(|e| {
+                let name = e.as_ref().unwrap().file_name();
+                name.to_string_lossy().contains(".tmp")
+            })
+            .count()
+    };
+    let leftovers = temporaries();
     eprintln!(
-        "kills over a {whole} ms run: {old} files left old, {new} wholly new, {leftovers} temporary files left"
+        "kills over a {whole} ms run: {old} files left old, {new} wholly new ({mismatched} of 10 runs left one old and one new), {leftovers} temporary files left"
     );
+    let (code, err, _) = wait(start(&scene, &out), Duration::from_secs(300));
+    assert_eq!(code, Some(0), "{err}");
+    if Path::new("/proc/self").exists() {
+        assert_eq!(temporaries(), 0, "a complete run removes the killed runs' temporaries");
+    }
 }
