@@ -104,7 +104,11 @@ pub fn check_file(
         );
     }
     let own = [out.to_path_buf()];
-    let written = if written.is_empty() { &own[..] } else { written };
+    let written = if written.is_empty() {
+        &own[..]
+    } else {
+        written
+    };
     for w in written {
         if w.is_dir() {
             bail!(
@@ -244,10 +248,12 @@ pub fn clean_stale(dir: &Path, wanted: impl Fn(&str) -> bool) -> usize {
         let Some((name, pid)) = parse_temp(file_name) else {
             continue;
         };
-        if wanted(&name) && !alive(pid) && e.path().is_file() {
-            if std::fs::remove_file(e.path()).is_ok() {
-                removed += 1;
-            }
+        if wanted(&name)
+            && !alive(pid)
+            && e.path().is_file()
+            && std::fs::remove_file(e.path()).is_ok()
+        {
+            removed += 1;
         }
     }
     removed
@@ -344,7 +350,9 @@ mod tests {
         // A pid above the kernel's pid_max (4194304) never names a live process
         let dead = dir.path().join(".img.exr.99999999.ab12.tmp");
         let dead_nested = dir.path().join("..img.png.99999999.ab12.tmp.XyZ123.tmp");
-        let live = dir.path().join(format!(".img.exr.{}.ab12.tmp", std::process::id()));
+        let live = dir
+            .path()
+            .join(format!(".img.exr.{}.ab12.tmp", std::process::id()));
         let other = dir.path().join(".other.exr.99999999.ab12.tmp");
         let foreign = dir.path().join(".img.exr.AbC123.tmp");
         for p in [&dead, &dead_nested, &live, &other, &foreign] {

@@ -66,17 +66,14 @@ pub fn run(a: ParticlesArgs) -> Result<()> {
         Some(s) => crate::frames::frame_range("--frames", s)?,
         None => 0..system.frames,
     };
-    std::fs::create_dir_all(&a.output).with_context(|| {
-        format!("-o {}: cannot create the output folder", a.output.display())
-    })?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("-o {}: cannot create the output folder", a.output.display()))?;
     crate::output::clean_stale(&a.output, is_frame_file);
     let _ = ctrlc::set_handler(|| {
         if CANCEL.swap(true, Ordering::SeqCst) {
             std::process::exit(130);
         }
-        eprintln!(
-            "\ninterrupt: finishing the frame in progress (interrupt again to quit at once)"
-        );
+        eprintln!("\ninterrupt: finishing the frame in progress (interrupt again to quit at once)");
     });
 
     let bar = if a.quiet {

@@ -350,10 +350,13 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
             .into());
         }
         add_layers(a, &mut film, &loaded)?;
-        let files: Vec<PathBuf> = [(!a.no_png).then(|| png.clone()), (!a.no_exr).then(|| exr.clone())]
-            .into_iter()
-            .flatten()
-            .collect();
+        let files: Vec<PathBuf> = [
+            (!a.no_png).then(|| png.clone()),
+            (!a.no_exr).then(|| exr.clone()),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         write_outputs(&files, &film, &loaded)?;
         done += 1;
         if !a.quiet {
@@ -441,11 +444,14 @@ pub const BYTES_PER_PIXEL: u64 = 128;
 /// Checks, before anything is allocated, that the film and the sample buffers a render
 /// of `settings` on `threads` threads allocates fit the memory budget, with checked
 /// arithmetic (a size that overflows fits no budget). Errors name the keys and flags.
-pub fn check_render_memory(settings: &voltrace_render::RenderSettings, threads: usize) -> Result<()> {
+pub fn check_render_memory(
+    settings: &voltrace_render::RenderSettings,
+    threads: usize,
+) -> Result<()> {
     use voltrace_core::limits::{bytes_of, check_memory};
     let [x0, y0, x1, y1] = settings.pixel_window();
     let (w, h) = (x1.saturating_sub(x0) as u64, y1.saturating_sub(y0) as u64);
-    let pixels = w.checked_mul(h).unwrap_or(u64::MAX);
+    let pixels = w.saturating_mul(h);
     check_memory(
         || {
             format!(

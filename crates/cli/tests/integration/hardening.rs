@@ -101,13 +101,20 @@ fn assert_refused(dir: &Path, case: &str, o: &Output, code: i32, expect: &[&str]
     for x in expect {
         assert!(e.contains(x), "{case}: {x:?} not in: {e}");
     }
-    assert!(!e.contains("panicked") && !e.contains(".tmp"), "{case}: {e}");
+    assert!(
+        !e.contains("panicked") && !e.contains(".tmp"),
+        "{case}: {e}"
+    );
     assert_eq!(
         e.lines().filter(|l| l.starts_with("error")).count(),
         1,
         "{case}: one error line: {e}"
     );
-    assert!(temporaries(dir).is_empty(), "{case}: {:?}", temporaries(dir));
+    assert!(
+        temporaries(dir).is_empty(),
+        "{case}: {:?}",
+        temporaries(dir)
+    );
 }
 
 /// A PNG frame of `w` x `h` pixels.
@@ -116,6 +123,9 @@ fn png(path: &Path, w: u32, h: u32) {
         .save(path)
         .unwrap();
 }
+
+/// A row: the environment, the arguments, what the error must say.
+type BudgetCase<'a> = (&'a [(&'a str, &'a str)], &'a [&'a str], &'a [&'a str]);
 
 /// Case 1 and 2 (budget): sizes that overflow or exceed the memory budget are errors
 /// before anything is allocated, naming the key or flag and the bytes.
@@ -128,7 +138,7 @@ fn sizes_beyond_the_memory_budget_are_errors_up_front() {
     let max = "18446744073709551615";
     let gib = "1073741824";
     #[rustfmt::skip]
-    let cases: &[(&[(&str, &str)], &[&str], &[&str])] = &[
+    let cases: &[BudgetCase] = &[
         (&[("VOLTRACE_MAX_SPP", max)],
          &["render", "ok.toml", "-o", "a.png", "--spp", max],
          &["render.spp (--spp)", "18446744073709551615 bytes", "VOLTRACE_MAX_MEMORY"]),
@@ -210,7 +220,11 @@ fn outputs_are_checked_before_any_work() {
         let t = Instant::now();
         let o = run_in(d, &[], args);
         assert_refused(d, &format!("{args:?}"), &o, 1, expect);
-        assert!(t.elapsed() < Duration::from_secs(20), "{args:?}: {:?}", t.elapsed());
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "{args:?}: {:?}",
+            t.elapsed()
+        );
     }
     assert_eq!(std::fs::read(d.join("a.exr")).unwrap(), b"not an image");
     assert_eq!(std::fs::read(d.join("file")).unwrap(), b"a file");
@@ -231,10 +245,18 @@ fn thread_counts_and_limit_variables_are_checked_at_the_start() {
     let d = dir.path();
     scene(d, "single_scatter", 4, 1);
     for n in ["0", "10000", "1025"] {
-        let o = run_in(d, &[], &["--threads", n, "render", "ok.toml", "-o", "a.png"]);
+        let o = run_in(
+            d,
+            &[],
+            &["--threads", n, "render", "ok.toml", "-o", "a.png"],
+        );
         assert_refused(d, n, &o, 2, &["--threads"]);
     }
-    let o = run_in(d, &[], &["--threads", "2", "render", "ok.toml", "-o", "a.png"]);
+    let o = run_in(
+        d,
+        &[],
+        &["--threads", "2", "render", "ok.toml", "-o", "a.png"],
+    );
     assert!(o.status.success(), "{}", err(&o));
     for var in [
         "VOLTRACE_MAX_VOXELS",
@@ -288,7 +310,11 @@ fn an_interrupted_render_never_replaces_a_complete_image() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     scene(d, "path", 96, 1600);
-    let o = run_in(d, &[], &["render", "ok.toml", "-o", "img.png", "--spp", "1", "-q"]);
+    let o = run_in(
+        d,
+        &[],
+        &["render", "ok.toml", "-o", "img.png", "--spp", "1", "-q"],
+    );
     assert!(o.status.success(), "{}", err(&o));
     let before = [
         std::fs::read(d.join("img.png")).unwrap(),
@@ -308,7 +334,10 @@ fn an_interrupted_render_never_replaces_a_complete_image() {
     assert_eq!(std::fs::read(d.join("img.exr")).unwrap(), before[1]);
     let (w, h, _) = voltrace_image::read_exr_rgba(&d.join("img.partial.exr")).unwrap();
     assert_eq!((w, h), (96, 96));
-    assert_eq!(&std::fs::read(d.join("img.partial.png")).unwrap()[1..4], b"PNG");
+    assert_eq!(
+        &std::fs::read(d.join("img.partial.png")).unwrap()[1..4],
+        b"PNG"
+    );
     assert!(temporaries(d).is_empty(), "{:?}", temporaries(d));
 }
 
@@ -384,13 +413,22 @@ buoyancy = 1.0
     let o = wait_output(child, Duration::from_secs(60), "particles");
     let e = err(&o);
     assert_eq!(o.status.code(), Some(130), "{e}");
-    assert!(e.contains("interrupted") && e.contains("frames written"), "{e}");
+    assert!(
+        e.contains("interrupted") && e.contains("frames written"),
+        "{e}"
+    );
     assert!(temporaries(d).is_empty(), "{:?}", temporaries(d));
     let out = d.join("out");
     let count = |p: &str| {
         std::fs::read_dir(&out)
             .unwrap()
-            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with(p))
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with(p)
+            })
             .count()
     };
     assert!(count("density_") > 0, "{e}");
@@ -409,7 +447,16 @@ fn animate_interrupted_leaves_nothing() {
     // Scaled to 1024 wide at the slowest quantisation: seconds of work
     let child = start(
         d,
-        &["animate", "f_*.png", "-o", "l.gif", "--width", "1024", "--quality", "1"],
+        &[
+            "animate",
+            "f_*.png",
+            "-o",
+            "l.gif",
+            "--width",
+            "1024",
+            "--quality",
+            "1",
+        ],
     );
     std::thread::sleep(Duration::from_millis(1000));
     signal(&child, "INT");

@@ -217,6 +217,10 @@ fn kill_at_any_moment_leaves_the_old_file_or_a_whole_new_one() {
     let (code, err, _) = wait(start(&scene, &out), Duration::from_secs(300));
     assert_eq!(code, Some(0), "{err}");
     if Path::new("/proc/self").exists() {
-        assert_eq!(temporaries(), 0, "a complete run removes the killed runs' temporaries");
+        assert_eq!(
+            temporaries(),
+            0,
+            "a complete run removes the killed runs' temporaries"
+        );
     }
 }
