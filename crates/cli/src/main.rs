@@ -98,6 +98,24 @@ fn check_limit_variables() -> Result<(), voltrace_core::limits::LimitError> {
     Ok(())
 }
 
+/// An error and its causes, `: `-separated, leaving out a cause whose text is already
+/// there (errors that print their source as well as returning it said things twice,
+/// e.g. `File exists (os error 17): File exists (os error 17)`).
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Err(e) = check_limit_variables() {
@@ -144,9 +162,39 @@ fn main() -> ExitCode {
                 ExitCode::from(130)
             }
             None => {
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", message(&e));
                 ExitCode::FAILURE
             }
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An error that prints its source and also returns it.
+    #[derive(Debug)]
+    struct Wrapper(std::io::Error);
+
+    impl std::fmt::Display for Wrapper {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "out: {}", self.0)
+        }
+    }
+
+    impl std::error::Error for Wrapper {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn a_cause_already_printed_is_not_printed_again() {
+        let io = std::io::Error::from(std::io::ErrorKind::AlreadyExists);
+        let text = io.to_string();
+        let e = anyhow::Error::new(Wrapper(io)).context("simulate");
+        assert_eq!(message(&e), format!("simulate: out: {text}"));
+        assert_eq!(format!("{e:#}").matches(&text).count(), 2);
     }
 }
