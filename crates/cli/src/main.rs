@@ -17,6 +17,7 @@ mod bench;
 mod compare;
 mod frames;
 mod noise;
+mod output;
 mod particles;
 mod render;
 mod roofline;
@@ -30,7 +31,8 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "voltrace", version, about)]
 struct Cli {
-    /// Worker threads (default: all cores). Images do not depend on it.
+    /// Worker threads (default: all cores), at most 4 x the cores and at most 1024.
+    /// Images do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -72,11 +74,65 @@ impl std::fmt::Display for Interrupted {
 
 impl std::error::Error for Interrupted {}
 
+/// The most worker threads `--threads` may ask for: 4 x the cores, at most 1024.
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.saturating_mul(4).clamp(1, 1024)
+}
+
+/// Checks every `VOLTRACE_MAX_*` variable (the limits and the memory budget) parses,
+/// so that a malformed one is one clear error at the start, whatever the command.
+fn check_limit_variables() -> Result<(), voltrace_core::limits::LimitError> {
+    use voltrace_core::limits::{self as l};
+    for limit in [
+        l::VOXELS,
+        l::PIXELS,
+        l::SPP,
+        l::DEPTH,
+        l::SPECULAR_DEPTH,
+        l::PARTICLES,
+    ] {
+        limit.get()?;
+    }
+    l::memory_budget()?;
+    Ok(())
+}
+
+/// An error and its causes, `: `-separated, leaving out a cause whose text is already
+/// there (errors that print their source as well as returning it said things twice,
+/// e.g. `File exists (os error 17): File exists (os error 17)`).
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = check_limit_variables() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     if let Some(n) = cli.threads {
         if n == 0 {
             eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        let max = max_threads();
+        if n > max {
+            eprintln!(
+                "error: --threads {n}: at most {max} (4 x the {} cores of this machine, and never more than 1024)",
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            );
             return ExitCode::from(2);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new()
@@ -106,9 +162,39 @@ fn main() -> ExitCode {
                 ExitCode::from(130)
             }
             None => {
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", message(&e));
                 ExitCode::FAILURE
             }
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An error that prints its source and also returns it.
+    #[derive(Debug)]
+    struct Wrapper(std::io::Error);
+
+    impl std::fmt::Display for Wrapper {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "out: {}", self.0)
+        }
+    }
+
+    impl std::error::Error for Wrapper {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn a_cause_already_printed_is_not_printed_again() {
+        let io = std::io::Error::from(std::io::ErrorKind::AlreadyExists);
+        let text = io.to_string();
+        let e = anyhow::Error::new(Wrapper(io)).context("simulate");
+        assert_eq!(message(&e), format!("simulate: out: {text}"));
+        assert_eq!(format!("{e:#}").matches(&text).count(), 2);
     }
 }
