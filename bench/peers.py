@@ -186,7 +186,7 @@ def scene_variant(src, dst, render_keys=None, replace=None, drop=None):
 # ---------------------------------------------------------------- voltrace runs
 
 RENDER_RE = re.compile(r" in ([0-9.]+) s \(light pass ([0-9.]+) s, eye pass ([0-9.]+) s\)")
-SOLVE_RE = re.compile(r"p1 solve ([0-9.]+) s: (\d+) iterations")
+SOLVE_RE = re.compile(r"p1 solve ([0-9.]+) s[^:]*: (\d+) iterations")
 BENCH_ROW = re.compile(r"^\s+\d+\s+([0-9.]+)\s+([0-9.]+)\s+([0-9.]+)\s+", re.M)
 BENCH_FRAME = re.compile(r"per frame: (\d+) rays, (\d+) density lookups, (\d+) light-grid lookups")
 

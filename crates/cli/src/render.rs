@@ -261,9 +261,19 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 stats.density_lookups as f64,
             );
         }
-        if let Some((iterations, residual)) = stats.solver {
+        if stats.light_grid_coarsened > 1.0 {
             eprintln!(
-                "p1 solve {:.2} s: {iterations} iterations, relative residual {residual:.2e}",
+                "light grids: spacing widened {:.2}x from one cell per voxel to fit \
+                 render.light_grid_budget ({} nodes) and 8 nodes per stored voxel",
+                stats.light_grid_coarsened, loaded.settings.light_grid.budget
+            );
+        }
+        if let Some((iterations, residual)) = stats.solver {
+            let dims = stats.p1_dims.map_or(String::new(), |[x, y, z]| {
+                format!(" on {x} x {y} x {z} cells")
+            });
+            eprintln!(
+                "p1 solve {:.2} s{dims}: {iterations} iterations, relative residual {residual:.2e}",
                 stats.solve_seconds
             );
         }

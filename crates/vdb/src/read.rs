@@ -3,13 +3,13 @@
 //! `Archive::readGrid`, `RootNode`/`InternalNode`/`LeafNode::readTopology` and
 //! `readBuffers`, and `io::readCompressedValues`.
 
-use rayon::prelude::*;
 use crate::bytes::Reader;
 use crate::codec::{self, CodecError};
 use crate::grid::{
     Leaf, Tile, ValueType, VdbGrid, LEAF_VOXELS, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT,
 };
 use crate::{MetaValue, Metadata, Transform, VdbError};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// The magic number that opens every `.vdb` file (" BDV" then four zero bytes).
