@@ -4,6 +4,7 @@
 
 use crate::{MetaValue, Metadata, Transform, VdbError};
 use glam::{Affine3A, Vec3};
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use voltrace_core::grid::check_dims;
@@ -442,29 +443,34 @@ impl VdbGrid {
     /// The box of active voxels (OpenVDB's `evalActiveVoxelBoundingBox`), or `None`
     /// for a grid with none.
     pub fn active_bounds(&self) -> Option<IndexBounds> {
-        let mut b: Option<IndexBounds> = None;
-        let mut add = |x: IndexBounds| b = Some(b.map_or(x, |b| b.union(x)));
-        for l in &self.leaves {
-            if l.active_count() == 0 {
-                continue;
-            }
-            let (mut lo, mut hi) = ([usize::MAX; 3], [0usize; 3]);
-            for n in (0..LEAF_VOXELS).filter(|&n| l.is_active(n)) {
-                let c = [n >> 6, (n >> 3) & 7, n & 7];
-                for a in 0..3 {
-                    lo[a] = lo[a].min(c[a]);
-                    hi[a] = hi[a].max(c[a]);
+        let union = |a: Option<IndexBounds>, b: Option<IndexBounds>| match (a, b) {
+            (Some(a), Some(b)) => Some(a.union(b)),
+            (a, b) => a.or(b),
+        };
+        let leaves = self
+            .leaves
+            .par_iter()
+            .filter(|l| l.active_count() > 0)
+            .map(|l| {
+                let (mut lo, mut hi) = ([usize::MAX; 3], [0usize; 3]);
+                for n in (0..LEAF_VOXELS).filter(|&n| l.is_active(n)) {
+                    let c = [n >> 6, (n >> 3) & 7, n & 7];
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(c[a]);
+                        hi[a] = hi[a].max(c[a]);
+                    }
                 }
-            }
-            add(IndexBounds {
-                min: [0, 1, 2].map(|a| l.origin[a] + lo[a] as i32),
-                max: [0, 1, 2].map(|a| l.origin[a] + hi[a] as i32),
-            });
-        }
-        for t in self.tiles.iter().filter(|t| t.active) {
-            add(t.bounds());
-        }
-        b
+                Some(IndexBounds {
+                    min: [0, 1, 2].map(|a| l.origin[a] + lo[a] as i32),
+                    max: [0, 1, 2].map(|a| l.origin[a] + hi[a] as i32),
+                })
+            })
+            .reduce(|| None, union);
+        self.tiles
+            .iter()
+            .filter(|t| t.active)
+            .map(|t| Some(t.bounds()))
+            .fold(leaves, union)
     }
 
     fn tile_containing(&self, ijk: [i32; 3]) -> Option<&Tile> {
@@ -523,34 +529,56 @@ impl VdbGrid {
             })
         })?;
         data.resize(n, self.background);
-        let at = |p: [i32; 3]| {
-            let d = [0, 1, 2].map(|a| (p[a] - bounds.min[a]) as usize);
-            (d[2] * dims[1] + d[1]) * dims[0] + d[0]
-        };
-        // Tiles first, then leaves (they never overlap in a valid tree)
-        for t in &self.tiles {
-            if let Some(b) = t.bounds().intersect(&bounds) {
-                for z in b.min[2]..=b.max[2] {
-                    for y in b.min[1]..=b.max[1] {
-                        let row = at([b.min[0], y, z]);
-                        data[row..row + (b.max[0] - b.min[0] + 1) as usize].fill(t.value);
+        // The tiles and the leaves that reach each plane z of the box.
+        let mut tiles: Vec<Vec<usize>> = vec![Vec::new(); dims[2]];
+        let mut leaves: Vec<Vec<usize>> = vec![Vec::new(); dims[2]];
+        for (lists, boxes) in [
+            (
+                &mut tiles,
+                self.tiles.iter().map(Tile::bounds).collect::<Vec<_>>(),
+            ),
+            (&mut leaves, self.leaves.iter().map(Leaf::bounds).collect()),
+        ] {
+            for (i, b) in boxes.iter().enumerate() {
+                if let Some(b) = b.intersect(&bounds) {
+                    for z in b.min[2]..=b.max[2] {
+                        lists[(z - bounds.min[2]) as usize].push(i);
                     }
                 }
             }
         }
-        for l in &self.leaves {
-            if let Some(b) = l.bounds().intersect(&bounds) {
-                for x in b.min[0]..=b.max[0] {
-                    for y in b.min[1]..=b.max[1] {
-                        for z in b.min[2]..=b.max[2] {
-                            let d = [x - l.origin[0], y - l.origin[1], z - l.origin[2]];
-                            data[at([x, y, z])] =
-                                l.values[Leaf::offset(d[0] as usize, d[1] as usize, d[2] as usize)];
+        // Each plane filled by a task of its own, a row of x at a time: tiles first,
+        // then leaves (they never overlap in a valid tree).
+        data.par_chunks_mut(dims[0] * dims[1])
+            .zip(tiles.into_par_iter().zip(leaves))
+            .enumerate()
+            .for_each(|(k, (plane, (tiles, leaves)))| {
+                let z = bounds.min[2] + k as i32;
+                let start = |b: &IndexBounds, y: i32| {
+                    (y - bounds.min[1]) as usize * dims[0] + (b.min[0] - bounds.min[0]) as usize
+                };
+                for t in tiles.into_iter().map(|i| &self.tiles[i]) {
+                    if let Some(b) = t.bounds().intersect(&bounds) {
+                        for y in b.min[1]..=b.max[1] {
+                            let row = start(&b, y);
+                            plane[row..row + (b.max[0] - b.min[0] + 1) as usize].fill(t.value);
                         }
                     }
                 }
-            }
-        }
+                for l in leaves.into_iter().map(|i| &self.leaves[i]) {
+                    if let Some(b) = l.bounds().intersect(&bounds) {
+                        let dz = (z - l.origin[2]) as usize;
+                        for y in b.min[1]..=b.max[1] {
+                            let (row, dy) = (start(&b, y), (y - l.origin[1]) as usize);
+                            for x in b.min[0]..=b.max[0] {
+                                let dx = (x - l.origin[0]) as usize;
+                                plane[row + (x - b.min[0]) as usize] =
+                                    l.values[Leaf::offset(dx, dy, dz)];
+                            }
+                        }
+                    }
+                }
+            });
         Ok(DenseVoxels { bounds, dims, data })
     }
 

@@ -4,6 +4,7 @@ use super::lattice::{trilinear, trilinear_chunk, Lattice};
 use super::{check_dims, try_zeroed, GridError, MajorantGrid};
 use crate::math::Bounds3;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Voxels per majorant block edge.
 pub(crate) const MAJORANT_BLOCK: usize = 8;
@@ -42,22 +43,31 @@ impl DenseGrid {
             });
         }
         let lattice = Lattice::new(dims, bounds)?;
-        let mut max_value = 0.0f32;
-        for (i, &value) in data.iter().enumerate() {
-            if !value.is_finite() || value < 0.0 {
-                let (x, y, z) = (
-                    i % dims[0],
-                    (i / dims[0]) % dims[1],
-                    i / (dims[0] * dims[1]),
-                );
-                return Err(if value.is_finite() {
-                    GridError::Negative { x, y, z, value }
-                } else {
-                    GridError::NonFinite { x, y, z, value }
-                });
-            }
-            max_value = max_value.max(value);
+        // The first bad voxel in order, and the maximum (exact in any order), a chunk
+        // of voxels a task.
+        const CHUNK: usize = 1 << 16;
+        let bad = |v: &f32| !v.is_finite() || *v < 0.0;
+        if let Some(c) = data
+            .par_chunks(CHUNK)
+            .position_first(|chunk| chunk.iter().any(bad))
+        {
+            let i = c * CHUNK + data[c * CHUNK..].iter().position(bad).unwrap_or(0);
+            let value = data[i];
+            let (x, y, z) = (
+                i % dims[0],
+                (i / dims[0]) % dims[1],
+                i / (dims[0] * dims[1]),
+            );
+            return Err(if value.is_finite() {
+                GridError::Negative { x, y, z, value }
+            } else {
+                GridError::NonFinite { x, y, z, value }
+            });
         }
+        let max_value = data
+            .par_chunks(CHUNK)
+            .map(|chunk| chunk.iter().copied().fold(0.0f32, f32::max))
+            .reduce(|| 0.0f32, f32::max);
         let majorant = MajorantGrid::build(dims, &data, MAJORANT_BLOCK, bounds)?;
         let step = [
             usize::from(dims[0] > 1),

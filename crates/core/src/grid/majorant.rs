@@ -5,6 +5,7 @@
 use super::GridError;
 use crate::math::{Bounds3, Ray};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Per-block maxima of a grid's trilinear field.
 #[derive(Clone, Debug)]
@@ -49,22 +50,25 @@ impl MajorantGrid {
             let hi = ((b + 1) * block).min(n - 1);
             lo..=hi
         };
-        for bz in 0..bdims[2] {
-            for by in 0..bdims[1] {
-                for bx in 0..bdims[0] {
-                    let mut m = 0.0f32;
-                    for z in range(bz, dims[2]) {
-                        for y in range(by, dims[1]) {
-                            let row = (z * dims[1] + y) * dims[0];
-                            for x in range(bx, dims[0]) {
-                                m = m.max(data[row + x]);
+        // One plane of blocks per task (a maximum does not depend on the order).
+        max.par_chunks_mut(bdims[0] * bdims[1])
+            .enumerate()
+            .for_each(|(bz, plane)| {
+                for by in 0..bdims[1] {
+                    for bx in 0..bdims[0] {
+                        let mut m = 0.0f32;
+                        for z in range(bz, dims[2]) {
+                            for y in range(by, dims[1]) {
+                                let row = (z * dims[1] + y) * dims[0];
+                                for x in range(bx, dims[0]) {
+                                    m = m.max(data[row + x]);
+                                }
                             }
                         }
+                        plane[by * bdims[0] + bx] = m;
                     }
-                    max[(bz * bdims[1] + by) * bdims[0] + bx] = m;
                 }
-            }
-        }
+            });
         let voxel = bounds.extent() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
         Ok(Self {
             dims: bdims,

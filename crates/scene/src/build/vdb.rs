@@ -6,6 +6,7 @@ use crate::checks::vec3;
 use crate::desc::Layout;
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, DAffine3, DMat3, DVec3};
+use rayon::prelude::*;
 use std::path::Path;
 use voltrace_core::grid::{SparseGrid, SparseGridBuilder};
 use voltrace_core::{Bounds3, DenseGrid, DensityGrid, GridError};
@@ -198,13 +199,20 @@ pub(crate) fn vdb_density(
         }
     };
     let inside = |p: [i32; 3]| (0..3).all(|a| p[a] >= voxels.min[a] && p[a] <= voxels.max[a]);
-    for l in g.leaves() {
-        for (n, &v) in l.values.iter().enumerate() {
-            let ijk = l.coord(n);
-            if inside(ijk) {
-                check(ijk, v)?;
-            }
+    // The first bad voxel in the leaves' order, the leaves scanned in parallel.
+    let valid = |v: f32| v.is_finite() && v >= 0.0;
+    let first_bad = g.leaves().par_iter().find_map_first(|l| {
+        if l.values.iter().all(|&v| valid(v)) {
+            return None;
         }
+        l.values
+            .iter()
+            .enumerate()
+            .map(|(n, &v)| (l.coord(n), v))
+            .find(|&(ijk, v)| inside(ijk) && !valid(v))
+    });
+    if let Some((ijk, v)) = first_bad {
+        check(ijk, v)?;
     }
     for t in g.tiles() {
         let hi = t.origin.map(|o| o.saturating_add(t.dim as i32 - 1));
