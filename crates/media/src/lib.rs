@@ -35,4 +35,4 @@ pub use light::{
     AreaLight, AreaShape, DirectionalLight, Envmap, EnvmapError, Light, LightSample, PatchLight,
     PointLight, SpotLight, SunSky, SunSkyError, UniformSky,
 };
-pub use medium::{GridMedium, Medium, MediumError, Temperature};
+pub use medium::{GridMedium, Medium, MediumError, Temperature, MAX_STRENGTH};

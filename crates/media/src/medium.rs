@@ -34,6 +34,16 @@ pub enum MediumError {
     /// Emission negative or not finite.
     #[error("emission {0:?}: must be finite and >= 0")]
     Emission(Rgb),
+    /// An extinction or emitted radiance so large that the film's sums would overflow.
+    #[error(
+        "{what} reaches {value:e}: above {MAX_STRENGTH:e}, beyond which a pixel's sums overflow"
+    )]
+    TooStrong {
+        /// What: "kappa x the density's maximum", "emission x the emission grid's maximum", ...
+        what: &'static str,
+        /// Its value (infinite where the product overflows f32).
+        value: f32,
+    },
     /// A per-voxel albedo above 1.
     #[error("the albedo grid reaches {0}: albedo values must lie in [0, 1]")]
     AlbedoGrid(f32),
@@ -54,6 +64,19 @@ pub enum MediumError {
         /// The limit.
         limit: f32,
     },
+}
+
+/// The largest extinction (per unit length) or emitted radiance a medium may have:
+/// beyond it the squares and sums of a pixel's samples leave f32's range.
+pub const MAX_STRENGTH: f32 = 1e15;
+
+/// `value` if finite and at most [`MAX_STRENGTH`], else [`MediumError::TooStrong`].
+fn within_strength(what: &'static str, value: f32) -> Result<f32, MediumError> {
+    if value.is_finite() && value <= MAX_STRENGTH {
+        Ok(value)
+    } else {
+        Err(MediumError::TooStrong { what, value })
+    }
 }
 
 /// Blackbody emission from a temperature grid.
@@ -204,6 +227,7 @@ impl GridMedium {
         if !(albedo.cmpge(Vec3::ZERO).all() && albedo.cmple(Vec3::ONE).all()) {
             return Err(MediumError::Albedo(albedo));
         }
+        within_strength("kappa x the density's maximum", kappa * density.max_value())?;
         let world_from_medium = world_from_medium.unwrap_or(Affine3A::IDENTITY);
         let det = world_from_medium.matrix3.determinant();
         if !(det.is_finite() && det.abs() > 1e-12) {
@@ -256,6 +280,11 @@ impl GridMedium {
         if !(le.is_finite() && le.cmpge(Vec3::ZERO).all()) {
             return Err(MediumError::Emission(le));
         }
+        let peak = grid.as_ref().map_or(1.0, DensityGrid::max_value);
+        within_strength(
+            "emission x the emission grid's maximum",
+            le.max_element() * peak,
+        )?;
         self.emission = le;
         self.emission_grid = grid;
         Ok(self)
@@ -268,6 +297,10 @@ impl GridMedium {
             return Err(MediumError::BlackbodyScale(scale));
         }
         let t_max = grid.max_value().max(1.0) * 1.001;
+        within_strength(
+            "blackbody_scale x the radiance at the temperature grid's maximum",
+            scale * voltrace_core::blackbody::blackbody_rgb(t_max as f64).max_element(),
+        )?;
         let table = BlackbodyTable::new(t_max, 4096);
         self.temperature = Some(Temperature { grid, table, scale });
         Ok(self)

@@ -6,7 +6,9 @@ use crate::error::{SceneError, Source};
 use glam::{Quat, Vec3};
 use std::path::Path;
 use std::sync::Arc;
-use voltrace_media::{DirectionalLight, Envmap, Light, PointLight, SpotLight, SunSky, UniformSky};
+use voltrace_media::{
+    DirectionalLight, Envmap, Light, PointLight, SpotLight, SunSky, UniformSky, MAX_STRENGTH,
+};
 
 /// The lights of the table `l` at `at` (`light[2]`): one, or two for `sun_sky` (the
 /// sky as an environment map and the sun). Relative files are taken from `base`.
@@ -36,7 +38,7 @@ pub(crate) fn light(
             }
             Ok(vec![Light::Directional(DirectionalLight {
                 direction,
-                irradiance: color * e,
+                irradiance: strength(src, &key("irradiance"), color * e)?,
                 cos_half_angle: (angle.to_radians() / 2.0).cos(),
             })])
         }
@@ -51,7 +53,7 @@ pub(crate) fn light(
             let i = non_negative(src, &key("intensity"), intensity)?;
             Ok(vec![Light::Point(PointLight {
                 position: vec3(position),
-                intensity: color * i,
+                intensity: strength(src, &key("intensity"), color * i)?,
             })])
         }
         LightDesc::Spot {
@@ -85,7 +87,7 @@ pub(crate) fn light(
             }
             Ok(vec![Light::Spot(SpotLight {
                 position: vec3(position),
-                intensity: color * i,
+                intensity: strength(src, &key("intensity"), color * i)?,
                 axis,
                 cos_edge: angle.to_radians().cos(),
                 cos_falloff_start: (angle - falloff).to_radians().cos(),
@@ -102,7 +104,7 @@ pub(crate) fn light(
             let l = non_negative(src, &key("radiance"), radiance)?;
             let up = unit(src, &key("up"), up)?;
             Ok(vec![Light::Sky(UniformSky::new(
-                color * l,
+                strength(src, &key("radiance"), color * l)?,
                 upper_hemisphere.then_some(up),
             ))])
         }
@@ -151,6 +153,22 @@ pub(crate) fn light(
             let (sky, sun) = model.lights();
             Ok(vec![Light::Envmap(Arc::new(sky)), Light::Directional(sun)])
         }
+    }
+}
+
+/// `v` (a light's value times its colour, at `key`) if every channel is at most
+/// [`MAX_STRENGTH`]: beyond it a pixel's sums overflow f32.
+fn strength(src: &Source, key: &str, v: Vec3) -> Result<Vec3, SceneError> {
+    if v.is_finite() && v.max_element() <= MAX_STRENGTH {
+        Ok(v)
+    } else {
+        Err(src.error(
+            key,
+            format!(
+                "times the colour reaches {:e}: must be at most {MAX_STRENGTH:e}, beyond which a pixel's sums overflow",
+                v.max_element()
+            ),
+        ))
     }
 }
 
@@ -250,6 +268,30 @@ mod tests {
                 position: Vec3::new(1.0, 2.0, 3.0),
                 intensity: Vec3::ONE
             })
+        );
+    }
+
+    #[test]
+    fn lights_too_strong_for_the_film_are_errors() {
+        for (table, want) in [
+            (
+                "type = \"directional\"\ndirection = [0, 0, 1]\nirradiance = 3e38\ncolor = 3e38",
+                "light[0].irradiance: times the colour reaches inf: must be at most 1e15",
+            ),
+            (
+                "type = \"sky\"\nradiance = 1e20",
+                "light[0].radiance: times the colour reaches 1e20: must be at most 1e15",
+            ),
+            (
+                "type = \"point\"\nposition = [0, 0, 1]\nintensity = 1e16",
+                "light[0].intensity: times the colour reaches 1e16: must be at most 1e15",
+            ),
+        ] {
+            let e = light_of(table).unwrap_err();
+            assert!(e.contains(want), "{table}:\n{e}");
+        }
+        assert!(
+            light_of("type = \"directional\"\ndirection = [0, 0, 1]\nirradiance = 1e15").is_ok()
         );
     }
 

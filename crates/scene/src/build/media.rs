@@ -315,6 +315,9 @@ mod tests {
             (format!("{d}\ntemperature_grid = {{ type = \"constant\", value = 1000 }}\nemission = 1"), "s.toml:6: medium[0].temperature_grid: replaces emission"),
             ("density = { type = \"homogeneous\" }".into(), "s.toml:4: medium[0].bounds: density type \"homogeneous\" needs bounds"),
             ("density = { type = \"homogeneous\" }\nbounds = { min = [0, 0, 0], max = [1, 1, 1] }\nalbedo_grid = { type = \"constant\" }".into(), "s.toml:7: medium[0].albedo_grid: does not apply to an analytic medium (density type \"homogeneous\")"),
+            ("kappa = 3e38\ndensity = { type = \"constant\", value = 2 }".into(), "s.toml:4: medium[0]: kappa x the density's maximum reaches inf: above 1e15"),
+            (format!("{d}\nemission = 3e38"), "s.toml:6: medium[0].emission: emission x the emission grid's maximum reaches 3e38: above 1e15"),
+            (format!("{d}\ntemperature_grid = {{ type = \"constant\", value = 3e38 }}"), "s.toml:6: medium[0].temperature_grid: blackbody_scale x the radiance at the temperature grid's maximum reaches inf: above 1e15"),
             ("density = { type = \"height_fog\", scale_height = -1 }\nbounds = { min = [0, 0, 0], max = [1, 1, 1] }".into(), "s.toml:5: medium[0].density: scale_height = -1: must be finite and > 0"),
         ] {
             let e = medium_of(&table).unwrap_err();
