@@ -101,6 +101,9 @@ impl Integrator {
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
         settings.validate()?;
+        if !matches!(self, Integrator::Path(_)) {
+            single_scatter::check_step_length(scene, settings)?;
+        }
         match self {
             Integrator::SingleScatter(i) => i.render(scene, settings, progress, cancel),
             Integrator::Path(i) => Ok(i.render(scene, settings, progress, cancel)),

@@ -537,6 +537,35 @@ pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
+/// `render.step_length` against the media: at least a thousandth of each medium's
+/// voxel (or feature length), the bound `render.step` has, so that no march takes more
+/// than about a thousand steps a voxel.
+pub(crate) fn check_step_length(
+    scene: &Scene,
+    settings: &RenderSettings,
+) -> Result<(), RenderError> {
+    let Some(h) = settings.step_length else {
+        return Ok(());
+    };
+    let finest = scene
+        .media
+        .iter()
+        .map(|m| match m {
+            Medium::Grid(g) => g.voxel_length(MIN_STEP_CELLS),
+            Medium::Analytic(a) => a.feature_length(),
+        })
+        .fold(f32::INFINITY, f32::min);
+    if finest.is_finite() && h < 1e-3 * finest {
+        return Err(RenderError::Settings {
+            key: "render.step_length",
+            message: format!(
+                "{h:e}: below a thousandth of the finest voxel ({finest}); use render.step (voxels) or a longer step_length"
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// The march step in scene units inside one medium: `render.step_length`, else
 /// `render.step` voxels of a grid (axes of fewer than [`MIN_STEP_CELLS`] voxels counted
 /// as that many) or `render.step` feature lengths of an analytic medium. Where media

@@ -2,7 +2,7 @@
 //! (`render.light_grid_budget`, `render.p1_budget`): the automatic light grids and P1
 //! grid are coarsened to fit, an explicit resolution that does not fit is an error
 //! naming its key and the budget, and large or thin grids render with the defaults in
-//! every integrator.
+//! every integrator. A `step_length` far below the voxel is refused.
 
 use glam::Vec3;
 use voltrace_core::grid::SparseGridBuilder;
@@ -242,5 +242,37 @@ fn a_thin_grid_renders_with_the_defaults_in_every_integrator() {
     assert!(pass.coarsened > 1.0, "{}", pass.coarsened);
     for i in every_integrator() {
         renders(&i, &s, "1 x 5000 x 1");
+    }
+}
+
+#[test]
+fn a_step_length_far_below_the_voxel_is_an_error_naming_it() {
+    // 1e-12 would march 10^10 steps a voxel (a hang); a thousandth of a voxel is the
+    // bound `render.step` has.
+    let s = scene(dense_cube(16), vec![sun()]);
+    for integrator in [
+        Integrator::SingleScatter(SingleScatter),
+        Integrator::P1(P1::default()),
+    ] {
+        let tiny = RenderSettings {
+            step_length: Some(1e-12),
+            ..settings(4)
+        };
+        match integrator.render(&s, &tiny, &|_| {}) {
+            Err(RenderError::Settings { key, message }) => {
+                assert_eq!(key, "render.step_length", "{message}");
+                assert!(
+                    message.starts_with("1e-12: below a thousandth"),
+                    "{message}"
+                );
+            }
+            other => panic!("{}: {:?}", integrator.name(), other.map(|f| f.width)),
+        }
+        // A thousandth of the voxel (1/16) renders.
+        let fine = RenderSettings {
+            step_length: Some(0.25 / 16.0),
+            ..settings(4)
+        };
+        assert!(integrator.render(&s, &fine, &|_| {}).is_ok());
     }
 }
