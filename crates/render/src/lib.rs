@@ -73,4 +73,7 @@ pub enum RenderError {
     /// A grid could not be allocated.
     #[error(transparent)]
     Grid(#[from] voltrace_core::GridError),
+    /// Stopped on request (Ctrl-C) before anything was rendered.
+    #[error("interrupted during {0}: nothing rendered")]
+    Interrupted(&'static str),
 }

@@ -729,3 +729,23 @@ fn the_swept_second_order_matches_path_tracing_at_two_bounces() {
         "orders 1 + 2, g = 0.4: swept {swept}, path {two} +- {se} (second order {second})"
     );
 }
+
+#[test]
+fn a_cancelled_solve_stops_at_once_with_an_error_saying_so() {
+    let scene = slab_scene(0.99);
+    let pass = LightPass::build(&scene, &LightGridSettings::default(), 0.05).unwrap();
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    match P1::default().solve_interruptible(&scene, &pass, &cancel) {
+        Err(e @ RenderError::Interrupted(_)) => {
+            assert_eq!(
+                e.to_string(),
+                "interrupted during the P1 solve: nothing rendered"
+            )
+        }
+        other => panic!("{:?}", other.map(|s| s.iterations)),
+    }
+    let never = std::sync::atomic::AtomicBool::new(false);
+    assert!(P1::default()
+        .solve_interruptible(&scene, &pass, &never)
+        .is_ok());
+}

@@ -352,7 +352,7 @@ impl P1 {
         let scene = transport.as_ref();
         let (pass, light_pass_seconds) = timed_light_pass(&self.lit_scene(scene), settings)?;
         let start = Instant::now();
-        let solution = self.solve(scene, &pass)?;
+        let solution = self.solve_interruptible(scene, &pass, cancel)?;
         let solve_seconds = start.elapsed().as_secs_f64();
         let (film, stats) =
             SingleScatter.eye_pass_with(scene, settings, &pass, Some(&solution), progress, cancel);
@@ -377,6 +377,17 @@ impl P1 {
     /// `pass.sky_directions` directional lights each, a uniform sky over the whole
     /// sphere (in a scene without surfaces) as ambient light (docs/THEORY.md §11.2).
     pub fn solve(&self, scene: &Scene, pass: &LightPass) -> Result<P1Solution, RenderError> {
+        self.solve_interruptible(scene, pass, &AtomicBool::new(false))
+    }
+
+    /// As [`P1::solve`], stopping between solver iterations once `cancel` is set
+    /// ([`RenderError::Interrupted`]).
+    pub fn solve_interruptible(
+        &self,
+        scene: &Scene,
+        pass: &LightPass,
+        cancel: &AtomicBool,
+    ) -> Result<P1Solution, RenderError> {
         let ambient = ambient::uniform_sky(scene);
         // Lit as the light pass was: skies and environment maps as directional lights.
         let lit = self.lit_scene(scene);
@@ -415,7 +426,8 @@ impl P1 {
         let mut fields = Vec::with_capacity(3);
         let (mut iterations, mut residual) = (0, 0.0f64);
         for channel in colour.channels() {
-            let (field, it, res) = self.solve_channel(&grid, scene, pass, m, scaling, channel)?;
+            let (field, it, res) =
+                self.solve_channel(&grid, scene, pass, m, scaling, channel, cancel)?;
             fields.push(field);
             iterations += it;
             residual = residual.max(res);
@@ -442,7 +454,7 @@ impl P1 {
                         let mut fields = Vec::with_capacity(3);
                         for channel in colour.channels() {
                             let (field, it, res) = self.solve_channel(
-                                &grid, &dark, &dark_pass, &emitting, scaling, channel,
+                                &grid, &dark, &dark_pass, &emitting, scaling, channel, cancel,
                             )?;
                             fields.push(field);
                             iterations += it;
@@ -470,6 +482,7 @@ impl P1 {
     /// The field of one colour channel: `channel` weighs the RGB of the albedo, the
     /// lights and emission (a unit vector, or the mean). Returns the solver's
     /// iterations and last relative residual.
+    #[allow(clippy::too_many_arguments)]
     fn solve_channel(
         &self,
         grid: &Grid,
@@ -478,6 +491,7 @@ impl P1 {
         m: &GridMedium,
         scaling: DeltaScaling,
         channel: Vec3,
+        cancel: &AtomicBool,
     ) -> Result<(ChannelField, usize, f64), RenderError> {
         let o = &self.options;
         let g = scaling.g_star as f64;
@@ -529,7 +543,7 @@ impl P1 {
         }
         // The channel's albedo (per cell with an albedo grid).
         let w = m.albedo.dot(channel) as f64;
-        let (phi, d_coef, iterations, residual) = self.diffuse(grid, &cells, w)?;
+        let (phi, d_coef, iterations, residual) = self.diffuse(grid, &cells, w, cancel)?;
         let total = assembly::flux_field(
             grid,
             &cells,
@@ -558,11 +572,13 @@ impl P1 {
         grid: &Grid,
         cells: &[assembly::CellData],
         w: f64,
+        cancel: &AtomicBool,
     ) -> Result<(Vec<f64>, Vec<f64>, usize, f64), RenderError> {
         let o = &self.options;
         let solver = Solver {
             kind: o.solver,
             max_iterations: o.max_iterations,
+            cancel,
         };
         let mut d_coef = assembly::plain_diffusion(cells);
         let passes = match o.flux_limiter {

@@ -8,17 +8,20 @@ use super::operator::{dot, Operator};
 use super::P1Solver;
 use crate::RenderError;
 use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
 
 /// A configured solver: the method and its iteration limit.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Solver {
+pub(super) struct Solver<'a> {
     /// The method.
     pub(super) kind: P1Solver,
     /// Give up (with an error) after this many iterations.
     pub(super) max_iterations: usize,
+    /// Set (from any thread) to stop between iterations.
+    pub(super) cancel: &'a AtomicBool,
 }
 
-impl Solver {
+impl Solver<'_> {
     /// Solves `a x = b` with the configured solver; an error if it does not converge.
     pub(super) fn solve_checked(
         &self,
@@ -35,6 +38,9 @@ impl Solver {
                 self.preconditioned_cg(a, b, x0, tolerance, |r, z| mg.v_cycle(r, z))
             }
         };
+        if self.cancelled() {
+            return Err(RenderError::Interrupted("the P1 solve"));
+        }
         if residual.is_nan() || residual > tolerance {
             return Err(RenderError::Settings {
                 key: "render.p1_max_iterations",
@@ -45,6 +51,12 @@ impl Solver {
             });
         }
         Ok((x, it, residual))
+    }
+
+    /// Whether a stop was requested.
+    #[inline]
+    fn cancelled(&self) -> bool {
+        self.cancel.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// Conjugate gradients, Jacobi-preconditioned.
@@ -101,6 +113,9 @@ impl Solver {
         let mut rz = dot(&r, &z);
         let mut residual = 1.0;
         for it in 1..=self.max_iterations {
+            if self.cancelled() {
+                return (x, it, residual);
+            }
             a.apply(&p, &mut ap);
             let alpha = rz / dot(&p, &ap);
             // x += alpha p, r -= alpha A p and |r|^2 in one pass (fixed chunks: the sum
@@ -153,6 +168,9 @@ impl Solver {
         let mut ax = vec![0.0f64; n];
         let mut residual = 1.0;
         for it in 1..=self.max_iterations {
+            if self.cancelled() {
+                return (x, it, residual);
+            }
             // Red then black cells: each half updates from the other's values only.
             for colour in 0..2 {
                 for k in 0..nz {
@@ -254,9 +272,11 @@ mod tests {
     #[test]
     #[ignore]
     fn p1_multigrid_on_the_pressure_poisson_system() {
+        let never = AtomicBool::new(false);
         let solver = Solver {
             kind: P1Solver::Multigrid,
             max_iterations: 1000,
+            cancel: &never,
         };
         for n in [[32, 32, 32], [64, 64, 48], [128, 128, 96]] {
             let (a, b) = neumann_poisson(n);
