@@ -26,3 +26,36 @@ pub fn voltrace(args: &[&str]) -> Output {
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// Writes the tests' scene to `path`: a homogeneous cube lit by a sun, `size` x `size`
+/// pixels at `spp` samples with `integrator`.
+pub fn cube_scene(path: &Path, integrator: &str, size: usize, spp: usize) {
+    std::fs::write(
+        path,
+        format!(
+            r#"
+[render]
+integrator = "{integrator}"
+width = {size}
+height = {size}
+spp = {spp}
+
+[camera]
+position = [0.5, -2.0, 0.5]
+look_at = [0.5, 0.5, 0.5]
+fov = 40.0
+
+[[light]]
+type = "directional"
+direction = [0.3, -0.4, 1.0]
+irradiance = 3.0
+
+[[medium]]
+kappa = 6.0
+albedo = 0.9
+density = {{ type = "constant", value = 1.0 }}
+"#
+        ),
+    )
+    .unwrap();
+}

@@ -9,34 +9,7 @@ use std::time::{Duration, Instant};
 /// A homogeneous cube lit by a sun, path traced at `spp` samples.
 fn scene(dir: &Path, width: usize, spp: usize, integrator: &str) -> PathBuf {
     let path = dir.join("cube.toml");
-    std::fs::write(
-        &path,
-        format!(
-            r#"
-[render]
-integrator = "{integrator}"
-width = {width}
-height = {width}
-spp = {spp}
-
-[camera]
-position = [0.5, -2.0, 0.5]
-look_at = [0.5, 0.5, 0.5]
-fov = 40.0
-
-[[light]]
-type = "directional"
-direction = [0.3, -0.4, 1.0]
-irradiance = 3.0
-
-[[medium]]
-kappa = 6.0
-albedo = 0.9
-density = {{ type = "constant", value = 1.0 }}
-"#
-        ),
-    )
-    .unwrap();
+    crate::common::cube_scene(&path, integrator, width, spp);
     path
 }
 

@@ -137,27 +137,32 @@ fn a_rectangle_and_a_sphere_light_the_floor_as_their_closed_forms() {
         0.004,
     );
     for (name, scene, e) in [("rectangle", &rect, e_rect), ("sphere", &sphere, e_sphere)] {
-        let want = ALBEDO as f64 / PI * e;
-        let (mean, se, _) = stats(
-            &path(LightStrategy::Mis)
-                .render(scene, &settings(4, 1024), &|_| {})
-                .unwrap(),
-        );
-        println!("{name}: path {mean:.5} +- {se:.5} vs {want:.5}");
-        assert!(
-            (mean - want).abs() < 4.0 * se + 1e-3 * want,
-            "{name}: path {mean} +- {se} vs {want}"
-        );
         // The two-pass method: 16 point lights on the emitter (a midpoint rule of its
         // area, stratified).
-        let f = Integrator::SingleScatter(SingleScatter)
-            .render(scene, &settings(4, 1), &|_| {})
-            .unwrap();
-        let got = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / f.rgb.len() as f64;
-        let err = (got - want) / want;
-        println!("{name}: single_scatter {got:.5} ({:+.2}%)", 100.0 * err);
-        assert!(err.abs() < 0.02, "{name}: two-pass {got} vs {want}");
+        floor_matches(name, scene, ALBEDO as f64 / PI * e, 1e-3, 0.02);
     }
+}
+
+/// The floor's mean radiance in `scene` against `want`: path within 4 standard errors
+/// plus `path_rel` of it, the two-pass method within `two_pass_rel`.
+fn floor_matches(name: &str, scene: &Scene, want: f64, path_rel: f64, two_pass_rel: f64) {
+    let (mean, se, _) = stats(
+        &path(LightStrategy::Mis)
+            .render(scene, &settings(4, 1024), &|_| {})
+            .unwrap(),
+    );
+    println!("{name}: path {mean:.5} +- {se:.5} vs {want:.5}");
+    assert!(
+        (mean - want).abs() < 4.0 * se + path_rel * want,
+        "{name}: path {mean} +- {se} vs {want}"
+    );
+    let f = Integrator::SingleScatter(SingleScatter)
+        .render(scene, &settings(4, 1), &|_| {})
+        .unwrap();
+    let got = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / f.rgb.len() as f64;
+    let err = (got - want) / want;
+    println!("{name}: single_scatter {got:.5} ({:+.2}%)", 100.0 * err);
+    assert!(err.abs() < two_pass_rel, "{name}: two-pass {got} vs {want}");
 }
 
 #[test]
@@ -320,27 +325,10 @@ fn lights_inside_an_absorbing_medium_light_the_floor_through_it() {
         b.build()
     };
     let e_point = intensity as f64 * d as f64 / big_d.powi(3) * attenuation;
-    for (name, scene, e) in [("sphere", &sphere, e_sphere), ("point", &point, e_point)] {
-        let want = ALBEDO as f64 / PI * e;
-        let (mean, se, _) = stats(
-            &path(LightStrategy::Mis)
-                .render(scene, &settings(4, 1024), &|_| {})
-                .unwrap(),
-        );
-        println!("{name} in a medium: path {mean:.5} +- {se:.5} vs {want:.5}");
-        assert!(
-            (mean - want).abs() < 4.0 * se + 2e-3 * want,
-            "{name}: path {mean} +- {se} vs {want}"
-        );
-        let f = Integrator::SingleScatter(SingleScatter)
-            .render(scene, &settings(4, 1), &|_| {})
-            .unwrap();
-        let got = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / f.rgb.len() as f64;
-        let err = (got - want) / want;
-        println!(
-            "{name} in a medium: single_scatter {got:.5} ({:+.2}%)",
-            100.0 * err
-        );
-        assert!(err.abs() < 0.01, "{name}: two-pass {got} vs {want}");
+    for (name, scene, e) in [
+        ("sphere in a medium", &sphere, e_sphere),
+        ("point in a medium", &point, e_point),
+    ] {
+        floor_matches(name, scene, ALBEDO as f64 / PI * e, 2e-3, 0.01);
     }
 }
