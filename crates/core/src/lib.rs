@@ -14,8 +14,10 @@
 //!   Henyey-Greenstein, two-lobe HG, approximate Mie, tabulated) with `eval`, `sample`,
 //!   `pdf`, `mean_cosine` and `legendre_moments`; [`PhaseError`] refuses an out-of-range
 //!   asymmetry parameter, and each other constructor has its own typed error.
-//! - [`limits`]: the stated limits on one run's size; [`LimitError`] names the limit
-//!   refused and the environment variable that raises it.
+//! - [`limits`]: the stated limits on one run's size and the memory budget;
+//!   [`LimitError`] names the limit refused and the environment variable that raises it.
+//! - [`input`]: input files must be regular files (a directory or FIFO is an error, not
+//!   a hang).
 //! - [`distribution`]: piecewise-constant 1D and 2D distributions sampled by inverse CDF
 //!   (environment-map importance sampling).
 //! - [`blackbody`]: Planck's law, the CIE 1931 matching functions and linear sRGB.
@@ -38,6 +40,7 @@ pub mod blackbody;
 pub mod distribution;
 pub mod exp;
 pub mod grid;
+pub mod input;
 pub mod limits;
 pub mod math;
 pub mod phase;

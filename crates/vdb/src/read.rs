@@ -77,10 +77,12 @@ impl VdbFile {
     /// Opens `path` and reads its header and grid descriptors.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, VdbError> {
         let path = path.as_ref();
-        let data = std::fs::read(path).map_err(|source| VdbError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let data = voltrace_core::input::check_regular_file(path)
+            .and_then(|()| std::fs::read(path))
+            .map_err(|source| VdbError::Io {
+                path: path.to_owned(),
+                source,
+            })?;
         Self::from_bytes(data, path)
     }
 

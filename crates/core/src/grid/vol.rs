@@ -29,7 +29,7 @@ pub fn read(path: &Path) -> Result<VolGrid, GridError> {
         path: path.to_owned(),
         message,
     };
-    let file = std::fs::File::open(path).map_err(io)?;
+    let file = crate::input::open_regular_file(path).map_err(io)?;
     let file_len = file.metadata().map_err(io)?.len();
     let mut r = std::io::BufReader::new(file);
     let mut head = [0u8; 48];
