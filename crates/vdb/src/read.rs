@@ -389,23 +389,29 @@ fn read_grid(
             Decode::Skip,
         )?;
     }
-    leaves
+    let decode = |leaf: &mut Leaf, start: u64| -> Result<(), VdbError> {
+        let mut r = r.clone();
+        r.seek(start, "a leaf buffer")?;
+        let values = read_values(
+            &mut r,
+            &codec,
+            LEAF_VOXELS,
+            &leaf.value_mask,
+            "a leaf buffer",
+            Decode::Values,
+        )?;
+        leaf.values.copy_from_slice(&values);
+        Ok(())
+    };
+    // The first error in file order, whatever the threads.
+    let errors: Vec<Option<VdbError>> = leaves
         .par_iter_mut()
         .zip(starts)
-        .try_for_each(|(leaf, start)| {
-            let mut r = r.clone();
-            r.seek(start, "a leaf buffer")?;
-            let values = read_values(
-                &mut r,
-                &codec,
-                LEAF_VOXELS,
-                &leaf.value_mask,
-                "a leaf buffer",
-                Decode::Values,
-            )?;
-            leaf.values.copy_from_slice(&values);
-            Ok::<(), VdbError>(())
-        })?;
+        .map(|(leaf, start)| decode(leaf, start).err())
+        .collect();
+    if let Some(e) = errors.into_iter().flatten().next() {
+        return Err(e);
+    }
     if r.pos() > tree_gd.end_pos {
         return Err(r.corrupt(format!(
             "grid \"{}\" runs past its end offset {}",
