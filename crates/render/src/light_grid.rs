@@ -335,8 +335,8 @@ impl NodeBudget {
     /// Fits a grid of `nodes(f)` nodes at spacing factor `f` (1: as asked) for `m`
     /// to the share: `Ok(1)` when it fits, the widening factor when the resolution is
     /// automatic (which also holds at most [`AUTO_NODES_PER_VOXEL`] nodes per stored
-    /// density value, at least [`SPARSE_LIGHT_NODES_FLOOR`]), else an error naming the
-    /// key that set it.
+    /// density value, one for a sparse density, at least [`SPARSE_LIGHT_NODES_FLOOR`]),
+    /// else an error naming the key that set it.
     fn fit(
         &self,
         m: &GridMedium,
@@ -345,10 +345,17 @@ impl NodeBudget {
     ) -> Result<f32, RenderError> {
         let asked = nodes(1.0);
         let automatic = s.resolution.is_none() && s.scale.is_none();
+        // A sparse density's grid holds no more nodes than it stores values, light-aligned
+        // grids included (the memory stays in proportion to the active voxels).
         let stored = m.density.memory_bytes() / 4;
+        let per_voxel = if m.density.layout() == "sparse" {
+            1
+        } else {
+            AUTO_NODES_PER_VOXEL
+        };
         let cap = if automatic {
             self.nodes
-                .min((stored * AUTO_NODES_PER_VOXEL).max(SPARSE_LIGHT_NODES_FLOOR))
+                .min((stored * per_voxel).max(SPARSE_LIGHT_NODES_FLOOR))
         } else {
             self.nodes
         };
