@@ -43,14 +43,20 @@ impl DenseGrid {
             });
         }
         let lattice = Lattice::new(dims, bounds)?;
-        // The first bad voxel in order, and the maximum (exact in any order), a chunk
-        // of voxels a task.
+        // One pass, a chunk of voxels a task: each chunk's maximum and whether it holds
+        // a bad value; then the first bad voxel in order, or the maximum (exact in any
+        // order).
         const CHUNK: usize = 1 << 16;
         let bad = |v: &f32| !v.is_finite() || *v < 0.0;
-        if let Some(c) = data
+        let chunks: Vec<(f32, bool)> = data
             .par_chunks(CHUNK)
-            .position_first(|chunk| chunk.iter().any(bad))
-        {
+            .map(|chunk| {
+                chunk
+                    .iter()
+                    .fold((0.0f32, false), |(m, b), v| (m.max(*v), b || bad(v)))
+            })
+            .collect();
+        if let Some(c) = chunks.iter().position(|&(_, b)| b) {
             let i = c * CHUNK + data[c * CHUNK..].iter().position(bad).unwrap_or(0);
             let value = data[i];
             let (x, y, z) = (
@@ -64,10 +70,7 @@ impl DenseGrid {
                 GridError::NonFinite { x, y, z, value }
             });
         }
-        let max_value = data
-            .par_chunks(CHUNK)
-            .map(|chunk| chunk.iter().copied().fold(0.0f32, f32::max))
-            .reduce(|| 0.0f32, f32::max);
+        let max_value = chunks.iter().fold(0.0f32, |m, &(c, _)| m.max(c));
         let majorant = MajorantGrid::build(dims, &data, MAJORANT_BLOCK, bounds)?;
         let step = [
             usize::from(dims[0] > 1),
