@@ -231,6 +231,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         ))
         .into());
     }
+    warn_capped_work(&stats);
     if !a.quiet {
         let outputs: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         // Path: the mean scattering events per camera path, in the summary line, and the
@@ -279,6 +280,28 @@ pub fn run(a: RenderArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Says on stderr when the path tracer's work caps cut paths or rays short: the image
+/// is then darker than the scene's true one there.
+fn warn_capped_work(stats: &RenderStats) {
+    if stats.truncated_walks > 0 {
+        eprintln!(
+            "warning: path: {} free flights or shadow rays stopped at {} majorant steps \
+             (an optical depth of the majorant of 2.6e5 or more) and were taken as \
+             absorbed; lower the medium's kappa",
+            stats.truncated_walks,
+            voltrace_render::MAX_MAJORANT_STEPS
+        );
+    }
+    if stats.depth_capped_paths > 0 {
+        eprintln!(
+            "warning: path: {} paths stopped at {} scattering events; set render.max_depth \
+             to choose the cap",
+            stats.depth_capped_paths,
+            voltrace_render::UNLIMITED_DEPTH
+        );
+    }
 }
 
 /// `OUT` with the frame number: `fly.png` -> `fly_0042.png`.

@@ -49,7 +49,7 @@ mod tracking;
 pub use film::Film;
 pub use integrator::{
     step_length, FluxLimiter, Integrator, LightStrategy, P1Options, P1Solution, P1Solver,
-    PathTracer, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET,
+    PathTracer, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET, UNLIMITED_DEPTH,
 };
 pub use layers::{add_layers, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass};
@@ -57,6 +57,7 @@ pub use march::{optical_depth, Media};
 pub use scene::Scene;
 pub use settings::{LightGridMethod, LightGridSettings, RenderSettings, DEFAULT_LIGHT_GRID_BUDGET};
 pub use surfaces::Surfaces;
+pub use tracking::MAX_MAJORANT_STEPS;
 
 /// Errors from rendering.
 #[derive(Debug, thiserror::Error)]

@@ -40,9 +40,10 @@ struct Sums {
 
 /// Renders every pixel with `sample(ray, rng, scratch, counts) -> (radiance,
 /// transmittance)`. `S` is per-row scratch space, `C` per-row counters summed at the
-/// end. With `variance`, the film also holds the variance of each pixel's mean. Rows
-/// not yet started when `cancel` becomes true are skipped; the film then holds, in each
-/// row, the mean of the samples that row received (none: zero radiance, alpha 0).
+/// end. With `variance`, the film also holds the variance of each pixel's mean. Once
+/// `cancel` becomes true, rows not yet started are skipped and a row in progress drops
+/// the pass it was in (checked between pixels); the film then holds, in each row, the
+/// mean of the whole passes that row received (none: zero radiance, alpha 0).
 pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>(
     camera: &Camera,
     settings: &RenderSettings,
@@ -75,7 +76,15 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                 }
                 let mut scratch = S::default();
                 let mut offsets = Vec::with_capacity(spp);
+                // An interrupt inside the row puts it back as it was before this pass:
+                // every pixel of a row has the same samples.
+                let before = row.to_vec();
+                let mut cut = false;
                 for (column, px) in row.iter_mut().enumerate() {
+                    if cancel.load(Ordering::Relaxed) {
+                        cut = true;
+                        break;
+                    }
                     let x = x0 + column;
                     let mut strata = rng::stream(settings.seed, &[x as u64, y as u64, STRATA_KEY]);
                     film_samples(spp, &mut strata, &mut offsets);
@@ -90,6 +99,10 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                         }
                         px.a += 1.0 - t as f64;
                     }
+                }
+                if cut {
+                    row.copy_from_slice(&before);
+                    return counts;
                 }
                 *done = k1;
                 progress((row_passes_done.fetch_add(1, Ordering::Relaxed) + 1) / passes);
@@ -165,5 +178,55 @@ fn film_samples(spp: usize, rng: &mut rng::Rng, out: &mut Vec<(f32, f32)>) {
     }
     for s in out.iter_mut() {
         s.1 = (s.1 + rng.gen::<f32>()) / n;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrace_media::Projection;
+
+    /// An interrupt in the middle of a row stops that row within a pixel, and the film
+    /// keeps only whole passes: here none, since the first pass is cut.
+    #[test]
+    fn an_interrupt_stops_a_row_within_a_pixel_and_drops_its_partial_pass() {
+        let camera = Camera::new(
+            Vec3::Z,
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Orthographic { height: 1.0 },
+            1.0,
+        )
+        .unwrap();
+        let settings = RenderSettings {
+            width: 256,
+            height: 2,
+            spp: 2,
+            ..RenderSettings::default()
+        };
+        let cancel = AtomicBool::new(false);
+        let calls = AtomicUsize::new(0);
+        let (film, _, done) = render_pixels(
+            &camera,
+            &settings,
+            true,
+            &|_| {},
+            &cancel,
+            |_, _, _: &mut (), _: &mut u64| {
+                if calls.fetch_add(1, Ordering::Relaxed) == 10 {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+                (Vec3::ONE, 0.0)
+            },
+        );
+        let calls = calls.into_inner();
+        // Each thread ends the pixel it is in: at most a pass's samples (1) per thread.
+        assert!(
+            calls <= 11 + rayon::current_num_threads(),
+            "{calls} samples taken after the interrupt"
+        );
+        assert_eq!((done.samples, done.interrupted), (0, true));
+        assert!(film.rgb.iter().all(|&c| c == Vec3::ZERO));
+        assert!(film.alpha.iter().all(|&a| a == 0.0));
     }
 }

@@ -16,6 +16,19 @@ use rand::Rng as _;
 use voltrace_core::{rng::Rng, Ray};
 use voltrace_media::Medium;
 
+/// Most tentative collisions one walk takes before it gives up: a bound on the work of
+/// a single ray, a few milliseconds. A walk takes about one step per unit of the
+/// majorant's optical depth, so it reaches the cap only through an optical depth of
+/// 2.6e5 or more (in a majorant so dense that each step advances the ray by one
+/// floating-point ulp, sooner); its light is then taken as zero (delta tracking: the
+/// path is absorbed; ratio tracking: the transmittance is 0) and the render counts it
+/// ([`Truncated`]).
+pub const MAX_MAJORANT_STEPS: u32 = 1 << 18;
+
+/// A walk stopped at [`MAX_MAJORANT_STEPS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Truncated;
+
 /// A real collision: where, and in which medium.
 pub(crate) struct Collision {
     /// Distance along the ray.
@@ -80,7 +93,9 @@ pub(crate) fn majorant_segments(
 /// Walks the tentative collisions of `ray` over `[0, t_max]` against the media's
 /// piecewise-constant majorant (exponential steps of rate sigma_maj in each piece),
 /// calling `visit(t, p, sigma_maj, rng)` at each until it returns `false`. Shared by
-/// delta and ratio tracking, as pbrt-v4's `SampleT_maj`.
+/// delta and ratio tracking, as pbrt-v4's `SampleT_maj`. Each step advances `t` by at
+/// least one ulp (in a majorant so dense that the exponential step is below it, `t`
+/// would stand still); after [`MAX_MAJORANT_STEPS`] the walk stops with [`Truncated`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn walk_majorant(
     scene: &Scene,
@@ -90,24 +105,32 @@ pub(crate) fn walk_majorant(
     rng: &mut Rng,
     segments: &mut Vec<(f32, f32, f32)>,
     mut visit: impl FnMut(f32, Vec3, f32, &mut Rng) -> bool,
-) {
+) -> Result<(), Truncated> {
     majorant_segments(&scene.media, which, ray, 0.0, t_max, segments);
+    let mut steps = 0u32;
     for &(a, b, sigma_maj) in segments.iter() {
         let mut t = a;
         loop {
-            t -= (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            let next = t - (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            t = if next > t { next } else { t.next_up() };
             if t >= b {
                 break;
             }
+            steps += 1;
+            if steps > MAX_MAJORANT_STEPS {
+                return Err(Truncated);
+            }
             if !visit(t, ray.at(t), sigma_maj, rng) {
-                return;
+                return Ok(());
             }
         }
     }
+    Ok(())
 }
 
 /// Delta tracking: samples the distance to the next real collision along `ray` before
-/// `t_max`, and the medium it happens in (chosen in proportion to its sigma_t).
+/// `t_max`, and the medium it happens in (chosen in proportion to its sigma_t); `None`
+/// if the ray passes `t_max`.
 pub(crate) fn delta_track(
     scene: &Scene,
     ray: &Ray,
@@ -115,7 +138,7 @@ pub(crate) fn delta_track(
     rng: &mut Rng,
     segments: &mut Vec<(f32, f32, f32)>,
     density_lookups: &mut u64,
-) -> Option<Collision> {
+) -> Result<Option<Collision>, Truncated> {
     let mut hit = None;
     walk_majorant(
         scene,
@@ -138,13 +161,14 @@ pub(crate) fn delta_track(
             }
             true
         },
-    );
-    hit
+    )?;
+    Ok(hit)
 }
 
 /// Ratio tracking: an unbiased transmittance estimate along `ray` over `[0, t_max]`,
 /// with Russian roulette once it falls below 0.05. Analytic media enter exactly, as the
-/// factor exp(-tau) they start it at; the walk covers the grid media.
+/// factor exp(-tau) they start it at; the walk covers the grid media. A truncated walk
+/// is a transmittance of 0 to the caller, which counts it.
 pub(crate) fn ratio_track(
     scene: &Scene,
     ray: &Ray,
@@ -152,7 +176,7 @@ pub(crate) fn ratio_track(
     rng: &mut Rng,
     segments: &mut Vec<(f32, f32, f32)>,
     density_lookups: &mut u64,
-) -> f32 {
+) -> Result<f32, Truncated> {
     let mut tr = (-analytic_optical_depth(&scene.media, ray, 0.0, t_max)).exp();
     walk_majorant(
         scene,
@@ -174,6 +198,79 @@ pub(crate) fn ratio_track(
             }
             true
         },
-    );
-    tr
+    )?;
+    Ok(tr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
+    use voltrace_media::{Camera, GridMedium, Projection};
+
+    /// A 1 x 1 x 2 grid over the unit cube: density 1 in the lower voxel, 0 in the
+    /// upper, so the majorant (one block) is `kappa` everywhere while the density is 0
+    /// above the upper voxel's centre.
+    fn half_empty(kappa: f32) -> Scene {
+        let g = DenseGrid::new(
+            [1, 1, 2],
+            vec![1.0, 0.0],
+            Bounds3::new(Vec3::ZERO, Vec3::ONE),
+        )
+        .unwrap();
+        let m =
+            GridMedium::new(g.into(), kappa, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap();
+        let camera = Camera::new(
+            Vec3::Z,
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Orthographic { height: 1.0 },
+            1.0,
+        )
+        .unwrap();
+        Scene {
+            media: vec![Medium::Grid(m)],
+            lights: vec![],
+            camera,
+            background: Vec3::ZERO,
+            surfaces: Default::default(),
+        }
+    }
+
+    /// Across the empty upper part, along x.
+    fn empty_ray() -> Ray {
+        Ray::new(Vec3::new(-0.5, 0.5, 0.9), Vec3::X)
+    }
+
+    #[test]
+    fn an_empty_region_under_a_loose_majorant_is_crossed_exactly() {
+        let scene = half_empty(10.0);
+        let (mut rng, mut seg, mut lookups) = (voltrace_core::rng::stream(1, &[]), vec![], 0);
+        for _ in 0..100 {
+            let tr = ratio_track(&scene, &empty_ray(), 2.0, &mut rng, &mut seg, &mut lookups);
+            assert_eq!(tr, Ok(1.0));
+            let hit = delta_track(&scene, &empty_ray(), 2.0, &mut rng, &mut seg, &mut lookups);
+            assert!(matches!(hit, Ok(None)));
+        }
+    }
+
+    /// With sigma_maj = 1e12 an exponential step (1e-12) is below the ulp of t, which
+    /// stood still: the walk never ended. Now it advances an ulp a step and stops at
+    /// the cap, the light taken as zero.
+    #[test]
+    fn a_majorant_finer_than_an_ulp_ends_at_the_step_cap() {
+        let scene = half_empty(1e12);
+        let (mut rng, mut seg, mut lookups) = (voltrace_core::rng::stream(1, &[]), vec![], 0);
+        let tr = ratio_track(&scene, &empty_ray(), 2.0, &mut rng, &mut seg, &mut lookups);
+        assert_eq!(tr, Err(Truncated));
+        assert_eq!(lookups, MAX_MAJORANT_STEPS as u64);
+        let hit = delta_track(&scene, &empty_ray(), 2.0, &mut rng, &mut seg, &mut lookups);
+        assert!(matches!(hit, Err(Truncated)));
+        // Where the density is real, the first steps end the walk as before.
+        let dense = Ray::new(Vec3::new(-0.5, 0.5, 0.1), Vec3::X);
+        lookups = 0;
+        let tr = ratio_track(&scene, &dense, 2.0, &mut rng, &mut seg, &mut lookups);
+        assert_eq!(tr, Ok(0.0));
+        assert!(lookups < 100, "{lookups} lookups");
+    }
 }

@@ -9,7 +9,7 @@ mod path;
 mod single_scatter;
 
 pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET};
-pub use path::{LightStrategy, PathTracer};
+pub use path::{LightStrategy, PathTracer, UNLIMITED_DEPTH};
 pub use single_scatter::{step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};
@@ -28,6 +28,12 @@ pub struct RenderStats {
     pub shadow_rays: u64,
     /// Path: the shadow rays' density lookups (part of `density_lookups`).
     pub shadow_density_lookups: u64,
+    /// Path: free flights and shadow rays whose majorant walk stopped at its step cap
+    /// (an optical depth in the millions; their light is taken as zero).
+    pub truncated_walks: u64,
+    /// Path: paths stopped at the event cap ([`crate::UNLIMITED_DEPTH`]
+    /// scattering events) with no `max_depth` set.
+    pub depth_capped_paths: u64,
     /// Trilinear light-grid lookups (pass 2).
     pub light_lookups: u64,
     /// Seconds in pass 1 (light grids).
@@ -89,7 +95,8 @@ impl Integrator {
 
     /// As [`render_with_stats`](Self::render_with_stats), stopping early once `cancel`
     /// is set (from any thread, e.g. a Ctrl-C handler): rows not yet started in the
-    /// current pass are skipped and the film holds the samples done, which
+    /// current pass are skipped, rows in progress stop at the next pixel and drop that
+    /// pass, and the film holds the samples done, which
     /// [`RenderStats::samples_done`] and [`RenderStats::interrupted`] report. Samples
     /// run in up to 16 passes over the image, so a stopped progressive render is a
     /// whole, noisier image.

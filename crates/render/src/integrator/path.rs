@@ -240,6 +240,10 @@ struct Counts {
     shadow_density: u64,
     /// Light-lobe flights that reached a real collision.
     lobe_flights: u64,
+    /// Walks stopped at `tracking::MAX_MAJORANT_STEPS`.
+    truncated: u64,
+    /// Paths stopped at [`UNLIMITED_DEPTH`] events with no `max_depth` set.
+    depth_capped: u64,
 }
 
 impl std::ops::AddAssign for Counts {
@@ -249,6 +253,8 @@ impl std::ops::AddAssign for Counts {
         self.shadow_rays += o.shadow_rays;
         self.shadow_density += o.shadow_density;
         self.lobe_flights += o.lobe_flights;
+        self.truncated += o.truncated;
+        self.depth_capped += o.depth_capped;
     }
 }
 
@@ -275,6 +281,8 @@ impl PathTracer {
             scattering_events: counts.events,
             shadow_rays: counts.shadow_rays,
             shadow_density_lookups: counts.shadow_density,
+            truncated_walks: counts.truncated,
+            depth_capped_paths: counts.depth_capped,
             eye_pass_seconds: start.elapsed().as_secs_f64(),
             samples_done: done.samples,
             interrupted: done.interrupted,
@@ -317,38 +325,42 @@ impl PathTracer {
             let surface = geometry.intersect(&ray, f32::INFINITY);
             let t_max = surface.map_or(f32::INFINITY, |h| h.t);
             let wo = -ray.d;
-            let (p, phase_or_surface) =
-                match delta_track(scene, &ray, t_max, rng, &mut s.segments, &mut c.density) {
-                    Some(hit) => (ray.at(hit.t), Ok(hit.medium)),
-                    None => match surface {
-                        None => {
-                            if depth == 0 {
-                                if specular == 0 {
-                                    escaped_first = 1.0;
+            let Ok(flight) = delta_track(scene, &ray, t_max, rng, &mut s.segments, &mut c.density)
+            else {
+                c.truncated += 1;
+                break;
+            };
+            let (p, phase_or_surface) = match flight {
+                Some(hit) => (ray.at(hit.t), Ok(hit.medium)),
+                None => match surface {
+                    None => {
+                        if depth == 0 {
+                            if specular == 0 {
+                                escaped_first = 1.0;
+                            }
+                            l += beta * scene.background;
+                        }
+                        l += beta * escaped_environment(self.strategy, scene, ray.d, last_pdf);
+                        break;
+                    }
+                    Some(h) => {
+                        // An emissive surface: its radiance, weighed against light
+                        // sampling from the last event.
+                        if let Some(area) = scene.area_light(h.surface) {
+                            let le = area.radiance_toward(h.n, wo);
+                            let w = match last_pdf {
+                                None => 1.0,
+                                Some(pdf) => {
+                                    let pl = area.pdf(ray.o, h.p, h.n);
+                                    path_weight(self.strategy, pdf, pl)
                                 }
-                                l += beta * scene.background;
-                            }
-                            l += beta * escaped_environment(self.strategy, scene, ray.d, last_pdf);
-                            break;
+                            };
+                            l += beta * le * w;
                         }
-                        Some(h) => {
-                            // An emissive surface: its radiance, weighed against light
-                            // sampling from the last event.
-                            if let Some(area) = scene.area_light(h.surface) {
-                                let le = area.radiance_toward(h.n, wo);
-                                let w = match last_pdf {
-                                    None => 1.0,
-                                    Some(pdf) => {
-                                        let pl = area.pdf(ray.o, h.p, h.n);
-                                        path_weight(self.strategy, pdf, pl)
-                                    }
-                                };
-                                l += beta * le * w;
-                            }
-                            (h.p, Err(h))
-                        }
-                    },
-                };
+                        (h.p, Err(h))
+                    }
+                },
+            };
             if depth >= max_depth {
                 break;
             }
@@ -428,7 +440,11 @@ impl PathTracer {
                                 rng,
                                 &mut s.segments,
                                 &mut c.density,
-                            );
+                            )
+                            .unwrap_or_else(|_| {
+                                c.truncated += 1;
+                                0.0
+                            });
                             let w = light_weight(
                                 self.strategy,
                                 light,
@@ -454,6 +470,9 @@ impl PathTracer {
                     ray = Ray::new(p, bs.wi);
                 }
             }
+        }
+        if self.max_depth.is_none() && depth >= max_depth {
+            c.depth_capped += 1;
         }
         c.density += c.shadow_density - sh0;
         (l, escaped_first)
@@ -508,7 +527,11 @@ impl PathTracer {
                 rng,
                 &mut s.segments,
                 &mut c.shadow_density,
-            );
+            )
+            .unwrap_or_else(|_| {
+                c.truncated += 1;
+                0.0
+            });
             let w = if light.is_reachable() {
                 light_weight(
                     self.strategy,
@@ -606,9 +629,13 @@ impl PathTracer {
             .geometry
             .intersect(&ray, f32::INFINITY)
             .map_or(f32::INFINITY, |h| h.t);
-        let Some(hit) = delta_track(scene, &ray, t_max, rng, &mut s.segments, &mut c.density)
-        else {
-            return Vec3::ZERO;
+        let hit = match delta_track(scene, &ray, t_max, rng, &mut s.segments, &mut c.density) {
+            Ok(Some(hit)) => hit,
+            Ok(None) => return Vec3::ZERO,
+            Err(_) => {
+                c.truncated += 1;
+                return Vec3::ZERO;
+            }
         };
         c.lobe_flights += 1;
         let x = ray.at(hit.t);
@@ -756,7 +783,8 @@ mod tests {
                     &mut rng,
                     &mut s.segments,
                     &mut c.density,
-                ) else {
+                )
+                .expect("a thin slab's walk is short") else {
                     if ray.d.z > 0.0 {
                         up += 1
                     } else {

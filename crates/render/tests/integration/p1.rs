@@ -735,14 +735,26 @@ fn a_cancelled_solve_stops_at_once_with_an_error_saying_so() {
     let scene = slab_scene(0.99);
     let pass = LightPass::build(&scene, &LightGridSettings::default(), 0.05).unwrap();
     let cancel = std::sync::atomic::AtomicBool::new(true);
-    match P1::default().solve_interruptible(&scene, &pass, &cancel) {
-        Err(e @ RenderError::Interrupted(_)) => {
-            assert_eq!(
-                e.to_string(),
-                "interrupted during the P1 solve: nothing rendered"
-            )
+    // The default sweeps the exact second order first, and stops there; with the first
+    // order alone exact, the diffusion solve comes first.
+    let sweeps_only_first = P1::new(P1Options {
+        exact_orders: 1,
+        ..P1Options::default()
+    })
+    .unwrap();
+    for (p1, stage) in [
+        (P1::default(), "the P1 sweeps"),
+        (sweeps_only_first, "the P1 solve"),
+    ] {
+        match p1.solve_interruptible(&scene, &pass, &cancel) {
+            Err(e @ RenderError::Interrupted(_)) => {
+                assert_eq!(
+                    e.to_string(),
+                    format!("interrupted during {stage}: nothing rendered")
+                )
+            }
+            other => panic!("{:?}", other.map(|s| s.iterations)),
         }
-        other => panic!("{:?}", other.map(|s| s.iterations)),
     }
     let never = std::sync::atomic::AtomicBool::new(false);
     assert!(P1::default()

@@ -513,8 +513,9 @@ impl P1 {
         // light, whose scattering becomes P1's source.
         let once_scattered = (o.exact_orders >= 2).then(|| {
             let phase = scaling.transport_phase(m);
-            once_scattered_field(o, scene, pass, m, &phase, channel, grid)
+            once_scattered_field(o, scene, pass, m, &phase, channel, grid, cancel)
         });
+        let once_scattered = once_scattered.transpose()?;
         // The once-scattered light's own angular moments, where p* is anisotropic.
         let split = |once: OnceScattered| {
             if once.higher.is_empty() {

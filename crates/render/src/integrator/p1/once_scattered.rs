@@ -35,9 +35,10 @@ use super::assembly::Grid;
 use super::harmonics::{higher_harmonics, scattered_higher, HIGHER};
 use super::{cell_weights, sample_cell_centred, P1Options, DEFAULT_GRID_SCALE};
 use crate::light_grid::LightPass;
-use crate::Scene;
+use crate::{RenderError, Scene};
 use glam::{Quat, Vec3, Vec4};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use voltrace_core::exp::{linear_source_step, one_minus_exp_neg};
 use voltrace_core::PhaseFunction;
 use voltrace_media::GridMedium;
@@ -261,8 +262,13 @@ impl OnceScatteringSource {
 
     /// (phi1, E1) per cell, x fastest, from `directions` sweeps (rounded up to even),
     /// and for an anisotropic phase function the moments of degrees 2 and 3
-    /// ([`harmonics`](super::harmonics)).
-    pub fn field(&self, directions: usize) -> OnceScattered {
+    /// ([`harmonics`](super::harmonics)). Stops between batches of sweeps once `cancel`
+    /// is set, with [`RenderError::Interrupted`].
+    pub fn field(
+        &self,
+        directions: usize,
+        cancel: &AtomicBool,
+    ) -> Result<OnceScattered, RenderError> {
         let ordinates: Vec<Vec3> = symmetric_ordinates(directions)
             .into_iter()
             .map(|w| ORDINATE_ROTATION * w)
@@ -290,6 +296,9 @@ impl OnceScatteringSource {
                 vec![[0.0f32; HIGHER]; layout.sigma_t.len()]
             };
             for batch in mine.chunks(SWEEP_BATCH) {
+                if cancel.load(Ordering::Relaxed) {
+                    return Err(RenderError::Interrupted("the P1 sweeps"));
+                }
                 let radiances: Vec<Vec<f32>> = batch
                     .par_iter()
                     .map(|&w| {
@@ -364,11 +373,11 @@ impl OnceScatteringSource {
                 }
             }
         }
-        OnceScattered {
+        Ok(OnceScattered {
             field: natural,
             higher,
             last: None,
-        }
+        })
     }
 
     /// The radiance L1(x, w) travelling along `w` at every cell centre of `layout`, whose
@@ -556,6 +565,7 @@ fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
 /// of the RGB albedo, lights and emission) and the transport `phase` function. sigma_t and the sources are
 /// averaged over about one point per density voxel in each cell (up to 4^3): they
 /// set the transmittance along the sweeps.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn once_scattered_field(
     options: &P1Options,
     scene: &Scene,
@@ -564,7 +574,8 @@ pub(super) fn once_scattered_field(
     phase: &PhaseFunction,
     channel: Vec3,
     p1_grid: &Grid,
-) -> OnceScattered {
+    cancel: &AtomicBool,
+) -> Result<OnceScattered, RenderError> {
     let (p1_dims, p1_cell) = (p1_grid.dims, p1_grid.cell);
     let bounds = m.density.bounds();
     // A P1 grid finer than the default scale (p1_grid_scale above 0.5) gets its second
@@ -665,7 +676,7 @@ pub(super) fn once_scattered_field(
         directional,
         phase.clone(),
     );
-    let mut field = source.field(options.directions);
+    let mut field = source.field(options.directions, cancel)?;
     if options.exact_orders >= 3 {
         // The third order: the once-scattered light scattered again, swept.
         let higher = if field.higher.is_empty() {
@@ -679,7 +690,7 @@ pub(super) fn once_scattered_field(
                 field: field.field.clone(),
                 higher,
             })
-            .field(options.directions);
+            .field(options.directions, cancel)?;
         field
             .field
             .iter_mut()
@@ -693,7 +704,7 @@ pub(super) fn once_scattered_field(
         field.last = Some(twice.field);
     }
     if dims == p1_dims {
-        return field;
+        return Ok(field);
     }
     let [px, py, pz] = p1_dims;
     let inv_cell = cell.recip();
@@ -728,16 +739,18 @@ pub(super) fn once_scattered_field(
             .map(|c| sample_cell_centred(f, dims, bounds.min, inv_cell, centre(c)))
             .collect()
     };
-    OnceScattered {
+    Ok(OnceScattered {
         field: resample(&field.field),
         higher,
         last: field.last.as_deref().map(resample),
-    }
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    static NEVER: AtomicBool = AtomicBool::new(false);
 
     fn uniform(dims: [usize; 3], cell: f32, sigma_t: f32, j: f32) -> OnceScatteringSource {
         let n = dims.iter().product();
@@ -763,7 +776,10 @@ mod tests {
     fn deep_inside_a_uniform_medium_the_fluence_is_4_pi_j_over_sigma_t() {
         // Every direction sees an optical depth of at least 8 to the box: L = j / sigma_t.
         let (n, sigma_t, j) = (41, 8.0, 0.3);
-        let field = uniform([n; 3], 0.05, sigma_t, j).field(64).field;
+        let field = uniform([n; 3], 0.05, sigma_t, j)
+            .field(64, &NEVER)
+            .unwrap()
+            .field;
         let f = field[centre(n)];
         let expected = 4.0 * std::f32::consts::PI * j / sigma_t;
         assert!(
@@ -781,7 +797,10 @@ mod tests {
         // of a cube of side 1 is j times the integral over directions of the distance to
         // the wall, 4 pi * 0.5 * mean(1 / max(|w_x|, |w_y|, |w_z|)).
         let n = 21;
-        let field = uniform([n; 3], 1.0 / n as f32, 1e-4, 1.0).field(1024).field;
+        let field = uniform([n; 3], 1.0 / n as f32, 1e-4, 1.0)
+            .field(1024, &NEVER)
+            .unwrap()
+            .field;
         let dirs = fibonacci_sphere(200_000);
         let mean: f64 = dirs
             .iter()
@@ -815,7 +834,7 @@ mod tests {
             }],
             PhaseFunction::henyey_greenstein(g).unwrap(),
         );
-        let f = source.field(512).field[centre(n)];
+        let f = source.field(512, &NEVER).unwrap().field[centre(n)];
         let phi = s / sigma_t;
         assert!((f.x / phi - 1.0).abs() < 3e-3, "phi {} against {phi}", f.x);
         let e = flux(f);
@@ -842,7 +861,7 @@ mod tests {
             Vec::new(),
             PhaseFunction::Isotropic,
         );
-        let field = source.field(128).field;
+        let field = source.field(128, &NEVER).unwrap().field;
         let e = flux(field[((3 * n / 4) * n + n / 2) * n + n / 2]);
         assert!(e.z > 0.9 * e.length() && e.z > 0.0, "{e}");
     }
