@@ -147,6 +147,42 @@ fn sizes_beyond_the_memory_budget_are_errors_up_front() {
     }
 }
 
+/// The hangs (bounded work): `path` through an optical depth of 1e8 (the majorant walk
+/// stood still, its steps below the ulp of the ray parameter) and from inside a
+/// conservative medium of optical depth 1e4 (a path of 1e8 events) finish, and say
+/// what their caps cut.
+#[test]
+fn paths_through_extreme_optical_depths_finish_and_say_what_was_cut() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = std::fs::read_to_string(scene(d, "path", 4, 1)).unwrap();
+    let cases = [
+        (
+            base.replace("kappa = 6.0", "kappa = 1e8")
+                .replace("albedo = 0.9", "albedo = 0.999")
+                .replace(
+                    r#"density = { type = "constant", value = 1.0 }"#,
+                    r#"density = { type = "noise", dims = [16, 16, 16], seed = 3 }"#,
+                ),
+            "majorant steps",
+        ),
+        (
+            base.replace("kappa = 6.0", "kappa = 1e4")
+                .replace("albedo = 0.9", "albedo = 1.0")
+                .replace("position = [0.5, -2.0, 0.5]", "position = [0.5, 0.4, 0.5]"),
+            "paths stopped at 65536 scattering events; set render.max_depth",
+        ),
+    ];
+    for (text, expect) in cases {
+        assert_ne!(text, base);
+        std::fs::write(d.join("deep.toml"), &text).unwrap();
+        let o = run_in(d, &[], &["render", "deep.toml", "-o", "deep.png"]);
+        assert!(o.status.success(), "{text}\n{}", err(&o));
+        assert!(err(&o).contains(expect), "{text}\n{}", err(&o));
+        assert!(d.join("deep.png").exists());
+    }
+}
+
 /// Case 3, 8, 9 (output validation, messages): outputs checked before any work. The
 /// scene would take minutes (256 x 256 pixels at 65536 spp): a refusal is quick.
 #[test]
