@@ -320,7 +320,7 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
     if a.no_png && a.no_exr {
         anyhow::bail!("--no-png with --no-exr: nothing would be written (drop one of them)");
     }
-    let text = std::fs::read_to_string(&a.scene)
+    let text = voltrace_core::input::read_text(&a.scene)
         .with_context(|| format!("{}: cannot read scene file", a.scene.display()))?;
     let per_frame = voltrace_scene::has_frame_placeholder(&text);
     let o = overrides(a);

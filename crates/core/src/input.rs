@@ -1,6 +1,7 @@
 //! Input files are regular files: a directory, a FIFO, a device or a socket given as a
 //! density, image or mesh file is an error that says so, checked before the file is
-//! opened (opening a FIFO would wait for a writer: a hang).
+//! opened (opening a FIFO would wait for a writer: a hang). Text inputs (scenes, meshes,
+//! particle files) must be UTF-8; an invalid byte is an error naming its line.
 
 use std::io;
 use std::path::Path;
@@ -25,6 +26,44 @@ pub fn open_regular_file(path: &Path) -> io::Result<std::fs::File> {
     std::fs::File::open(path)
 }
 
+/// Why a text file could not be read.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TextError {
+    /// Not a regular file, or unreadable.
+    #[error("{0}")]
+    Io(#[from] io::Error),
+    /// A byte sequence that is not UTF-8.
+    #[error("line {line}, column {column}: byte 0x{byte:02X} is not UTF-8 (the file must be UTF-8 text)")]
+    NotUtf8 {
+        /// 1-based line of the first invalid byte.
+        line: usize,
+        /// 1-based byte column in that line.
+        column: usize,
+        /// The byte.
+        byte: u8,
+    },
+}
+
+/// Reads the regular file `path` as UTF-8 text.
+pub fn read_text(path: &Path) -> Result<String, TextError> {
+    check_regular_file(path)?;
+    String::from_utf8(std::fs::read(path)?).map_err(|e| {
+        let bytes = e.as_bytes();
+        let at = e.utf8_error().valid_up_to();
+        let before = &bytes[..at];
+        let line_start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
+        TextError::NotUtf8 {
+            line: before.iter().filter(|&&b| b == b'\n').count() + 1,
+            column: at - line_start + 1,
+            byte: bytes[at],
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -43,5 +82,22 @@ mod tests {
         let file = dir.path().join("f");
         std::fs::write(&file, b"x").unwrap();
         assert!(open_regular_file(&file).is_ok());
+    }
+
+    #[test]
+    fn text_that_is_not_utf8_is_an_error_naming_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("t.toml");
+        std::fs::write(&file, b"a = 1\nb = \"\xff\"\n").unwrap();
+        match read_text(&file) {
+            Err(e @ TextError::NotUtf8 { .. }) => assert_eq!(
+                e.to_string(),
+                "line 2, column 6: byte 0xFF is not UTF-8 (the file must be UTF-8 text)"
+            ),
+            other => panic!("{other:?}"),
+        }
+        std::fs::write(&file, "a = \"\u{e9}\"\n").unwrap();
+        assert_eq!(read_text(&file).unwrap(), "a = \"\u{e9}\"\n");
+        assert!(matches!(read_text(dir.path()), Err(TextError::Io(_))));
     }
 }

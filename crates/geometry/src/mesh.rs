@@ -117,9 +117,12 @@ impl TriangleMesh {
     /// the file and line (a hand-written reader for that reason: OBJ crates report
     /// neither).
     pub fn load_obj(path: &Path) -> Result<Self, GeometryError> {
-        let text = std::fs::read_to_string(path).map_err(|e| GeometryError::Obj {
+        let text = voltrace_core::input::read_text(path).map_err(|e| GeometryError::Obj {
             path: path.to_owned(),
-            message: format!("cannot read: {e}"),
+            message: match e {
+                voltrace_core::input::TextError::NotUtf8 { .. } => e.to_string(),
+                e => format!("cannot read: {e}"),
+            },
         })?;
         Self::parse_obj(&text).map_err(|e| GeometryError::Obj {
             path: path.to_owned(),
@@ -349,6 +352,11 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("/nonexistent/x.obj: cannot read"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let latin1 = dir.path().join("latin1.obj");
+        std::fs::write(&latin1, b"v 0 0 0\nv 1 0 0\nv 0 1 0\n# caf\xe9\nf 1 2 3\n").unwrap();
+        let e = TriangleMesh::load_obj(&latin1).unwrap_err().to_string();
+        assert!(e.ends_with("latin1.obj: line 4, column 6: byte 0xE9 is not UTF-8 (the file must be UTF-8 text)"), "{e}");
     }
 
     #[test]

@@ -57,8 +57,8 @@ pub(crate) fn camera_path(
     for (i, k) in c.keyframes.iter().enumerate() {
         let at = format!("camera.keyframes[{i}]");
         finite(src, &format!("{at}.frame"), &[k.frame])?;
-        finite(src, &format!("{at}.position"), &k.position)?;
-        finite(src, &format!("{at}.look_at"), &k.look_at)?;
+        crate::checks::position(src, &format!("{at}.position"), &k.position)?;
+        crate::checks::position(src, &format!("{at}.look_at"), &k.look_at)?;
         if let Some(prev) = keys.last().map(|k: &Key| k.frame) {
             if k.frame <= prev {
                 return Err(src.error(

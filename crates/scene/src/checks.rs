@@ -19,6 +19,31 @@ pub(crate) fn finite(src: &Source, key: &str, v: &[f32]) -> Result<(), SceneErro
     }
 }
 
+/// The largest coordinate of a position in the scene: beyond it an f32 position keeps
+/// fewer than 1e-5 scene units of precision, and ray distances square to overflow.
+pub(crate) const MAX_COORDINATE: f32 = 1e12;
+
+/// The smallest side of a medium's box and the smallest factor of a scale: below it the
+/// voxels' inverse sizes overflow.
+pub(crate) const MIN_SIZE: f32 = 1e-9;
+
+/// Every value of `v` (a position, the value of `key`) is finite and at most
+/// [`MAX_COORDINATE`] in magnitude.
+pub(crate) fn position(src: &Source, key: &str, v: &[f32]) -> Result<(), SceneError> {
+    finite(src, key, v)?;
+    if v.iter().all(|x| x.abs() <= MAX_COORDINATE) {
+        Ok(())
+    } else {
+        Err(src.error(
+            key,
+            format!(
+                "{v:?}: farther than {MAX_COORDINATE:e} from the origin, where 32-bit \
+                 coordinates lose their precision"
+            ),
+        ))
+    }
+}
+
 /// `v` (the value of `key`) is finite and >= 0.
 pub(crate) fn non_negative(src: &Source, key: &str, v: f32) -> Result<f32, SceneError> {
     if v.is_finite() && v >= 0.0 {

@@ -82,6 +82,26 @@ pub fn load_with(
     load_frame_with(path, None, tweak)
 }
 
+/// Reads the UTF-8 text file `path` (a `what`); a byte that is not UTF-8 is an error at
+/// its line.
+pub(crate) fn read_text(path: &Path, what: &str) -> Result<String, SceneError> {
+    voltrace_core::input::read_text(path).map_err(|e| {
+        let (line, message) = match e {
+            voltrace_core::input::TextError::NotUtf8 { line, column, byte } => (
+                Some(line),
+                format!("column {column}: byte 0x{byte:02X} is not UTF-8 (the {what} must be UTF-8 text)"),
+            ),
+            e => (None, format!("cannot read {what}: {e}")),
+        };
+        SceneError {
+            file: path.to_owned(),
+            line,
+            key: None,
+            message,
+        }
+    })
+}
+
 /// As [`load_with`], for frame `frame` of an animation: every `{frame}` in the file's
 /// text becomes the frame number, `{frame:04}` the number padded to 4 digits (any
 /// width), before it is parsed, so density files, particle frames or any value can
@@ -91,12 +111,7 @@ pub fn load_frame_with(
     frame: Option<usize>,
     tweak: impl FnOnce(&mut SceneDesc),
 ) -> Result<LoadedScene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: path.to_owned(),
-        line: None,
-        key: None,
-        message: format!("cannot read scene file: {e}"),
-    })?;
+    let text = read_text(path, "scene file")?;
     let text = match frame {
         Some(n) => substitute_frame(&text, n),
         None => text,

@@ -220,12 +220,7 @@ const POLY6_VOLUME: f64 = 64.0 * std::f64::consts::PI / 315.0;
 
 /// Reads and validates the particle file at `path`.
 pub fn load_particles(path: &Path) -> Result<ParticleSystem, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: path.to_owned(),
-        line: None,
-        key: None,
-        message: format!("cannot read particle file: {e}"),
-    })?;
+    let text = crate::read_text(path, "particle file")?;
     parse_particles(&text, path)
 }
 

@@ -1,6 +1,6 @@
 //! `[camera]`: a perspective or orthographic camera.
 
-use crate::checks::{finite, vec3};
+use crate::checks::{finite, position as position_check, vec3};
 use crate::desc::{CameraDesc, CameraType};
 use crate::error::{SceneError, Source};
 use voltrace_media::{Camera, CameraError, Projection};
@@ -17,8 +17,8 @@ pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera
         .look_at
         .or(first.map(|k| k.look_at))
         .ok_or_else(|| src.error("camera", "missing field `look_at` (or give keyframes)"))?;
-    finite(src, "camera.position", &position)?;
-    finite(src, "camera.look_at", &look_at)?;
+    position_check(src, "camera.position", &position)?;
+    position_check(src, "camera.look_at", &look_at)?;
     finite(src, "camera.up", &c.up)?;
     let projection = match c.kind {
         CameraType::Perspective => {

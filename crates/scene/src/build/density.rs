@@ -3,7 +3,7 @@
 //! the table fills.
 
 use super::vdb::{vdb_density, VdbPlacement};
-use crate::checks::{non_negative, vec3};
+use crate::checks::{self, non_negative, vec3};
 use crate::desc::{BoundsDesc, DensityDesc, EnvelopeDesc, Layout, NoiseDesc, ParticleField};
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, Vec3};
@@ -50,14 +50,18 @@ pub(crate) fn density(
     let explicit = bounds
         .map(|b| {
             let (min, max) = (vec3(b.min), vec3(b.max));
-            if min.is_finite() && max.is_finite() && max.cmpgt(min).all() {
+            checks::position(src, bounds_key, &b.min)?;
+            checks::position(src, bounds_key, &b.max)?;
+            if max.cmpgt(min).all() && (max - min).min_element() >= checks::MIN_SIZE {
                 Ok(Bounds3::new(min, max))
             } else {
                 Err(src.error(
                     bounds_key,
                     format!(
-                        "min {:?} max {:?}: need max > min on every axis",
-                        b.min, b.max
+                        "min {:?} max {:?}: need max > min on every axis, by at least {:e}",
+                        b.min,
+                        b.max,
+                        checks::MIN_SIZE
                     ),
                 ))
             }

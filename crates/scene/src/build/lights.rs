@@ -1,6 +1,6 @@
 //! `[[light]]`: directional, point, spot, sky, environment map and sun_sky lights.
 
-use crate::checks::{colour, finite, non_negative, vec3};
+use crate::checks::{colour, finite, non_negative, position as position_check, vec3};
 use crate::desc::{LightDesc, Spectrum};
 use crate::error::{SceneError, Source};
 use glam::{Quat, Vec3};
@@ -49,7 +49,7 @@ pub(crate) fn light(
             temperature,
         } => {
             let color = light_colour(src, at, color, temperature)?;
-            finite(src, &key("position"), &position)?;
+            position_check(src, &key("position"), &position)?;
             let i = non_negative(src, &key("intensity"), intensity)?;
             Ok(vec![Light::Point(PointLight {
                 position: vec3(position),
@@ -66,8 +66,8 @@ pub(crate) fn light(
             falloff,
         } => {
             let color = light_colour(src, at, color, temperature)?;
-            finite(src, &key("position"), &position)?;
-            finite(src, &key("to"), &to)?;
+            position_check(src, &key("position"), &position)?;
+            position_check(src, &key("to"), &to)?;
             let axis = (vec3(to) - vec3(position)).normalize_or_zero();
             if axis == Vec3::ZERO {
                 return Err(src.error(&key("to"), "must differ from position"));

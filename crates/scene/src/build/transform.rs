@@ -1,6 +1,6 @@
 //! `transform = { scale, rotate, translate }`: a placement in the world.
 
-use crate::checks::{finite, vec3};
+use crate::checks::{position, vec3, MIN_SIZE};
 use crate::desc::TransformDesc;
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, Quat, Vec3};
@@ -15,10 +15,16 @@ pub(crate) fn transform(
         None => Vec3::ONE,
         Some(s) => vec3(s.rgb()),
     };
-    if !(scale.is_finite() && scale.abs().cmpgt(Vec3::splat(1e-12)).all()) {
+    let range = MIN_SIZE..=1.0 / MIN_SIZE;
+    if !scale.to_array().iter().all(|s| range.contains(&s.abs())) {
         return Err(src.error(
             &format!("{key}.scale"),
-            format!("{scale:?}: must be finite and non-zero"),
+            format!(
+                "{:?}: each factor's magnitude must lie in [{:e}, {:e}]",
+                scale.to_array(),
+                range.start(),
+                range.end()
+            ),
         ));
     }
     let rotation = match t.rotate {
@@ -35,7 +41,7 @@ pub(crate) fn transform(
         }
     };
     let translate = vec3(t.translate.unwrap_or([0.0; 3]));
-    finite(src, &format!("{key}.translate"), &translate.to_array())?;
+    position(src, &format!("{key}.translate"), &translate.to_array())?;
     Ok(Affine3A::from_scale_rotation_translation(
         scale, rotation, translate,
     ))
@@ -72,7 +78,7 @@ mod tests {
     fn bad_parts_name_their_key() {
         let e = transform_of("{ scale = [1, 0, 1] }").unwrap_err();
         assert!(
-            e.contains(":7: medium[0].transform.scale: ") && e.contains("non-zero"),
+            e.contains(":7: medium[0].transform.scale: [1.0, 0.0, 1.0]: each factor's magnitude must lie in [1e-9, 1e9]"),
             "{e}"
         );
         let e = transform_of("{ rotate = { axis = [0, 0, 0], degrees = 3 } }").unwrap_err();

@@ -70,13 +70,51 @@ impl Default for BackgroundDesc {
 }
 
 /// A scalar or an RGB triple.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(untagged)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Spectrum {
     /// Grey.
     Scalar(f32),
     /// RGB.
     Rgb([f32; 3]),
+}
+
+impl<'de> Deserialize<'de> for Spectrum {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Spectrum;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or three numbers [r, g, b]")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Spectrum, E> {
+                Ok(Spectrum::Scalar(v as f32))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Spectrum, E> {
+                Ok(Spectrum::Scalar(v as f32))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Spectrum, E> {
+                Ok(Spectrum::Scalar(v as f32))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Spectrum, A::Error> {
+                let mut rgb = Vec::with_capacity(3);
+                while let Some(v) = seq.next_element::<f32>()? {
+                    rgb.push(v);
+                }
+                <[f32; 3]>::try_from(rgb.as_slice())
+                    .map(Spectrum::Rgb)
+                    .map_err(|_| {
+                        serde::de::Error::custom(format!(
+                            "{} values: expected a number or three numbers [r, g, b]",
+                            rgb.len()
+                        ))
+                    })
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 impl Spectrum {

@@ -117,6 +117,29 @@ fn bad_values_name_key_and_line() {
         )),
         "s.toml:20: medium[0].density.beta: unknown field `beta`, expected `value` or `layout`",
     );
+    // Issue 20's unclear messages.
+    assert_starts(
+        &err(&GOOD.replace("albedo = [0.9, 0.8, 0.7]", "albedo = [0.9, 0.8, 0.7, 0.6]")),
+        "s.toml:18: medium[0].albedo: 4 values: expected a number or three numbers [r, g, b]",
+    );
+    assert_starts(
+        &err(&GOOD.replace(
+            "position = [0.5, -2.0, 0.5]",
+            "position = [1e38, 1e38, 1e38]",
+        )),
+        "s.toml:7: camera.position: [1e38, 1e38, 1e38]: farther than 1e12 from the origin",
+    );
+    assert_starts(
+        &err(&GOOD.replace(
+            "value = 1.0 }",
+            "value = 1.0 }\nbounds = { min = [0, 0, 0], max = [1e-30, 1, 1] }",
+        )),
+        "s.toml:21: medium[0].bounds: min [0.0, 0.0, 0.0] max [1e-30, 1.0, 1.0]: need max > min on every axis, by at least 1e-9",
+    );
+    assert_starts(
+        &err(&GOOD.replace("value = 1.0 }", "value = 1.0 }\ntransform = { scale = 1e-30 }")),
+        "s.toml:21: medium[0].transform.scale: [1e-30, 1e-30, 1e-30]: each factor's magnitude must lie in [1e-9, 1e9]",
+    );
     assert_starts(
         &err(&GOOD.replace("\"directional\"", "\"area\"")),
         "s.toml:12: light[0].type: unknown variant `area`, expected one of `directional`, `point`, `spot`, `sky`, `envmap`, `sun_sky`",
@@ -202,6 +225,18 @@ fn missing_scene_file_is_an_error() {
         .unwrap_err()
         .to_string();
     assert_starts(&e, "/no/such/scene.toml: cannot read scene file");
+    let dir = tempfile::tempdir().unwrap();
+    let latin1 = dir.path().join("latin1.toml");
+    let mut bytes = GOOD.as_bytes().to_vec();
+    bytes.extend_from_slice(b"# caf\xe9\n");
+    std::fs::write(&latin1, bytes).unwrap();
+    let e = load(&latin1).unwrap_err().to_string();
+    assert!(
+        e.ends_with(
+            "latin1.toml:21: column 6: byte 0xE9 is not UTF-8 (the scene file must be UTF-8 text)"
+        ),
+        "{e}"
+    );
 }
 
 #[test]
