@@ -312,7 +312,18 @@ pub fn build_particles(
             let worst = (0..system.emitters.len())
                 .max_by_key(|&i| system.emitters[i].max_live(h))
                 .unwrap_or(0);
-            src.error(&format!("emitter[{worst}].rate"), message)
+            // A substep longer than the lifetime is the frame's length at fault.
+            if h > system.emitters[worst].lifetime[1] as f64 {
+                src.error(
+                    "dt",
+                    format!(
+                        "a substep of dt / substeps = {h:e} s, longer than emitter[{worst}]'s \
+                         lifetime, sets the count: {message}"
+                    ),
+                )
+            } else {
+                src.error(&format!("emitter[{worst}].rate"), message)
+            }
         }
         other => located(src, "", other),
     })?;
@@ -622,6 +633,7 @@ ground = 0.0
     fn other_bad_values_are_located() {
         for (from, to, want) in [
             ("dt = 0.05", "dt = 0", "fire.toml:3: dt: 0: must be finite and > 0"),
+            ("dt = 0.05", "dt = 1e30", "fire.toml:3: dt: a substep of dt / substeps = 5e29 s, longer than emitter[1]'s lifetime, sets the count: the emitters can hold up to"),
             ("dt = 0.05", "dt = nan", "fire.toml:3: dt: NaN: must be finite"),
             ("substeps = 2", "substeps = 0", "fire.toml:4: substeps: 0: must lie in [1, 10000]"),
             ("substeps = 2", "substeps = -1", "fire.toml:4: substeps: invalid value"),
@@ -629,6 +641,7 @@ ground = 0.0
             ("dims = [16, 16, 16]", "dims = [100000, 100000, 100000]", "fire.toml:9: grid.dims: grid dimensions [100000, 100000, 100000] (1000000000000000 voxels) exceed"),
             ("max = [1.0, 1.0, 2.0]", "max = [1.0, -1.0, 2.0]", "fire.toml:8: grid.bounds: min"),
             ("rate = 400", "rate = -400", "fire.toml:15: emitter[0].rate: -400: must be finite and >= 0"),
+
             ("size = 0.1", "size = -0.1", "fire.toml:19: emitter[0].size: -0.1: must be finite and >= 0"),
             ("lifetime = 2", "lifetime = 0", "fire.toml:32: emitter[1].lifetime"),
             ("angle = 20", "angle = 200", "fire.toml:18: emitter[0].velocity_spread.angle: 200: the half-angle"),
