@@ -67,7 +67,10 @@ pub fn run(a: TerrainArgs) -> Result<()> {
     crate::output::clean_stale(&crate::output::folder_of(&a.output), |n| {
         Some(n) == a.output.file_name().and_then(|f| f.to_str())
     });
-    let heights = voltrace_gen::terrain(&params).context("terrain generation failed")?;
+    let heights = voltrace_gen::terrain(&params).map_err(|e| match e {
+        voltrace_gen::GenError::Param { key, message } => anyhow::anyhow!("--{key}: {message}"),
+        e => anyhow::anyhow!("--size {}: {e}", params.size),
+    })?;
     let n = params.size;
     let what = if ext == "npy" {
         let mut staged = crate::output::Staged::new();

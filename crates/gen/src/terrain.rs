@@ -29,6 +29,11 @@ use crate::noise::{fractal_noise, GenError};
 /// The most samples per side [`terrain`] accepts.
 pub const MAX_TERRAIN_SIZE: usize = 8193;
 
+/// The peak memory of [`terrain`] per sample, heights and the spectrum they are filtered
+/// in (measured: 424 MB for 2049 x 2049 samples, 101 bytes each), checked against the
+/// memory budget before anything is allocated.
+pub const TERRAIN_BYTES_PER_SAMPLE: u64 = 112;
+
 /// Parameters of a fractal terrain; see the [module docs](self).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TerrainParams {
@@ -125,6 +130,11 @@ impl TerrainParams {
 pub fn terrain(params: &TerrainParams) -> Result<Vec<f32>, GenError> {
     params.validate()?;
     let n = params.size;
+    voltrace_core::limits::check_memory(
+        || format!("a terrain of {n} x {n} samples at {TERRAIN_BYTES_PER_SAMPLE} bytes each"),
+        voltrace_core::limits::bytes_of((n * n) as u64, TERRAIN_BYTES_PER_SAMPLE),
+    )
+    .map_err(voltrace_core::GridError::from)?;
     let mut h = fractal_noise([n, n, 1], params.beta(), params.seed)?;
 
     // Rescale the noise to [0, 1]

@@ -40,6 +40,11 @@ use crate::error::SimError;
 use serde::Deserialize;
 use std::path::Path;
 
+/// The peak memory of a simulation per grid cell: its fields, the pressure solver's
+/// work arrays and the frames written (measured: 333 MB for 128 x 128 x 64 cells, 317
+/// bytes each), checked against the memory budget before anything is allocated.
+pub const SIM_BYTES_PER_CELL: u64 = 320;
+
 /// A whole set-up file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -388,7 +393,14 @@ impl SimConfig {
                 return bad(&format!("grid.dims[{a}]"), format!("{n}: at least 2 cells"));
             }
         }
-        if let Err(e) = voltrace_core::grid::check_dims(g.dims) {
+        let cells = match voltrace_core::grid::check_dims(g.dims) {
+            Ok(cells) => cells as u64,
+            Err(e) => return bad("grid.dims", e.to_string()),
+        };
+        if let Err(e) = voltrace_core::limits::check_memory(
+            || format!("{cells} cells with their fields at {SIM_BYTES_PER_CELL} bytes a cell"),
+            voltrace_core::limits::bytes_of(cells, SIM_BYTES_PER_CELL),
+        ) {
             return bad("grid.dims", e.to_string());
         }
         finite_pos("grid.cell_size", g.cell_size)?;

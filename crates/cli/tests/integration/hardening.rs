@@ -108,6 +108,17 @@ fn sizes_beyond_the_memory_budget_are_errors_up_front() {
     let d = dir.path();
     scene(d, "single_scatter", 4, 1);
     png(&d.join("f_1.png"), 4, 4);
+    let terrain = std::fs::read_to_string(d.join("ok.toml")).unwrap()
+        + "\n[[surface]]\ntype = \"terrain\"\nsize = 8193\n";
+    std::fs::write(d.join("terrain.toml"), terrain).unwrap();
+    let paper =
+        std::fs::read_to_string(crate::common::repo().join("scenes/cumulus/paper.toml")).unwrap();
+    let dims = paper.lines().find(|l| l.starts_with("dims = ")).unwrap();
+    std::fs::write(
+        d.join("sim.toml"),
+        paper.replace(dims, "dims = [256, 256, 256]"),
+    )
+    .unwrap();
     let max = "18446744073709551615";
     let gib = "1073741824";
     #[rustfmt::skip]
@@ -137,11 +148,20 @@ fn sizes_beyond_the_memory_budget_are_errors_up_front() {
         (&[],
          &["noise", "--dims", "4096,4096,4096", "-o", "n.npy"],
          &["--dims 4096,4096,4096", "exceed the limit", "VOLTRACE_MAX_VOXELS"]),
+        (&[("VOLTRACE_MAX_MEMORY", gib)],
+         &["terrain", "--size", "8193", "-o", "n.npy"],
+         &["--size 8193: a terrain of 8193 x 8193 samples", "bytes", "memory budget"]),
+        (&[("VOLTRACE_MAX_MEMORY", gib)],
+         &["render", "terrain.toml", "-o", "a.png"],
+         &["terrain.toml:", "surface[0].size: a terrain of 8193 x 8193 samples with its mesh and BVH", "bytes"]),
+        (&[("VOLTRACE_MAX_MEMORY", gib)],
+         &["simulate", "sim.toml", "-o", "out"],
+         &["sim.toml:", "grid.dims: 16777216 cells", "bytes", "memory budget"]),
     ];
     for (env, args, expect) in cases {
         let o = run_in(d, env, args);
         assert_refused(d, &format!("{env:?} {args:?}"), &o, 1, expect);
-        for f in ["a.png", "a.exr", "l.gif", "n.npy"] {
+        for f in ["a.png", "a.exr", "l.gif", "n.npy", "out"] {
             assert!(!d.join(f).exists(), "{args:?}: {f} written");
         }
     }

@@ -12,6 +12,10 @@ use voltrace_geometry::{GeometryBuilder, Material, TriangleMesh};
 use voltrace_media::{AreaLight, Light};
 use voltrace_render::Surfaces;
 
+/// The peak memory of a terrain surface per height sample: heights, mesh and BVH
+/// (measured: 1.97 GB for a render of 2049 x 2049 samples, 470 bytes each).
+const TERRAIN_MESH_BYTES_PER_SAMPLE: u64 = 480;
+
 /// Builds every `[[surface]]` of the scene.
 /// Builds every `[[surface]]` of the scene, and the area lights of those that emit.
 pub(crate) fn surfaces(
@@ -243,6 +247,18 @@ fn shape(
                 sea_level: t.sea_level.or(d.sea_level),
                 falloff: t.falloff.or(d.falloff),
             };
+            let samples = (params.size * params.size) as u64;
+            voltrace_core::limits::check_memory(
+                || {
+                    format!(
+                        "a terrain of {0} x {0} samples with its mesh and BVH at \
+                         {TERRAIN_MESH_BYTES_PER_SAMPLE} bytes a sample",
+                        params.size
+                    )
+                },
+                voltrace_core::limits::bytes_of(samples, TERRAIN_MESH_BYTES_PER_SAMPLE),
+            )
+            .map_err(|e| src.error(&format!("{at}.size"), e.to_string()))?;
             let heights = voltrace_gen::terrain(&params).map_err(|e| match e {
                 voltrace_gen::GenError::Param { key, message } => {
                     src.error(&format!("{at}.{key}"), message)
