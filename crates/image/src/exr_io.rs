@@ -4,6 +4,89 @@ use crate::ImageError;
 use exr::prelude::*;
 use std::path::Path;
 
+/// The compression of an OpenEXR file's pixels (all lossless).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ExrCompression {
+    /// No compression (`"none"`).
+    None,
+    /// Run-length encoding (`"rle"`): fast, weak.
+    Rle,
+    /// Deflate over 16 scan lines (`"zip"`): OpenEXR's usual default.
+    #[default]
+    Zip,
+    /// Wavelet (`"piz"`): best on noisy renders.
+    Piz,
+}
+
+/// The names [`ExrCompression`] parses from.
+pub const EXR_COMPRESSION_NAMES: [&str; 4] = ["zip", "piz", "rle", "none"];
+
+impl ExrCompression {
+    /// The compression's name, as parsed.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExrCompression::None => "none",
+            ExrCompression::Rle => "rle",
+            ExrCompression::Zip => "zip",
+            ExrCompression::Piz => "piz",
+        }
+    }
+
+    /// The `exr` crate's compression.
+    fn to_exr(self) -> Compression {
+        match self {
+            ExrCompression::None => Compression::Uncompressed,
+            ExrCompression::Rle => Compression::RLE,
+            ExrCompression::Zip => Compression::ZIP16,
+            ExrCompression::Piz => Compression::PIZ,
+        }
+    }
+}
+
+impl std::str::FromStr for ExrCompression {
+    type Err = String;
+
+    /// Parses `zip`, `piz`, `rle` or `none`; the error lists them.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "none" | "uncompressed" => Ok(ExrCompression::None),
+            "rle" => Ok(ExrCompression::Rle),
+            "zip" => Ok(ExrCompression::Zip),
+            "piz" => Ok(ExrCompression::Piz),
+            _ => Err(format!(
+                "unknown EXR compression \"{s}\": expected {}",
+                EXR_COMPRESSION_NAMES.join(", ")
+            )),
+        }
+    }
+}
+
+/// How an OpenEXR file is written: where its pixels lie in the whole image, the
+/// sample type and the compression.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct ExrOptions {
+    /// The data window's top-left corner in the display window (a crop's or tile's
+    /// position in the whole image).
+    pub position: [usize; 2],
+    /// The display window's size (the whole image); `None`: the data's own size.
+    pub display: Option<[usize; 2]>,
+    /// Colour channels as 16-bit floats (`Z` and `variance.*` stay 32-bit: depth and
+    /// statistics need the range and precision).
+    pub half: bool,
+    /// The compression.
+    pub compression: ExrCompression,
+}
+
+/// The data and display windows of an OpenEXR file's first layer, each
+/// `[x0, y0, x1, y1]` with x1, y1 excluded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExrWindows {
+    /// The pixels the file holds.
+    pub data: [i64; 4],
+    /// The whole image they belong to.
+    pub display: [i64; 4],
+}
+
 /// Writes interleaved RGBA (`width * height * 4` floats, row-major) as an OpenEXR file;
 /// another length is an [`ImageError::BufferSize`].
 pub fn write_exr(
@@ -13,18 +96,7 @@ pub fn write_exr(
     rgba: &[f32],
 ) -> std::result::Result<(), ImageError> {
     crate::check_len("write_exr: rgba", rgba.len(), width, height, 4)?;
-    let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
-        let i = (y * width + x) * 4;
-        (rgba[i], rgba[i + 1], rgba[i + 2], rgba[i + 3])
-    });
-    let image = Image::from_channels((width, height), channels);
-    voltrace_core::atomic::write_atomic(path, |w| {
-        image.write().to_buffered(w).map_err(std::io::Error::other)
-    })
-    .map_err(|e| ImageError::File {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })
+    write_exr_with(path, width, height, rgba, &[], &ExrOptions::default())
 }
 
 /// Writes RGBA plus a `variance` layer (channels `variance.R`, `variance.G`,
@@ -69,6 +141,20 @@ pub fn write_exr_layers(
     rgba: &[f32],
     channels: &[(&str, &[f32])],
 ) -> std::result::Result<(), ImageError> {
+    write_exr_with(path, width, height, rgba, channels, &ExrOptions::default())
+}
+
+/// As [`write_exr_layers`], written as `options` say: the data window at
+/// `options.position` in a display window of `options.display`, half floats, and the
+/// compression. A data window that does not fit in the display window is an error.
+pub fn write_exr_with(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgba: &[f32],
+    channels: &[(&str, &[f32])],
+    options: &ExrOptions,
+) -> std::result::Result<(), ImageError> {
     let err = |message: String| ImageError::File {
         path: path.to_owned(),
         message,
@@ -92,26 +178,78 @@ pub fn write_exr_layers(
         }
         names.push(name);
     }
+    // The data window inside the display window, in the i32 coordinates of the format
+    let [px, py] = options.position;
+    let [dw, dh] = options.display.unwrap_or([px + width, py + height]);
+    let fits = px.checked_add(width).is_some_and(|x1| x1 <= dw)
+        && py.checked_add(height).is_some_and(|y1| y1 <= dh)
+        && i32::try_from(dw).is_ok()
+        && i32::try_from(dh).is_ok();
+    if !fits {
+        return Err(err(format!(
+            "the data window {width} x {height} at ({px}, {py}) does not fit in the display window {dw} x {dh}"
+        )));
+    }
+    // Half floats for colour channels; depth and variance keep 32 bits
+    let samples = |name: &str, values: Vec<f32>| {
+        let keep_f32 = name == "Z" || name.starts_with("variance.");
+        if options.half && !keep_f32 {
+            FlatSamples::F16(values.into_iter().map(f16::from_f32).collect())
+        } else {
+            FlatSamples::F32(values)
+        }
+    };
     let plane = |c: usize| -> Vec<f32> { rgba.iter().skip(c).step_by(4).copied().collect() };
     let mut list: Vec<AnyChannel<FlatSamples>> = ["R", "G", "B", "A"]
         .iter()
         .enumerate()
-        .map(|(c, n)| AnyChannel::new(*n, FlatSamples::F32(plane(c))))
+        .map(|(c, n)| AnyChannel::new(*n, samples(n, plane(c))))
         .collect();
     for (name, values) in channels {
-        list.push(AnyChannel::new(*name, FlatSamples::F32(values.to_vec())));
+        list.push(AnyChannel::new(*name, samples(name, values.to_vec())));
     }
+    let encoding = Encoding {
+        compression: options.compression.to_exr(),
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let attributes = LayerAttributes::default().with_position(Vec2(px as i32, py as i32));
     let layer = Layer::new(
         (width, height),
-        LayerAttributes::default(),
-        Encoding::FAST_LOSSLESS,
+        attributes,
+        encoding,
         AnyChannels::sort(list.into()),
     );
-    let image = Image::from_layer(layer);
+    let display = IntegerBounds::new(Vec2(0, 0), Vec2(dw, dh));
+    let image = Image::new(ImageAttributes::new(display), layer);
     voltrace_core::atomic::write_atomic(path, |w| {
         image.write().to_buffered(w).map_err(std::io::Error::other)
     })
     .map_err(|e| err(e.to_string()))
+}
+
+/// The data and display windows of an OpenEXR file's first layer.
+pub fn read_exr_windows(path: &Path) -> std::result::Result<ExrWindows, ImageError> {
+    let err = |message: String| ImageError::File {
+        path: path.to_owned(),
+        message,
+    };
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| err(e.to_string()))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| err("no layers".into()))?;
+    let corners = |b: IntegerBounds| {
+        let (x, y) = (i64::from(b.position.x()), i64::from(b.position.y()));
+        [x, y, x + b.size.width() as i64, y + b.size.height() as i64]
+    };
+    Ok(ExrWindows {
+        data: corners(IntegerBounds::new(
+            header.own_attributes.layer_position,
+            header.layer_size,
+        )),
+        display: corners(header.shared_attributes.display_window),
+    })
 }
 
 /// The names of the channels of an OpenEXR file's first layer, sorted.
@@ -240,13 +378,80 @@ mod tests {
     }
 
     #[test]
+    fn windows_half_and_compression_are_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let rgba: Vec<f32> = (0..3 * 2 * 4).map(|i| i as f32 * 0.25 + 0.5).collect();
+        let z = [1.0f32 / 3.0; 6];
+        for compression in [
+            ExrCompression::None,
+            ExrCompression::Rle,
+            ExrCompression::Zip,
+            ExrCompression::Piz,
+        ] {
+            let p = dir.path().join(format!("{}.exr", compression.name()));
+            let options = ExrOptions {
+                position: [5, 7],
+                display: Some([20, 10]),
+                half: true,
+                compression,
+            };
+            write_exr_with(&p, 3, 2, &rgba, &[("Z", &z)], &options).unwrap();
+            let w = read_exr_windows(&p).unwrap();
+            assert_eq!(w.data, [5, 7, 8, 9]);
+            assert_eq!(w.display, [0, 0, 20, 10]);
+            // Quarter steps below 6 are exact in half floats; Z keeps 32 bits
+            let (width, height, back) = read_exr_rgba(&p).unwrap();
+            assert_eq!((width, height, back), (3, 2, rgba.clone()));
+            assert_eq!(read_exr_channel(&p, "Z").unwrap().2, z.to_vec());
+            let meta = exr::meta::MetaData::read_from_file(&p, false).unwrap();
+            let h = &meta.headers[0];
+            assert_eq!(h.compression, compression.to_exr());
+            let types: Vec<SampleType> = h.channels.list.iter().map(|c| c.sample_type).collect();
+            // A B G R Z, sorted
+            assert_eq!(types[..4], [SampleType::F16; 4]);
+            assert_eq!(types[4], SampleType::F32);
+        }
+        // A third in half floats is not a third
+        let p = dir.path().join("h.exr");
+        let third = vec![1.0f32 / 3.0; 4];
+        let half = ExrOptions {
+            half: true,
+            ..ExrOptions::default()
+        };
+        write_exr_with(&p, 1, 1, &third, &[], &half).unwrap();
+        let back = read_exr_rgba(&p).unwrap().2;
+        assert!(back[0] != third[0] && (back[0] - third[0]).abs() < 1e-3);
+        // The default: the data window is the display window, at 0, 0, 32-bit, zip
+        write_exr(&p, 3, 2, &rgba).unwrap();
+        let w = read_exr_windows(&p).unwrap();
+        assert_eq!((w.data, w.display), ([0, 0, 3, 2], [0, 0, 3, 2]));
+        let too_big = ExrOptions {
+            position: [18, 0],
+            display: Some([20, 10]),
+            ..ExrOptions::default()
+        };
+        let e = write_exr_with(&p, 3, 2, &rgba, &[], &too_big).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("does not fit in the display window 20 x 10"),
+            "{e}"
+        );
+        assert_eq!("PIZ".parse(), Ok(ExrCompression::Piz));
+        let e = "b44".parse::<ExrCompression>().unwrap_err();
+        assert_eq!(
+            e,
+            "unknown EXR compression \"b44\": expected zip, piz, rle, none"
+        );
+    }
+
+    #[test]
     fn png_is_written_and_unwritable_path_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.png");
         crate::write_png(&p, 2, 1, &[[0.0; 3], [1.0; 3]], 0.0, crate::ToneMap::Filmic).unwrap();
         assert!(std::fs::metadata(&p).unwrap().len() > 0);
         let bad = dir.path().join("no/such/dir/a.png");
-        let e = crate::write_png(&bad, 1, 1, &[[0.0; 3]], 0.0, crate::ToneMap::Clamp).unwrap_err();
+        let e = crate::write_png(&bad, 1, 1, &[[0.0; 3]], 0.0, crate::ToneMap::Linear).unwrap_err();
         assert!(e.to_string().contains("a.png"));
     }
 
@@ -281,7 +486,7 @@ mod tests {
         assert!(!p.exists());
         let png = dir.path().join("w.png");
         let e =
-            crate::write_png(&png, 2, 2, &[[0.0; 3]; 3], 0.0, crate::ToneMap::Clamp).unwrap_err();
+            crate::write_png(&png, 2, 2, &[[0.0; 3]; 3], 0.0, crate::ToneMap::Linear).unwrap_err();
         assert_eq!(e.to_string(), "write_png: rgb: 3 values, 4 expected");
         assert!(!png.exists());
     }
