@@ -129,13 +129,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     if let Some(out) = a.output {
         let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
-        voltrace_image::write_png(
+        voltrace_image::write_png_with(
             &out.with_extension("png"),
             film.width,
             film.height,
             &rgb,
-            loaded.output.exposure,
-            voltrace_image::ToneMap::Filmic,
+            Some(&film.alpha),
+            &loaded.output.display_options(),
         )?;
         voltrace_image::write_exr(
             &out.with_extension("exr"),

@@ -10,12 +10,14 @@
 //! voltrace simulate scenes/cumulus/paper.toml -o cumulus/   # ql_NNNN.npy frames; reruns resume
 //! voltrace roofline                                 # lookups/s and memory bandwidth of this machine
 //! voltrace animate 'out/anim/f_*.png' -o cloud.gif   # frames to an animated GIF (or .mp4 with ffmpeg)
+//! voltrace tonemap cloud.exr -o cloud.png --exposure 1 --tonemap filmic  # re-tone-map an EXR
 //! ```
 
 mod animate;
 mod bench;
 mod compare;
 mod frames;
+mod image_flags;
 mod noise;
 mod output;
 mod particles;
@@ -23,6 +25,7 @@ mod render;
 mod roofline;
 mod simulate;
 mod terrain;
+mod tonemap;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -60,6 +63,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Make an animated GIF (or an MP4, with ffmpeg on PATH) of numbered PNG frames.
     Animate(animate::AnimateArgs),
+    /// Tone-map a linear OpenEXR to a PNG (exposure, curve, dither, alpha, 16-bit).
+    Tonemap(tonemap::TonemapArgs),
 }
 
 /// A run stopped by SIGINT / SIGTERM after writing what it had: exit status 130.
@@ -153,6 +158,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(a),
         Command::Roofline(a) => roofline::run(a),
         Command::Animate(a) => animate::run(a),
+        Command::Tonemap(a) => tonemap::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

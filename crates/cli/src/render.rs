@@ -2,13 +2,13 @@
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use voltrace_image::ToneMap;
 use voltrace_render::{Film, RenderStats};
 use voltrace_scene::job::{show_frame, Overrides, Tile};
-use voltrace_scene::{LoadedScene, ToneCurve};
+use voltrace_scene::LoadedScene;
 
 /// Render a scene file.
 #[derive(clap::Args, Debug)]
@@ -68,6 +68,16 @@ pub struct RenderArgs {
     /// docs/SCENES.md, "EXR layers".
     #[arg(long, value_delimiter = ',')]
     pub layers: Vec<String>,
+    #[command(flatten)]
+    pub png: crate::image_flags::PngFlags,
+    #[command(flatten)]
+    pub exr: crate::image_flags::ExrFlags,
+}
+
+/// Applies the display and file format flags over the scene's `[output]`.
+fn apply_output_flags(a: &RenderArgs, loaded: &mut LoadedScene) {
+    a.png.apply(&mut loaded.output);
+    a.exr.apply(&mut loaded.output);
 }
 
 /// Checks `--layers` before anything is rendered.
@@ -176,17 +186,60 @@ fn partial_path(path: &Path) -> PathBuf {
 }
 
 /// Writes the film to `files` (`.png` and/or `.exr`): each to a temporary file first,
-/// then all renamed into place together.
-fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result<()> {
+/// then all renamed into place together. Returns the PNG's exposure in stops, if one
+/// was written.
+fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result<Option<f32>> {
     let mut staged = crate::output::Staged::new();
+    let stops = Cell::new(None);
     for f in files {
         if crate::output::extension(f) == "png" {
-            staged.write(f, |t| write_png(t, film, loaded))?;
+            staged.write(f, |t| {
+                stops.set(Some(write_png(t, film, loaded)?));
+                Ok(())
+            })?;
         } else {
-            staged.write(f, |t| write_exr(t, film))?;
+            staged.write(f, |t| write_exr_of(t, film, loaded))?;
         }
     }
-    staged.commit()
+    staged.commit()?;
+    Ok(stops.get())
+}
+
+/// Warnings about a finished image that is probably not what was meant: black (no
+/// light reaches the camera) or without any medium in view.
+pub fn image_warnings(film: &Film, loaded: &LoadedScene) -> Vec<String> {
+    let mut out = Vec::new();
+    if film.rgb.iter().all(|c| !(c.max_element() > 0.0)) {
+        out.push(
+            "the image is black: no light reaches the camera (are there lights, do they \
+             reach the media, is the medium's albedo or emission 0?)"
+                .to_string(),
+        );
+    }
+    if !loaded.scene.media.is_empty() && film.alpha.iter().all(|a| !(*a > 0.0)) {
+        out.push(
+            "the camera sees no medium: every pixel's transmittance is 1 (check \
+             camera.position, look_at and fov against the media's bounds)"
+                .to_string(),
+        );
+    }
+    let scene = &loaded.scene;
+    if loaded.output.alpha && (scene.has_environment() || !scene.surfaces.is_empty()) {
+        out.push(
+            "PNG alpha covers the media only: the sky or environment and the surfaces \
+             stay in the colour, and a surface seen without a medium in front is \
+             transparent"
+                .to_string(),
+        );
+    }
+    out
+}
+
+/// Prints [`image_warnings`] to stderr.
+fn warn_about(film: &Film, loaded: &LoadedScene) {
+    for w in image_warnings(film, loaded) {
+        eprintln!("warning: {w}");
+    }
 }
 
 pub fn run(a: RenderArgs) -> Result<()> {
@@ -201,16 +254,18 @@ pub fn run(a: RenderArgs) -> Result<()> {
     clean_stale(&[files.clone(), partials.clone()].concat());
     let o = overrides(&a);
     let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
+    apply_output_flags(&a, &mut loaded);
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
     let (mut film, stats, seconds) = render(&loaded, a.quiet)?;
     if !stats.interrupted {
         add_layers(&a, &mut film, &loaded)?;
+        warn_about(&film, &loaded);
     }
     // An interrupted render never replaces a complete image: beside one, it is written
     // as OUT.partial.png / .exr.
     let beside = stats.interrupted && files.iter().any(|f| f.exists());
     let written = if beside { &partials } else { &files };
-    write_outputs(written, &film, &loaded)?;
+    let stops = write_outputs(written, &film, &loaded)?;
     if stats.interrupted {
         let names: Vec<String> = written.iter().map(|f| f.display().to_string()).collect();
         return Err(crate::Interrupted(format!(
@@ -253,6 +308,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
             events.as_deref().unwrap_or(""),
             outputs.join(", ")
         );
+        if let Some(s) = stops.filter(|_| loaded.output.exposure.auto) {
+            eprintln!("exposure {}: {s:+.2} stops", loaded.output.exposure);
+        }
         if events.is_some() && stats.shadow_rays > 0 {
             eprintln!(
                 "path: {:.1} density lookups per shadow ray ({:.0}% of {:.3e} lookups)",
@@ -309,6 +367,7 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
         )?)
     };
     let mut loaded = load(range.start)?;
+    apply_output_flags(a, &mut loaded);
     let tile = window(a, loaded.settings.width, loaded.settings.height)?;
     loaded.settings.window = tile;
     if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -348,6 +407,7 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
         }
         if per_frame && frame != range.start {
             loaded = load(frame)?;
+            apply_output_flags(a, &mut loaded);
             loaded.settings.window = tile;
         }
         show_frame(&mut loaded, &a.scene, frame, base_seed)?;
@@ -360,6 +420,9 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
             .into());
         }
         add_layers(a, &mut film, &loaded)?;
+        if done == 0 {
+            warn_about(&film, &loaded);
+        }
         let files: Vec<PathBuf> = [
             (!a.no_png).then(|| png.clone()),
             (!a.no_exr).then(|| exr.clone()),
@@ -500,8 +563,21 @@ pub fn render_complete(loaded: &LoadedScene, quiet: bool) -> Result<(Film, Rende
 }
 
 /// The linear EXR: RGBA, plus the variance layer when the integrator estimated one and
-/// the film's optional layers.
-pub fn write_exr(path: &Path, film: &Film) -> Result<()> {
+/// the film's optional layers, as `[output]` says (half, compression), the film's
+/// window placed in the whole image (the data window of a `--window` or `--tile`
+/// render).
+fn write_exr_of(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<()> {
+    let [x0, y0, _, _] = loaded.settings.pixel_window();
+    let options = voltrace_image::ExrOptions {
+        position: [x0, y0],
+        display: Some([loaded.settings.width, loaded.settings.height]),
+        ..loaded.output.exr_options()
+    };
+    write_exr_with(path, film, &options)
+}
+
+/// The EXR of `film` with `options`.
+fn write_exr_with(path: &Path, film: &Film, options: &voltrace_image::ExrOptions) -> Result<()> {
     let mut variance: Vec<(String, Vec<f32>)> = Vec::new();
     if let Some(v) = &film.variance {
         for (c, name) in ["variance.R", "variance.G", "variance.B"]
@@ -516,33 +592,49 @@ pub fn write_exr(path: &Path, film: &Film) -> Result<()> {
         .chain(&film.layers)
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
-    if channels.is_empty() {
-        voltrace_image::write_exr(path, film.width, film.height, &film.to_rgba())?;
-    } else {
-        voltrace_image::write_exr_layers(
-            path,
-            film.width,
-            film.height,
-            &film.to_rgba(),
-            &channels,
-        )?;
-    }
+    voltrace_image::write_exr_with(
+        path,
+        film.width,
+        film.height,
+        &film.to_rgba(),
+        &channels,
+        options,
+    )?;
     Ok(())
 }
 
-fn write_png(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<()> {
-    let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
-    let curve = match loaded.output.tonemap {
-        ToneCurve::Clamp => ToneMap::Clamp,
-        ToneCurve::Filmic => ToneMap::Filmic,
+/// The PNG, as `[output]` says; returns the exposure applied, in stops. With alpha, a
+/// constant backdrop (no sky, no surfaces) is taken out of the colour, so that the
+/// media alone are over a transparent background.
+fn write_png(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<f32> {
+    let [x0, y0, _, _] = loaded.settings.pixel_window();
+    let options = voltrace_image::DisplayOptions {
+        origin: [x0, y0],
+        ..loaded.output.display_options()
     };
-    voltrace_image::write_png(
+    let background = loaded.scene.background;
+    let scene = &loaded.scene;
+    let backdrop_only = !scene.has_environment() && scene.surfaces.is_empty();
+    let rgb: Vec<[f32; 3]> = if options.alpha && backdrop_only {
+        // The backdrop is seen through the media with weight 1 - alpha
+        film.rgb
+            .iter()
+            .zip(&film.alpha)
+            .map(|(c, a)| {
+                (*c - background * (1.0 - a))
+                    .max(voltrace_core::Rgb::ZERO)
+                    .to_array()
+            })
+            .collect()
+    } else {
+        film.rgb.iter().map(|c| c.to_array()).collect()
+    };
+    Ok(voltrace_image::write_png_with(
         path,
         film.width,
         film.height,
         &rgb,
-        loaded.output.exposure,
-        curve,
-    )?;
-    Ok(())
+        Some(&film.alpha),
+        &options,
+    )?)
 }

@@ -6,17 +6,67 @@ use crate::checks::finite;
 use crate::desc::{OutputDesc, RenderDesc};
 use crate::error::{SceneError, Source};
 use crate::job::IntegratorKind;
+use voltrace_image::{BitDepth, DisplayOptions, Exposure, ExrCompression, ExrOptions, ToneMap};
 use voltrace_render::{
     Integrator, LightGridSettings, PathTracer, RenderError, RenderSettings, SingleScatter,
 };
 
-/// `[output]` settings.
+/// `[output]` settings: the PNG's display transform and how the files are written.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OutputSettings {
-    /// Exposure, stops.
-    pub exposure: f32,
+    /// Exposure: stops, or automatic plus stops.
+    pub exposure: Exposure,
     /// Display curve.
-    pub tonemap: crate::desc::ToneCurve,
+    pub tonemap: ToneMap,
+    /// Dither 8-bit PNGs.
+    pub dither: bool,
+    /// An alpha channel in the PNG.
+    pub alpha: bool,
+    /// Bits per PNG channel.
+    pub png_depth: BitDepth,
+    /// Half-float colour channels in the EXR.
+    pub exr_half: bool,
+    /// The EXR's compression.
+    pub exr_compression: ExrCompression,
+}
+
+impl OutputSettings {
+    /// The PNG's display options (the whole image from its corner).
+    pub fn display_options(&self) -> DisplayOptions {
+        DisplayOptions {
+            exposure: self.exposure,
+            curve: self.tonemap,
+            dither: self.dither,
+            alpha: self.alpha,
+            depth: self.png_depth,
+            origin: [0, 0],
+        }
+    }
+
+    /// The EXR's options (the whole image from its corner).
+    pub fn exr_options(&self) -> ExrOptions {
+        ExrOptions {
+            half: self.exr_half,
+            compression: self.exr_compression,
+            ..ExrOptions::default()
+        }
+    }
+}
+
+impl Default for OutputSettings {
+    /// A scene file's defaults (`[output]` left out).
+    fn default() -> Self {
+        let desc = OutputDesc::default();
+        Self {
+            exposure: desc.exposure,
+            tonemap: desc.tonemap.into(),
+            dither: desc.dither,
+            alpha: desc.alpha,
+            png_depth: BitDepth::Eight,
+            exr_half: desc.exr_half,
+            exr_compression: desc.exr_compression,
+        }
+    }
 }
 
 /// The image, sampling and march settings of `[render]`.
@@ -105,10 +155,20 @@ pub(crate) fn integrator(r: &RenderDesc, src: &Source) -> Result<Integrator, Sce
 
 /// The display transform of `[output]`.
 pub(crate) fn output_settings(o: &OutputDesc, src: &Source) -> Result<OutputSettings, SceneError> {
-    finite(src, "output.exposure", &[o.exposure])?;
+    finite(src, "output.exposure", &[o.exposure.stops])?;
+    let png_depth = match o.png_bits {
+        8 => BitDepth::Eight,
+        16 => BitDepth::Sixteen,
+        n => return Err(src.error("output.png_bits", format!("{n}: expected 8 or 16"))),
+    };
     Ok(OutputSettings {
         exposure: o.exposure,
-        tonemap: o.tonemap,
+        tonemap: o.tonemap.into(),
+        dither: o.dither,
+        alpha: o.alpha,
+        png_depth,
+        exr_half: o.exr_half,
+        exr_compression: o.exr_compression,
     })
 }
 
@@ -116,7 +176,6 @@ pub(crate) fn output_settings(o: &OutputDesc, src: &Source) -> Result<OutputSett
 mod tests {
     use super::*;
     use crate::build::tests::{desc_of, source, MINIMAL};
-    use crate::desc::ToneCurve;
     use voltrace_render::LightGridMethod;
 
     /// The scene text with `render` as its `[render]` table.
@@ -208,12 +267,68 @@ mod tests {
     fn output_settings_and_tone_curves() {
         let t = format!("{MINIMAL}[output]\nexposure = 1.5\ntonemap = \"clamp\"\n");
         let o = output_settings(&desc_of(&t).output, &source(&t)).unwrap();
-        assert_eq!((o.exposure, o.tonemap), (1.5, ToneCurve::Clamp));
+        assert_eq!(
+            (o.exposure, o.tonemap),
+            (Exposure::fixed(1.5), ToneMap::Linear)
+        );
+        assert_eq!(
+            o,
+            OutputSettings {
+                exposure: Exposure::fixed(1.5),
+                tonemap: ToneMap::Linear,
+                ..OutputSettings::default()
+            }
+        );
+        for (name, curve) in [
+            ("linear", ToneMap::Linear),
+            ("filmic", ToneMap::Filmic),
+            ("agx", ToneMap::Agx),
+        ] {
+            let t = format!("{MINIMAL}[output]\ntonemap = \"{name}\"\nexposure = -2\n");
+            let o = output_settings(&desc_of(&t).output, &source(&t)).unwrap();
+            assert_eq!((o.tonemap, o.exposure), (curve, Exposure::fixed(-2.0)));
+        }
+        let t = format!(
+            "{MINIMAL}[output]\nexposure = \"auto-0.5\"\ndither = false\nalpha = true\n\
+             png_bits = 16\nexr_half = true\nexr_compression = \"piz\"\n"
+        );
+        let o = output_settings(&desc_of(&t).output, &source(&t)).unwrap();
+        assert_eq!(
+            o.exposure,
+            Exposure {
+                stops: -0.5,
+                auto: true
+            }
+        );
+        assert!(!o.dither && o.alpha && o.exr_half);
+        assert_eq!(
+            (o.png_depth, o.exr_compression),
+            (BitDepth::Sixteen, ExrCompression::Piz)
+        );
+        assert_eq!(o.display_options().depth, BitDepth::Sixteen);
+        assert_eq!(o.exr_options().compression, ExrCompression::Piz);
         let t = format!("{MINIMAL}[output]\ntonemap = \"aces\"\n");
         let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
         assert_eq!(
             e,
-            "s.toml:5: output.tonemap: unknown variant `aces`, expected `clamp` or `filmic`"
+            "s.toml:5: output.tonemap: unknown variant `aces`, expected one of `clamp`, `linear`, `filmic`, `agx`"
+        );
+        let t = format!("{MINIMAL}[output]\nexposure = \"bright\"\n");
+        let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
+        assert!(
+            e.starts_with("s.toml:5: output.exposure: exposure \"bright\": expected stops"),
+            "{e}"
+        );
+        let t = format!("{MINIMAL}[output]\npng_bits = 12\n");
+        let e = output_settings(&desc_of(&t).output, &source(&t))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "s.toml:5: output.png_bits: 12: expected 8 or 16");
+        let t = format!("{MINIMAL}[output]\nexr_compression = \"b44\"\n");
+        let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
+        assert!(
+            e.contains("output.exr_compression: unknown variant `b44`"),
+            "{e}"
         );
         let t = format!("{MINIMAL}[output]\nexposure = nan\n");
         let e = output_settings(&desc_of(&t).output, &source(&t))

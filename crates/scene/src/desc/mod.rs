@@ -146,7 +146,7 @@ mod tests {
              [[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nmaterial = { type = \"glass\" }\n",
         );
         assert_eq!(d.render.p1_solver, voltrace_render::P1Solver::Sor);
-        assert_eq!(d.output.tonemap, ToneCurve::Clamp);
+        assert_eq!(d.output.tonemap, ToneCurve::Linear);
         assert_eq!(d.camera.kind, CameraType::Orthographic);
         assert_eq!(
             d.lights[0],
@@ -186,7 +186,7 @@ mod tests {
             d.render.light_grid_method,
             voltrace_render::LightGridMethod::Columns
         );
-        assert_eq!(d.output.tonemap, ToneCurve::Filmic);
+        assert_eq!(d.output.tonemap, ToneCurve::Agx);
         assert_eq!(d.camera.kind, CameraType::Perspective);
         let m = &d.media[0];
         assert_eq!(

@@ -2,6 +2,7 @@
 //! transform.
 
 use serde::Deserialize;
+use voltrace_image::{Exposure, ExrCompression, ToneMap};
 use voltrace_render::{FluxLimiter, LightGridMethod, P1Solver};
 
 /// `[render]`.
@@ -148,31 +149,98 @@ enum FluxLimiterName {
     Sum,
 }
 
-/// The PNG display curve (`tonemap = "filmic" | "clamp"`).
+/// The PNG display curve (`tonemap = "agx" | "filmic" | "linear"`; `"clamp"` is
+/// `"linear"`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ToneCurve {
-    /// Clip at 1.
-    Clamp,
-    /// ACES filmic fit.
+    /// No curve: clip at 1.
+    #[serde(alias = "clamp")]
+    Linear,
+    /// ACES filmic fit with its pre-exposure, on luminance (hue kept).
     Filmic,
+    /// AgX base contrast (Blender 4).
+    Agx,
 }
 
-/// `[output]`.
+impl From<ToneCurve> for ToneMap {
+    fn from(c: ToneCurve) -> Self {
+        match c {
+            ToneCurve::Linear => ToneMap::Linear,
+            ToneCurve::Filmic => ToneMap::Filmic,
+            ToneCurve::Agx => ToneMap::Agx,
+        }
+    }
+}
+
+/// `exr_compression = "zip" | "piz" | "rle" | "none"`.
+#[derive(Deserialize)]
+#[serde(remote = "ExrCompression", rename_all = "snake_case")]
+enum ExrCompressionName {
+    None,
+    Rle,
+    Zip,
+    Piz,
+}
+
+/// `exposure = 1.5` (stops), `"auto"` or `"auto+STOPS"` (the image's key brought to
+/// mid grey, then STOPS more).
+fn exposure<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Exposure, D::Error> {
+    struct Visitor;
+    impl serde::de::Visitor<'_> for Visitor {
+        type Value = Exposure;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("stops (a number), \"auto\" or \"auto+STOPS\"")
+        }
+
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Exposure, E> {
+            Ok(Exposure::fixed(v as f32))
+        }
+
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Exposure, E> {
+            Ok(Exposure::fixed(v as f32))
+        }
+
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Exposure, E> {
+            v.parse().map_err(E::custom)
+        }
+    }
+    d.deserialize_any(Visitor)
+}
+
+/// `[output]`: the display transform of the PNG and how the files are written.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputDesc {
-    /// Exposure in stops.
-    pub exposure: f32,
+    /// Exposure in stops, or automatic.
+    #[serde(deserialize_with = "exposure")]
+    pub exposure: Exposure,
     /// The display curve.
     pub tonemap: ToneCurve,
+    /// Dither 8-bit PNGs.
+    pub dither: bool,
+    /// An alpha channel in the PNG (1 - transmittance of the media).
+    pub alpha: bool,
+    /// Bits per PNG channel: 8 or 16.
+    pub png_bits: u32,
+    /// Half-float colour channels in the EXR.
+    pub exr_half: bool,
+    /// The EXR's compression.
+    #[serde(with = "ExrCompressionName")]
+    pub exr_compression: ExrCompression,
 }
 
 impl Default for OutputDesc {
     fn default() -> Self {
         Self {
-            exposure: 0.0,
-            tonemap: ToneCurve::Filmic,
+            exposure: Exposure::default(),
+            tonemap: ToneCurve::Agx,
+            dither: true,
+            alpha: false,
+            png_bits: 8,
+            exr_half: false,
+            exr_compression: ExrCompression::Zip,
         }
     }
 }
