@@ -20,7 +20,7 @@ use voltrace_core::grid::SparseGrid;
 use voltrace_core::{DenseGrid, DensityGrid};
 use voltrace_media::Medium;
 use voltrace_scene::job::{Overrides, RenderJob, RenderOverrides, Tile};
-use voltrace_scene::{LoadedScene, ToneCurve};
+use voltrace_scene::LoadedScene;
 
 /// The name errors give a scene built from a dict.
 const DICT_FILE: &str = "<dict>";
@@ -67,19 +67,17 @@ impl Scene {
         self.job.loaded.integrator.name()
     }
 
-    /// `output.exposure` (stops), as the PNG writer uses it.
+    /// `output.exposure` (stops; with `"auto+STOPS"` the STOPS), as the PNG writer
+    /// uses it.
     #[getter]
     fn exposure(&self) -> f32 {
-        self.job.loaded.output.exposure
+        self.job.loaded.output.exposure.stops
     }
 
-    /// `output.tonemap`: `"clamp"` or `"filmic"`.
+    /// `output.tonemap`: `"agx"`, `"filmic"` or `"linear"`.
     #[getter]
     fn tonemap(&self) -> &'static str {
-        match self.job.loaded.output.tonemap {
-            ToneCurve::Clamp => "clamp",
-            ToneCurve::Filmic => "filmic",
-        }
+        self.job.loaded.output.tonemap.name()
     }
 
     /// The animation frame the scene was loaded for, or `None`.
@@ -631,11 +629,72 @@ fn write_exr(
     .map_err(image_error)
 }
 
+/// An `exposure` argument: stops (a number) or `"auto"` / `"auto+STOPS"`.
+fn exposure_arg(v: &Bound<'_, PyAny>) -> PyResult<voltrace_image::Exposure> {
+    if let Ok(text) = v.extract::<String>() {
+        return text
+            .parse()
+            .map_err(|e| PyValueError::new_err(format!("exposure: {e}")));
+    }
+    let stops: f32 = v.extract().map_err(|_| {
+        PyValueError::new_err("exposure: expected stops (a number), \"auto\" or \"auto+STOPS\"")
+    })?;
+    if !stops.is_finite() {
+        return Err(PyValueError::new_err(format!(
+            "exposure: {stops}: must be finite"
+        )));
+    }
+    Ok(voltrace_image::Exposure::fixed(stops))
+}
+
+/// The display options of a PNG: `scene`'s `[output]` (without a scene, a scene
+/// file's defaults), then the keywords given.
+fn display_options(
+    scene: Option<&Scene>,
+    exposure: Option<&Bound<'_, PyAny>>,
+    curve: Option<&str>,
+) -> PyResult<voltrace_image::DisplayOptions> {
+    let mut o = scene.map_or_else(voltrace_scene::OutputSettings::default, |s| {
+        s.job.loaded.output
+    });
+    if let Some(e) = exposure {
+        o.exposure = exposure_arg(e)?;
+    }
+    if let Some(t) = curve {
+        o.tonemap = t
+            .parse()
+            .map_err(|e| PyValueError::new_err(format!("tonemap: {e}")))?;
+    }
+    Ok(o.display_options())
+}
+
+/// `rgba`'s pixels as linear RGB and alpha (float32 `(height, width, 4)` or
+/// `(height, width, 3)`, alpha 1): (height, width, rgb, alpha).
+type Pixels = (usize, usize, Vec<[f32; 3]>, Vec<f32>);
+
+/// Reads `rgba` (3 or 4 channels) as [`Pixels`].
+fn pixels_of(rgba: &Bound<'_, PyAny>) -> PyResult<Pixels> {
+    let channels = match rgba.getattr("shape")?.extract::<Vec<usize>>()?.get(2) {
+        Some(3) => 3,
+        _ => 4,
+    };
+    let (h, w, values) = image_values(rgba, channels, "rgba")?;
+    let rgb = values
+        .chunks_exact(channels)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let alpha = values
+        .chunks_exact(channels)
+        .map(|p| if channels == 4 { p[3] } else { 1.0 })
+        .collect();
+    Ok((h, w, rgb, alpha))
+}
+
 /// Writes the RGB of `rgba` (float32 `(height, width, 4)` or `(height, width, 3)`,
-/// linear) as an 8-bit sRGB PNG, atomically, tone-mapped as the command line does:
-/// with `scene`'s `[output]` exposure and curve (without a scene, a scene file's
-/// defaults: exposure 0, filmic), or `exposure` (stops) and `tonemap` (`"clamp"` or
-/// `"filmic"`) given here.
+/// linear) as a dithered 8-bit sRGB PNG, atomically, tone-mapped as the command line
+/// does: with `scene`'s `[output]` (without a scene, a scene file's defaults:
+/// exposure 0, agx), or `exposure` (stops, `"auto"` or `"auto+STOPS"`) and `tonemap`
+/// (`"agx"`, `"filmic"` or `"linear"`) given here.
 #[pyfunction]
 #[pyo3(signature = (path, rgba, scene=None, exposure=None, tonemap=None))]
 fn write_png(
@@ -643,45 +702,60 @@ fn write_png(
     path: PathBuf,
     rgba: &Bound<'_, PyAny>,
     scene: Option<&Scene>,
-    exposure: Option<f32>,
+    exposure: Option<&Bound<'_, PyAny>>,
     tonemap: Option<&str>,
 ) -> PyResult<()> {
-    let channels = match rgba.getattr("shape")?.extract::<Vec<usize>>()?.get(2) {
-        Some(3) => 3,
-        _ => 4,
+    let options = display_options(scene, exposure, tonemap)?;
+    let (h, w, rgb, alpha) = pixels_of(rgba)?;
+    py.allow_threads(|| voltrace_image::write_png_with(&path, w, h, &rgb, Some(&alpha), &options))
+        .map_err(image_error)?;
+    Ok(())
+}
+
+/// Tone-maps `rgba` (float32 `(height, width, 4)` or `(height, width, 3)`, linear) to
+/// display pixels as the PNG writer does, and returns them: uint8 `(height, width, 3)`
+/// (dithered unless `dither=False`), with `alpha=True` `(height, width, 4)` (straight
+/// alpha from `rgba`'s), with `bits=16` uint16. `exposure` is stops, `"auto"` or
+/// `"auto+STOPS"`; `curve` is `"agx"`, `"filmic"` or `"linear"`; both default to
+/// `scene`'s `[output]` (without a scene: 0 and agx).
+#[pyfunction]
+#[pyo3(signature = (rgba, exposure=None, curve=None, scene=None, dither=true, alpha=false, bits=8))]
+#[allow(clippy::too_many_arguments)]
+fn tonemap<'py>(
+    py: Python<'py>,
+    rgba: &Bound<'py, PyAny>,
+    exposure: Option<&Bound<'py, PyAny>>,
+    curve: Option<&str>,
+    scene: Option<&Scene>,
+    dither: bool,
+    alpha: bool,
+    bits: u32,
+) -> PyResult<PyObject> {
+    let mut options = display_options(scene, exposure, curve)?;
+    options.dither = dither;
+    options.alpha = alpha;
+    options.depth = match bits {
+        8 => voltrace_image::BitDepth::Eight,
+        16 => voltrace_image::BitDepth::Sixteen,
+        n => {
+            return Err(PyValueError::new_err(format!(
+                "bits: {n}: expected 8 or 16"
+            )))
+        }
     };
-    let (h, w, values) = image_values(rgba, channels, "rgba")?;
-    let (mut e, mut curve) = match scene {
-        Some(s) => (
-            s.job.loaded.output.exposure,
-            match s.job.loaded.output.tonemap {
-                ToneCurve::Clamp => voltrace_image::ToneMap::Clamp,
-                ToneCurve::Filmic => voltrace_image::ToneMap::Filmic,
-            },
-        ),
-        // A scene file's defaults ([output] left out)
-        None => (0.0, voltrace_image::ToneMap::Filmic),
-    };
-    if let Some(x) = exposure {
-        e = x;
-    }
-    if let Some(t) = tonemap {
-        curve = match t {
-            "clamp" => voltrace_image::ToneMap::Clamp,
-            "filmic" => voltrace_image::ToneMap::Filmic,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "tonemap: \"{other}\": expected \"clamp\" or \"filmic\""
-                )))
-            }
-        };
-    }
-    let rgb: Vec<[f32; 3]> = values
-        .chunks_exact(channels)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    py.allow_threads(|| voltrace_image::write_png(&path, w, h, &rgb, e, curve))
-        .map_err(image_error)
+    let (h, w, rgb, a) = pixels_of(rgba)?;
+    let image = py
+        .allow_threads(|| voltrace_image::encode_display(w, h, &rgb, Some(&a), &options))
+        .map_err(image_error)?;
+    let c = image.channels;
+    Ok(match image.pixels {
+        voltrace_image::DisplayPixels::U8(v) => {
+            v.into_pyarray(py).reshape([h, w, c])?.into_any().unbind()
+        }
+        voltrace_image::DisplayPixels::U16(v) => {
+            v.into_pyarray(py).reshape([h, w, c])?.into_any().unbind()
+        }
+    })
 }
 
 /// A cloud-water frame: `[nx, ny, nz]` and the values, x fastest.
@@ -878,6 +952,7 @@ fn _voltrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(write_exr, m)?)?;
     m.add_function(wrap_pyfunction!(write_png, m)?)?;
+    m.add_function(wrap_pyfunction!(tonemap, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

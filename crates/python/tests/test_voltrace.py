@@ -250,7 +250,7 @@ def test09_frames_tiles_and_writers_like_the_cli(tmp_path):
     still = voltrace.load_file(f)
     s4 = voltrace.load_file(f, frame=4)
     assert (still.frame, s4.frame, s4.keyframes) == (None, 4, (0.0, 10.0))
-    assert (s4.exposure, s4.tonemap) == (0.0, "filmic")
+    assert (s4.exposure, s4.tonemap) == (0.0, "agx")
     # A frame has its own camera and seed; the same frame loads the same every time
     a, b = voltrace.render(s4), voltrace.render(voltrace.load_file(f, frame=4))
     assert np.array_equal(a, b) and not np.array_equal(a, voltrace.render(still))
@@ -269,8 +269,17 @@ def test09_frames_tiles_and_writers_like_the_cli(tmp_path):
         voltrace.write_exr(tmp_path / "x.exr", np.zeros((4, 4)))
     with pytest.raises(OSError, match="no_such_dir"):
         voltrace.write_png(tmp_path / "no_such_dir" / "x.png", img)
-    with pytest.raises(ValueError, match=r'tonemap: "aces": expected "clamp" or "filmic"'):
+    with pytest.raises(ValueError, match=r'tonemap: unknown tone map "aces": expected linear, filmic or agx'):
         voltrace.write_png(tmp_path / "x.png", img, tonemap="aces")
+    # tonemap returns the PNG's pixels; one stop up on half the radiance is the same
+    px = voltrace.tonemap(img, scene=s4)
+    assert px.dtype == np.uint8 and px.shape == img.shape[:2] + (3,)
+    half = img.copy()
+    half[..., :3] *= 0.5
+    assert np.array_equal(voltrace.tonemap(half, exposure=1.0, scene=s4), px)
+    assert voltrace.tonemap(img, alpha=True, bits=16, curve="filmic").dtype == np.uint16
+    with pytest.raises(ValueError, match="bits: 12: expected 8 or 16"):
+        voltrace.tonemap(img, bits=12)
     with pytest.raises(ValueError, match="threads: 0: must be at least 1"):
         voltrace.render(s4, threads=0)
     exe = need_cli()

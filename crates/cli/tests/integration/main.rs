@@ -14,4 +14,5 @@ mod particles;
 mod simulate;
 mod terrain;
 mod tiles;
+mod tonemap;
 mod vdb;

@@ -45,6 +45,10 @@ Functions:
   exposure=None, tonemap=None)``: the command line's writers (the same bytes as
   ``voltrace render``), atomic: a temporary file renamed into place. ``channels`` is
   ``render``'s layer dict; the PNG is tone-mapped with the scene's ``[output]``.
+- ``tonemap(rgba, exposure=None, curve=None, scene=None, dither=True, alpha=False,
+  bits=8)`` -> uint8 ``(height, width, 3)`` (``(..., 4)`` with ``alpha``, uint16 with
+  ``bits=16``): the PNG writer's pixels. ``exposure`` is stops, ``"auto"`` or
+  ``"auto+STOPS"``; ``curve`` is ``"agx"``, ``"filmic"`` or ``"linear"``.
 - ``noise(dims=(nx, ny, nz), beta=3.0, seed=0, ...)`` -> ``(nz, ny, nx)`` float32, the
   keys of ``density = { type = "noise" }``.
 - ``terrain(size=257, extent=(-1, -1, 1, 1), height=0.6, roughness=0.8, seed=0,
@@ -82,6 +86,7 @@ from ._voltrace import (  # noqa: F401
     render,
     simulate,
     terrain,
+    tonemap,
     write_exr,
     write_png,
 )
@@ -96,6 +101,7 @@ __all__ = [
     "render",
     "simulate",
     "terrain",
+    "tonemap",
     "write_exr",
     "write_png",
 ]
