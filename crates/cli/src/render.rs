@@ -209,14 +209,14 @@ fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result
 /// light reaches the camera) or without any medium in view.
 pub fn image_warnings(film: &Film, loaded: &LoadedScene) -> Vec<String> {
     let mut out = Vec::new();
-    if film.rgb.iter().all(|c| !(c.max_element() > 0.0)) {
+    if !film.rgb.iter().any(|c| c.max_element() > 0.0) {
         out.push(
             "the image is black: no light reaches the camera (are there lights, do they \
              reach the media, is the medium's albedo or emission 0?)"
                 .to_string(),
         );
     }
-    if !loaded.scene.media.is_empty() && film.alpha.iter().all(|a| !(*a > 0.0)) {
+    if !loaded.scene.media.is_empty() && !film.alpha.iter().any(|a| *a > 0.0) {
         out.push(
             "the camera sees no medium: every pixel's transmittance is 1 (check \
              camera.position, look_at and fov against the media's bounds)"

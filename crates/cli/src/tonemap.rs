@@ -52,7 +52,7 @@ pub fn run(a: TonemapArgs) -> Result<()> {
         Ok(())
     })?;
     staged.commit()?;
-    if rgb.iter().all(|c| !(c[0].max(c[1]).max(c[2]) > 0.0)) {
+    if !rgb.iter().any(|c| c[0].max(c[1]).max(c[2]) > 0.0) {
         eprintln!(
             "warning: {} is black: every pixel is 0 (or not a number)",
             a.input.display()
