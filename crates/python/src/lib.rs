@@ -67,11 +67,16 @@ impl Scene {
         self.job.loaded.integrator.name()
     }
 
-    /// `output.exposure` (stops; with `"auto+STOPS"` the STOPS), as the PNG writer
-    /// uses it.
+    /// `output.exposure`, as the PNG writer uses it: stops (a float), or the text
+    /// `"auto"` / `"auto+STOPS"` for an automatic exposure.
     #[getter]
-    fn exposure(&self) -> f32 {
-        self.job.loaded.output.exposure.stops
+    fn exposure(&self, py: Python<'_>) -> PyResult<PyObject> {
+        let e = self.job.loaded.output.exposure;
+        Ok(if e.auto {
+            e.to_string().into_pyobject(py)?.into_any().unbind()
+        } else {
+            e.stops.into_pyobject(py)?.into_any().unbind()
+        })
     }
 
     /// `output.tonemap`: `"agx"`, `"filmic"` or `"linear"`.
