@@ -74,6 +74,33 @@ pub struct RenderArgs {
     pub exr: crate::image_flags::ExrFlags,
 }
 
+/// Checks that the format flags given have their file to act on.
+fn check_format_flags(a: &RenderArgs) -> Result<()> {
+    let p = &a.png;
+    let png_flag = [
+        (p.exposure.is_some(), "--exposure"),
+        (p.tonemap.is_some(), "--tonemap"),
+        (p.no_dither, "--no-dither"),
+        (p.png_alpha, "--png-alpha"),
+        (p.png_bits.is_some(), "--png-bits"),
+    ]
+    .into_iter()
+    .find_map(|(given, name)| given.then_some(name));
+    if let (true, Some(flag)) = (a.no_png, png_flag) {
+        anyhow::bail!("{flag} applies to the PNG: it needs the PNG (drop --no-png)");
+    }
+    let exr_flag = [
+        (a.exr.exr_half, "--exr-half"),
+        (a.exr.exr_compression.is_some(), "--exr-compression"),
+    ]
+    .into_iter()
+    .find_map(|(given, name)| given.then_some(name));
+    if let (true, Some(flag)) = (a.no_exr, exr_flag) {
+        anyhow::bail!("{flag} applies to the EXR: it needs the EXR (drop --no-exr)");
+    }
+    Ok(())
+}
+
 /// Applies the display and file format flags over the scene's `[output]`.
 fn apply_output_flags(a: &RenderArgs, loaded: &mut LoadedScene) {
     a.png.apply(&mut loaded.output);
@@ -244,6 +271,7 @@ fn warn_about(film: &Film, loaded: &LoadedScene) {
 
 pub fn run(a: RenderArgs) -> Result<()> {
     check_layers(&a)?;
+    check_format_flags(&a)?;
     if let Some(range) = &a.frames {
         let range = crate::frames::frame_range("--frames", range)?;
         return animate(&a, range);

@@ -264,6 +264,35 @@ fn png_alpha_and_16_bits() {
     assert_eq!(image::open(&out).unwrap().color(), image::ColorType::Rgba8);
     let o = voltrace(&["render", &plain, "-q", "-o", s(&out), "--png-bits", "12"]);
     assert!(!o.status.success() && stderr(&o).contains("expected 8 or 16"));
+    // Format flags without their file are errors
+    let o = voltrace(&[
+        "render",
+        &plain,
+        "-q",
+        "-o",
+        s(&out),
+        "--png-alpha",
+        "--no-png",
+    ]);
+    assert!(
+        stderr(&o).contains("--png-alpha applies to the PNG: it needs the PNG (drop --no-png)"),
+        "{}",
+        stderr(&o)
+    );
+    let o = voltrace(&[
+        "render",
+        &plain,
+        "-q",
+        "-o",
+        s(&out),
+        "--exr-half",
+        "--no-exr",
+    ]);
+    assert!(
+        stderr(&o).contains("--exr-half applies to the EXR"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
