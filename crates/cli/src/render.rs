@@ -234,7 +234,7 @@ fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result
 
 /// Warnings about a finished image that is probably not what was meant: black (no
 /// light reaches the camera) or without any medium in view.
-pub fn image_warnings(film: &Film, loaded: &LoadedScene) -> Vec<String> {
+fn image_warnings(film: &Film, loaded: &LoadedScene) -> Vec<String> {
     let mut out = Vec::new();
     if !film.rgb.iter().any(|c| c.max_element() > 0.0) {
         out.push(

@@ -63,8 +63,8 @@ impl FromStr for ToneMap {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
-            "linear" | "clamp" | "standard" => Ok(ToneMap::Linear),
-            "filmic" | "aces" => Ok(ToneMap::Filmic),
+            "linear" | "clamp" => Ok(ToneMap::Linear),
+            "filmic" => Ok(ToneMap::Filmic),
             "agx" => Ok(ToneMap::Agx),
             _ => Err(UnknownToneMap(s.to_owned())),
         }
@@ -303,6 +303,7 @@ mod tests {
         }
         assert_eq!("clamp".parse::<ToneMap>(), Ok(ToneMap::Linear));
         assert_eq!("AgX".parse::<ToneMap>(), Ok(ToneMap::Agx));
+        assert!("aces".parse::<ToneMap>().is_err(), "as in scene files");
         let e = "reinhard".parse::<ToneMap>().unwrap_err().to_string();
         assert_eq!(
             e,
