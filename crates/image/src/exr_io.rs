@@ -326,6 +326,42 @@ pub fn read_exr_rgba(path: &Path) -> std::result::Result<(usize, usize, Vec<f32>
 mod tests {
     use super::*;
 
+    /// The exr crate compresses blocks in parallel: the file must not depend on the
+    /// threads (a frame stitched from tiles by `voltrace.distributed` and the command
+    /// line's own are the same bytes), in any compression.
+    #[test]
+    fn exr_bytes_do_not_depend_on_the_thread_count() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (67, 93);
+        let rgba: Vec<f32> = (0..w * h * 4)
+            .map(|i| ((i * 7919) % 1000) as f32 * 1e-3)
+            .collect();
+        let z: Vec<f32> = (0..w * h).map(|i| i as f32).collect();
+        for name in EXR_COMPRESSION_NAMES {
+            let options = ExrOptions {
+                compression: name.parse().unwrap(),
+                ..ExrOptions::default()
+            };
+            let bytes: Vec<Vec<u8>> = [1, 3]
+                .iter()
+                .map(|&threads| {
+                    let p = dir.path().join(format!("{name}_{threads}.exr"));
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap()
+                        .install(|| write_exr_with(&p, w, h, &rgba, &[("Z", &z)], &options))
+                        .unwrap();
+                    std::fs::read(&p).unwrap()
+                })
+                .collect();
+            assert!(
+                bytes[0] == bytes[1],
+                "{name}: the bytes differ between 1 and 3 threads"
+            );
+        }
+    }
+
     #[test]
     fn exr_round_trip_keeps_linear_values() {
         let dir = tempfile::tempdir().unwrap();

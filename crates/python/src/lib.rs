@@ -85,6 +85,18 @@ impl Scene {
         self.job.loaded.output.tonemap.name()
     }
 
+    /// `output.exr_half`: colour channels written as 16-bit floats.
+    #[getter]
+    fn exr_half(&self) -> bool {
+        self.job.loaded.output.exr_half
+    }
+
+    /// `output.exr_compression`: `"zip"`, `"piz"`, `"rle"` or `"none"`.
+    #[getter]
+    fn exr_compression(&self) -> &'static str {
+        self.job.loaded.output.exr_compression.name()
+    }
+
     /// The animation frame the scene was loaded for, or `None`.
     #[getter]
     fn frame(&self) -> Option<usize> {
@@ -597,13 +609,20 @@ fn image_error(e: voltrace_image::ImageError) -> PyErr {
 /// (name -> `(height, width)`, e.g. the layers dict of `render`) become extra channels
 /// in the given order.
 #[pyfunction]
-#[pyo3(signature = (path, rgba, channels=None))]
+#[pyo3(signature = (path, rgba, channels=None, half=false, compression="zip"))]
 fn write_exr(
     py: Python<'_>,
     path: PathBuf,
     rgba: &Bound<'_, PyAny>,
     channels: Option<&Bound<'_, PyDict>>,
+    half: bool,
+    compression: &str,
 ) -> PyResult<()> {
+    let options = voltrace_image::ExrOptions {
+        half,
+        compression: compression.parse().map_err(PyValueError::new_err)?,
+        ..voltrace_image::ExrOptions::default()
+    };
     let (h, w, values) = image_values(rgba, 4, "rgba")?;
     let mut extra: Vec<(String, Vec<f32>)> = Vec::new();
     if let Some(c) = channels {
@@ -621,15 +640,11 @@ fn write_exr(
         }
     }
     py.allow_threads(|| {
-        if extra.is_empty() {
-            voltrace_image::write_exr(&path, w, h, &values)
-        } else {
-            let c: Vec<(&str, &[f32])> = extra
-                .iter()
-                .map(|(n, v)| (n.as_str(), v.as_slice()))
-                .collect();
-            voltrace_image::write_exr_layers(&path, w, h, &values, &c)
-        }
+        let c: Vec<(&str, &[f32])> = extra
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.as_slice()))
+            .collect();
+        voltrace_image::write_exr_with(&path, w, h, &values, &c, &options)
     })
     .map_err(image_error)
 }

@@ -245,6 +245,8 @@ def _render_tile(scene, frame, tile, tiles, overrides, layers, threads):
         "channels": channels,
         "exposure": s.exposure,
         "tonemap": s.tonemap,
+        "exr_half": s.exr_half,
+        "exr_compression": s.exr_compression,
         "seconds": time.perf_counter() - t0,
         "worker": worker,
     }
@@ -416,7 +418,13 @@ def _write_frame(out, name, frame, bands, formats):
 
     files = frame_files(out, name, frame, formats)
     if "exr" in files:
-        voltrace.write_exr(files["exr"], rgba, channels or None)
+        voltrace.write_exr(
+            files["exr"],
+            rgba,
+            channels or None,
+            half=bands[0]["exr_half"],
+            compression=bands[0]["exr_compression"],
+        )
     if "png" in files:
         voltrace.write_png(files["png"], rgba, exposure=bands[0]["exposure"], tonemap=bands[0]["tonemap"])
 
