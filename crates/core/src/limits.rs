@@ -80,15 +80,17 @@ impl Limit {
     /// The limit in force: the environment variable if set, else the default. A
     /// variable that is set but not a whole number is an error.
     pub fn get(&self) -> Result<u64, LimitError> {
-        match std::env::var(self.env) {
-            Err(_) => Ok(self.default),
-            Ok(text) => text.trim().parse().map_err(|_| LimitError::Invalid {
-                env: self.env,
-                text,
-                what: self.what,
-                default: self.default,
-            }),
+        match std::env::var_os(self.env) {
+            None => Ok(self.default),
+            Some(value) => self.parse(&value),
         }
+    }
+
+    /// The limit that the variable's `value` sets: a whole number (spaces around it
+    /// allowed); anything else, text that is not UTF-8 included, is an error naming the
+    /// variable.
+    pub fn parse(&self, value: &std::ffi::OsStr) -> Result<u64, LimitError> {
+        parse_whole(self.env, value, self.what, self.default)
     }
 
     /// A [`LimitError`] naming the limit and how to raise it when `value` exceeds it.
@@ -114,19 +116,30 @@ pub const MEMORY_ENV: &str = "VOLTRACE_MAX_MEMORY";
 /// if set, else three quarters of the machine's memory (the smaller of its physical
 /// memory and a cgroup limit; 16 GiB where neither can be read).
 pub fn memory_budget() -> Result<(u64, &'static str), LimitError> {
-    if let Ok(text) = std::env::var(MEMORY_ENV) {
-        return text
-            .trim()
-            .parse()
-            .map(|b| (b, "set by VOLTRACE_MAX_MEMORY"))
-            .map_err(|_| LimitError::Invalid {
-                env: MEMORY_ENV,
-                text,
-                what: "bytes",
-                default: default_memory_budget(),
-            });
+    if let Some(value) = std::env::var_os(MEMORY_ENV) {
+        return parse_whole(MEMORY_ENV, &value, "bytes", default_memory_budget())
+            .map(|b| (b, "set by VOLTRACE_MAX_MEMORY"));
     }
     Ok((default_memory_budget(), "3/4 of this machine's memory"))
+}
+
+/// The whole number that the variable `env` holds in `value`, or
+/// [`LimitError::Invalid`].
+fn parse_whole(
+    env: &'static str,
+    value: &std::ffi::OsStr,
+    what: &'static str,
+    default: u64,
+) -> Result<u64, LimitError> {
+    value
+        .to_str()
+        .and_then(|t| t.trim().parse().ok())
+        .ok_or_else(|| LimitError::Invalid {
+            env,
+            text: value.to_string_lossy().into_owned(),
+            what,
+            default,
+        })
 }
 
 /// Three quarters of the machine's memory (see [`memory_budget`]).
@@ -260,6 +273,16 @@ mod tests {
             let e = e.to_string();
             assert!(e.contains(env) && e.contains(text), "{e}");
         }
+        // Not UTF-8: an error too, not the default.
+        use std::os::unix::ffi::OsStrExt;
+        let l = Limit {
+            what: "widgets",
+            default: 10,
+            env: "VOLTRACE_TEST_LIMIT_BYTES",
+        };
+        let e = l.parse(std::ffi::OsStr::from_bytes(b"1\xff")).unwrap_err();
+        assert!(matches!(e, LimitError::Invalid { .. }), "{e:?}");
+        assert_eq!(l.parse(std::ffi::OsStr::new(" 42 ")).unwrap(), 42);
     }
 
     #[test]

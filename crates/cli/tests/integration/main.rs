@@ -8,6 +8,7 @@ mod cli;
 mod common;
 mod determinism;
 mod exr_layers;
+mod fuzz_inputs;
 mod hardening;
 mod interrupt;
 mod particles;
