@@ -31,6 +31,11 @@ impl std::fmt::Debug for DenseGrid {
 }
 
 impl DenseGrid {
+    /// The lattice and majorant, which [`DensityGrid::with_bounds`](super::DensityGrid::with_bounds) re-places.
+    pub(super) fn parts_mut(&mut self) -> (&mut Lattice, &mut MajorantGrid) {
+        (&mut self.lattice, &mut self.majorant)
+    }
+
     /// A grid from values in x-fastest order. Rejects wrong lengths, NaN, infinities and
     /// negative values, naming the first bad voxel.
     pub fn new(dims: [usize; 3], data: Vec<f32>, bounds: Bounds3) -> Result<Self, GridError> {

@@ -83,6 +83,12 @@ impl MajorantGrid {
         self.dims
     }
 
+    /// The same blocks over `bounds`: the grid stretched per axis.
+    pub(crate) fn rebound(&mut self, bounds: Bounds3) {
+        self.cell *= bounds.extent() / self.bounds.extent();
+        self.bounds = bounds;
+    }
+
     /// Bytes held by the block maxima.
     pub fn memory_bytes(&self) -> usize {
         self.max.len() * 4

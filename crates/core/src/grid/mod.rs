@@ -22,6 +22,7 @@ pub use sparse::{SparseGrid, SparseGridBuilder};
 
 use crate::math::Bounds3;
 use glam::Vec3;
+use lattice::Lattice;
 use std::path::PathBuf;
 
 /// The most voxels one grid may hold unless raised with the environment variable
@@ -233,6 +234,18 @@ impl DensityGrid {
             DensityGrid::Dense(g) => g.sample(p),
             DensityGrid::Sparse(g) => g.sample(p),
         }
+    }
+
+    /// The same voxels over the box `bounds`: the grid stretched per axis (a scale
+    /// folded into the medium space, so that its transform is rigid).
+    pub fn with_bounds(mut self, bounds: Bounds3) -> Result<Self, GridError> {
+        let (lattice, majorant) = match &mut self {
+            DensityGrid::Dense(g) => g.parts_mut(),
+            DensityGrid::Sparse(g) => g.parts_mut(),
+        };
+        *lattice = Lattice::new(lattice.dims, bounds)?;
+        majorant.rebound(bounds);
+        Ok(self)
     }
 
     /// The box the grid fills (medium space).

@@ -95,6 +95,11 @@ fn brick_dims(dims: [usize; 3], shift: [u32; 3]) -> [usize; 3] {
 }
 
 impl SparseGrid {
+    /// The lattice and majorant, which [`DensityGrid::with_bounds`](super::DensityGrid::with_bounds) re-places.
+    pub(super) fn parts_mut(&mut self) -> (&mut Lattice, &mut MajorantGrid) {
+        (&mut self.lattice, &mut self.majorant)
+    }
+
     /// Resolution `[nx, ny, nz]`.
     pub fn dims(&self) -> [usize; 3] {
         self.lattice.dims

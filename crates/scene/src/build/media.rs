@@ -2,7 +2,7 @@
 //! temperature grids, a placement) or an analytic one (homogeneous, height fog).
 
 use super::density::{density, Fill, GridSource};
-use super::transform::transform;
+use super::transform::{split_scale, transform};
 use crate::checks::{colour, non_negative, vec3};
 use crate::desc::{BoundsDesc, DensityDesc, MediumDesc, PhaseDesc, Spectrum};
 use crate::error::{SceneError, Source};
@@ -56,6 +56,17 @@ pub(crate) fn medium(
         (t, None) => t,
         (None, Some(g)) => Some(g),
         (Some(t), Some(g)) => Some(t * g),
+    };
+    // A scale with orthogonal axes goes into the box, the transform stays rigid
+    let (grid, transform) = match transform.as_ref().and_then(split_scale) {
+        Some((rigid, s)) => {
+            let b = grid.bounds();
+            let scaled = grid
+                .with_bounds(Bounds3::new(b.min * s, b.max * s))
+                .map_err(|e| src.error(&format!("{at}.transform"), e.to_string()))?;
+            (scaled, Some(rigid))
+        }
+        None => (grid, transform),
     };
     // Per-voxel albedo and emission grids fill the density's box
     let b = grid.bounds();
@@ -264,6 +275,37 @@ mod tests {
             panic!("a grid medium")
         };
         assert!(g.albedo_grid.is_some());
+    }
+
+    /// A scaled transform goes into the box: the medium is the same in the world, its
+    /// transform is rigid (p1 renders it) and its side grids fill the scaled box.
+    #[test]
+    fn a_scaled_transform_stretches_the_box_and_leaves_a_rigid_transform() {
+        let density = "density = { type = \"noise\", dims = [8, 6, 4], seed = 2 }\nalbedo_grid = { type = \"constant\", value = 0.5 }";
+        let plain = medium_of(density).unwrap();
+        let scaled = medium_of(&format!(
+            "{density}\ntransform = {{ scale = [2, 3, 0.5], rotate = {{ axis = [0, 0, 1], degrees = 90 }}, translate = [1, 0, 0] }}"
+        ))
+        .unwrap();
+        let (Medium::Grid(p), Medium::Grid(s)) = (&plain, &scaled) else {
+            panic!("grid media")
+        };
+        assert!((s.world_from_medium().matrix3.determinant() - 1.0).abs() < 1e-5);
+        let (pb, sb) = (p.density.bounds(), s.density.bounds());
+        assert!((sb.extent() - pb.extent() * Vec3::new(2.0, 3.0, 0.5)).length() < 1e-5);
+        assert_eq!(s.albedo_grid.as_ref().unwrap().bounds(), sb);
+        // The same density at the same world point.
+        let rotate = glam::Quat::from_rotation_z(90f32.to_radians());
+        let mut dense = 0;
+        for k in 0..125 {
+            let at = Vec3::new((k % 5) as f32, ((k / 5) % 5) as f32, (k / 25) as f32);
+            let q = pb.min + pb.extent() * (at + Vec3::splat(0.5)) / 5.0;
+            let world = rotate * (q * Vec3::new(2.0, 3.0, 0.5)) + Vec3::X;
+            let (a, b) = (plain.sigma_t(q), scaled.sigma_t(world));
+            assert!((a - b).abs() <= 1e-4 * a.max(1.0), "{q}: {a} against {b}");
+            dense += usize::from(a > 0.0);
+        }
+        assert!(dense > 10, "{dense} of 125 points in the medium");
     }
 
     #[test]

@@ -47,6 +47,30 @@ pub(crate) fn transform(
     ))
 }
 
+/// A transform whose axes stay orthogonal, `t = rigid * scale` (rotation or reflection,
+/// and translation, after a per-axis scale): the two parts, when the scale is not 1.
+/// A medium's box takes the scale and its transform stays rigid, which integrators
+/// that work in medium space (p1) need. `None` for a shear or no scale.
+pub(crate) fn split_scale(t: &Affine3A) -> Option<(Affine3A, Vec3)> {
+    let m = t.matrix3;
+    let cols = [
+        Vec3::from(m.x_axis),
+        Vec3::from(m.y_axis),
+        Vec3::from(m.z_axis),
+    ];
+    let s = Vec3::from_array(cols.map(|c| c.length()));
+    let orthogonal =
+        (0..3).all(|i| (0..3).all(|j| i == j || cols[i].dot(cols[j]).abs() <= 1e-6 * s[i] * s[j]));
+    if !orthogonal || s.min_element() <= 0.0 || (s - Vec3::ONE).abs().max_element() <= 1e-6 {
+        return None;
+    }
+    let rotation = glam::Mat3::from_cols(cols[0] / s.x, cols[1] / s.y, cols[2] / s.z);
+    Some((
+        Affine3A::from_mat3_translation(rotation, t.translation.into()),
+        s,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,6 +96,22 @@ mod tests {
         let p = m.transform_point3(Vec3::new(1.0, 1.0, 1.0));
         assert!((p - Vec3::new(8.0, 2.0, 2.0)).length() < 1e-5, "{p}");
         assert_eq!(transform_of("{}").unwrap(), Affine3A::IDENTITY);
+    }
+
+    #[test]
+    fn an_orthogonal_transform_splits_into_a_rigid_part_after_a_scale() {
+        let t = transform_of("{ scale = [2, 3, 0.5], rotate = { axis = [0, 0, 1], degrees = 90 }, translate = [10, 0, 0] }")
+            .unwrap();
+        let (rigid, s) = split_scale(&t).unwrap();
+        assert!((s - Vec3::new(2.0, 3.0, 0.5)).length() < 1e-6, "{s}");
+        assert!((rigid.matrix3.determinant() - 1.0).abs() < 1e-6);
+        let p = Vec3::new(0.3, -0.7, 1.1);
+        let back = rigid.transform_point3(p * s);
+        assert!((back - t.transform_point3(p)).length() < 1e-5, "{back}");
+        assert_eq!(
+            split_scale(&transform_of("{ translate = [1, 2, 3] }").unwrap()),
+            None
+        );
     }
 
     #[test]

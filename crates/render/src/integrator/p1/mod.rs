@@ -408,7 +408,10 @@ impl P1 {
             return Err(bad("p1 renders scenes with exactly one medium"));
         };
         if (m.world_from_medium().matrix3.determinant().abs() - 1.0).abs() > 1e-4 {
-            return Err(bad("p1 does not support medium transforms that scale yet"));
+            return Err(bad(
+                "p1 needs a medium transform whose axes stay orthogonal (a scale, rotation \
+                 and translation, which scene files always give); this one shears",
+            ));
         }
         if m.albedo_grid.is_some() && o.series_order.is_some() {
             return Err(RenderError::Settings {
