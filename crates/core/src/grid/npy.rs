@@ -1,5 +1,7 @@
-//! numpy `.npy` arrays: read float32/float64 (either byte order) 3D arrays in C order,
-//! index `[z][y][x]`; write float32. Format: numpy's `NEP 1` (versions 1.0, 2.0, 3.0).
+//! numpy `.npy` arrays: read 3D arrays of index `[z][y][x]` in C or Fortran order, of
+//! dtype bool, any signed or unsigned integer width (1, 2, 4, 8 bytes), float16, float32
+//! or float64, either byte order, converted to f32; write float32. Format: numpy's
+//! `NEP 1` (versions 1.0, 2.0, 3.0).
 
 use super::{check_dims, read_values, write_f32_le, GridError};
 use std::io::{Read, Write};
@@ -65,25 +67,24 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
 
     let descr = dict_value(&header, "descr").ok_or_else(|| bad("header has no 'descr'".into()))?;
     let descr = descr.trim().trim_matches(|c| c == '\'' || c == '"');
-    let (item, big_endian) = match descr {
-        "<f4" | "=f4" | "f4" => (4, false),
-        ">f4" => (4, true),
-        "<f8" | "=f8" | "f8" => (8, false),
-        ">f8" => (8, true),
+    let dtype = Dtype::parse(descr).ok_or_else(|| {
+        bad(format!(
+            "dtype '{descr}' is not supported: densities must be bool, integers, float16, \
+             float32 or float64 (convert with array.astype(numpy.float32))"
+        ))
+    })?;
+    let item = dtype.size;
+    let fortran = dict_value(&header, "fortran_order")
+        .ok_or_else(|| bad("header has no 'fortran_order'".into()))?;
+    let fortran = match fortran.trim() {
+        "True" => true,
+        "False" => false,
         other => {
             return Err(bad(format!(
-                "dtype '{other}' is not supported: densities must be float32 or float64 \
-                 (convert with array.astype(numpy.float32))"
+                "fortran_order {other:?}: expected True or False"
             )))
         }
     };
-    let fortran = dict_value(&header, "fortran_order")
-        .ok_or_else(|| bad("header has no 'fortran_order'".into()))?;
-    if fortran.trim().starts_with("True") {
-        return Err(bad(
-            "array is in Fortran order; save it in C order (numpy.ascontiguousarray) with index [z][y][x]".into(),
-        ));
-    }
     let shape = dict_value(&header, "shape").ok_or_else(|| bad("header has no 'shape'".into()))?;
     let shape: Vec<usize> = shape
         .trim()
@@ -120,14 +121,97 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
     }
 
     // Stream the values in, converting to f32.
-    let data = read_values(&mut r, n, item, |c| match (item, big_endian) {
-        (4, false) => f32::from_le_bytes(c.try_into().unwrap()),
-        (4, true) => f32::from_be_bytes(c.try_into().unwrap()),
-        (_, false) => f64::from_le_bytes(c.try_into().unwrap()) as f32,
-        (_, true) => f64::from_be_bytes(c.try_into().unwrap()) as f32,
-    })
-    .map_err(io)?;
+    let data = read_values(&mut r, n, item, |c| dtype.decode(c)).map_err(io)?;
+    // Fortran order stores the first index (z) fastest: transpose to x fastest
+    let data = if fortran {
+        from_fortran_order(dims, &data).map_err(io)?
+    } else {
+        data
+    };
     Ok(NpyGrid { dims, data })
+}
+
+/// The kind of a numpy dtype: what its bytes hold.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    Bool,
+    Signed,
+    Unsigned,
+    Float,
+}
+
+/// A numpy dtype the reader converts to f32: kind, bytes per value and byte order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Dtype {
+    kind: Kind,
+    size: usize,
+    big_endian: bool,
+}
+
+impl Dtype {
+    /// Parses a `descr` string (`'<f4'`, `'|u1'`, `'>i2'`, `'|b1'`, ...); `None` for
+    /// the kinds and sizes that are not numbers (complex, strings, objects, datetimes).
+    fn parse(descr: &str) -> Option<Dtype> {
+        let (big_endian, rest) = match descr.as_bytes().first()? {
+            b'>' => (true, &descr[1..]),
+            b'<' | b'|' => (false, &descr[1..]),
+            b'=' => (cfg!(target_endian = "big"), &descr[1..]),
+            _ => (cfg!(target_endian = "big"), descr),
+        };
+        let mut chars = rest.chars();
+        let kind = match chars.next()? {
+            'b' => Kind::Bool,
+            'i' => Kind::Signed,
+            'u' => Kind::Unsigned,
+            'f' => Kind::Float,
+            _ => return None,
+        };
+        let size: usize = chars.as_str().parse().ok()?;
+        let valid = match kind {
+            Kind::Bool => size == 1,
+            Kind::Signed | Kind::Unsigned => matches!(size, 1 | 2 | 4 | 8),
+            Kind::Float => matches!(size, 2 | 4 | 8),
+        };
+        valid.then_some(Dtype {
+            kind,
+            size,
+            big_endian,
+        })
+    }
+
+    /// One value's `size` bytes as f32 (integers above 2^24 round to the nearest f32).
+    fn decode(&self, c: &[u8]) -> f32 {
+        // The bytes in little-endian order, zero-padded to eight
+        let mut b = [0u8; 8];
+        b[..self.size].copy_from_slice(c);
+        if self.big_endian {
+            b[..self.size].reverse();
+        }
+        let bits = u64::from_le_bytes(b);
+        match (self.kind, self.size) {
+            (Kind::Bool, _) => (bits != 0) as u8 as f32,
+            (Kind::Unsigned, _) => bits as f32,
+            (Kind::Signed, n) => {
+                // Sign-extend from n bytes
+                let shift = 64 - 8 * n as u32;
+                (((bits << shift) as i64) >> shift) as f32
+            }
+            (Kind::Float, 2) => half::f16::from_bits(bits as u16).to_f32(),
+            (Kind::Float, 4) => f32::from_bits(bits as u32),
+            (Kind::Float, _) => f64::from_bits(bits) as f32,
+        }
+    }
+}
+
+/// Values of numpy shape `(nz, ny, nx)` in Fortran order (z fastest) reordered x fastest.
+fn from_fortran_order(dims: [usize; 3], data: &[f32]) -> std::io::Result<Vec<f32>> {
+    let [nx, ny, nz] = dims;
+    let mut out = super::try_zeroed(data.len()).map_err(std::io::Error::other)?;
+    for (i, v) in data.iter().enumerate() {
+        let (z, y, x) = (i % nz, (i / nz) % ny, i / (nz * ny));
+        out[(z * ny + y) * nx + x] = *v;
+    }
+    Ok(out)
 }
 
 /// The text after `'key':` in a numpy header dict, up to the next top-level comma.
@@ -215,11 +299,11 @@ mod tests {
         // Wrong dtype.
         let mut wrong = bytes.clone();
         let at = wrong.windows(3).position(|w| w == b"<f4").unwrap();
-        wrong[at + 1] = b'i';
+        wrong[at + 1] = b'c';
         let w = dir.path().join("w.npy");
         std::fs::write(&w, wrong).unwrap();
         let e = read(&w).unwrap_err().to_string();
-        assert!(e.contains("'<i4' is not supported"), "{e}");
+        assert!(e.contains("'<c4' is not supported"), "{e}");
 
         // Not npy at all, and missing.
         let x = dir.path().join("x.npy");
@@ -232,6 +316,120 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("missing.npy"), "{e}");
+    }
+
+    /// A hand-made v1.0 file of the given header fields and raw data.
+    fn npy_bytes(descr: &str, fortran: bool, shape: (usize, usize, usize), data: &[u8]) -> Vec<u8> {
+        let f = if fortran { "True" } else { "False" };
+        let mut header = format!(
+            "{{'descr': '{descr}', 'fortran_order': {f}, 'shape': ({}, {}, {}), }}",
+            shape.0, shape.1, shape.2
+        );
+        let total = 10 + header.len() + 1;
+        header.push_str(&" ".repeat((64 - total % 64) % 64));
+        header.push('\n');
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend([1, 0]);
+        bytes.extend((header.len() as u16).to_le_bytes());
+        bytes.extend(header.as_bytes());
+        bytes.extend(data);
+        bytes
+    }
+
+    fn read_bytes(bytes: Vec<u8>) -> Result<NpyGrid, GridError> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.npy");
+        std::fs::write(&p, bytes).unwrap();
+        read(&p)
+    }
+
+    #[test]
+    fn reads_every_integer_width_bool_and_float16_in_both_byte_orders() {
+        // The values 0, 1, 2, 3 (and -1 for signed kinds) as each dtype
+        let values: [i64; 4] = [0, 1, 3, 200];
+        for (kind, sizes) in [("u", &[1, 2, 4, 8][..]), ("i", &[1, 2, 4, 8][..])] {
+            for &size in sizes {
+                for big in [false, true] {
+                    let mut data = Vec::new();
+                    for v in values.iter().copied().chain([-1]) {
+                        let v = if kind == "u" && v < 0 { 7 } else { v };
+                        let le = v.to_le_bytes();
+                        let mut b = le[..size].to_vec();
+                        if big {
+                            b.reverse();
+                        }
+                        data.extend(b);
+                    }
+                    let descr = format!("{}{kind}{size}", if big { '>' } else { '<' });
+                    let g = read_bytes(npy_bytes(&descr, false, (1, 1, 5), &data)).unwrap();
+                    // i1 holds 200 as -56
+                    let v200 = if kind == "i" && size == 1 {
+                        -56.0
+                    } else {
+                        200.0
+                    };
+                    let last = if kind == "u" { 7.0 } else { -1.0 };
+                    assert_eq!(g.data, vec![0.0, 1.0, 3.0, v200, last], "{descr}");
+                }
+            }
+        }
+        // bool: any non-zero byte is true
+        let g = read_bytes(npy_bytes("|b1", false, (1, 1, 3), &[0, 1, 2])).unwrap();
+        assert_eq!(g.data, vec![0.0, 1.0, 1.0]);
+        // float16: 1.0 is 0x3c00, -2.5 is 0xc100, 65504 is 0x7bff, 2^-24 is 0x0001
+        let halves: [u16; 4] = [0x3c00, 0xc100, 0x7bff, 0x0001];
+        let expect = vec![1.0, -2.5, 65504.0, 2f32.powi(-24)];
+        let le: Vec<u8> = halves.iter().flat_map(|h| h.to_le_bytes()).collect();
+        let be: Vec<u8> = halves.iter().flat_map(|h| h.to_be_bytes()).collect();
+        assert_eq!(
+            read_bytes(npy_bytes("<f2", false, (1, 1, 4), &le))
+                .unwrap()
+                .data,
+            expect
+        );
+        assert_eq!(
+            read_bytes(npy_bytes(">f2", false, (1, 1, 4), &be))
+                .unwrap()
+                .data,
+            expect
+        );
+        // Sizes that are not numbers of that kind are refused
+        for descr in ["<f16", "|b2", "<u3", "<c8", "|S4", "|O", "<M8"] {
+            let e = read_bytes(npy_bytes(descr, false, (1, 1, 1), &[0; 16]))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("is not supported"), "{descr}: {e}");
+        }
+    }
+
+    #[test]
+    fn fortran_order_is_transposed_to_index_z_y_x() {
+        // Shape (nz, ny, nx) = (2, 3, 4); value = 100 z + 10 y + x, stored z fastest
+        let (nz, ny, nx) = (2, 3, 4);
+        let mut data = Vec::new();
+        for x in 0..nx {
+            for y in 0..ny {
+                for z in 0..nz {
+                    data.extend(((100 * z + 10 * y + x) as f32).to_le_bytes());
+                }
+            }
+        }
+        let g = read_bytes(npy_bytes("<f4", true, (nz, ny, nx), &data)).unwrap();
+        assert_eq!(g.dims, [nx, ny, nz]);
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let v = g.data[(z * ny + y) * nx + x];
+                    assert_eq!(v, (100 * z + 10 * y + x) as f32, "at {x},{y},{z}");
+                }
+            }
+        }
+        // A malformed fortran_order is an error, not C order
+        let mut bytes = npy_bytes("<f4", false, (1, 1, 1), &[0; 4]);
+        let at = bytes.windows(5).position(|w| w == b"False").unwrap();
+        bytes[at..at + 5].copy_from_slice(b"Maybe");
+        let e = read_bytes(bytes).unwrap_err().to_string();
+        assert!(e.contains("fortran_order"), "{e}");
     }
 
     #[test]
