@@ -7,14 +7,15 @@ use voltrace_core::{Affine3A, Bounds3, DenseGrid, Vec3};
 use voltrace_gen::{CloudParams, Envelope};
 use voltrace_vdb::{VdbGrid, WriteOptions};
 
-/// Generate a 1/f noise cloud (see docs/SCENES.md, density type "noise").
+/// Generate a 1/f noise cloud (see docs/SCENES.md, density type "noise"). The defaults
+/// make a cumulus-like blob clear of the box's faces.
 #[derive(clap::Args, Debug)]
 pub struct NoiseArgs {
     /// Resolution nx,ny,nz.
-    #[arg(long, value_delimiter = ',', default_values_t = [64, 64, 32])]
+    #[arg(long, value_delimiter = ',', default_value = "64,64,32")]
     pub dims: Vec<usize>,
-    /// Spectral exponent: power ~ |k|^-beta.
-    #[arg(long, default_value_t = 3.0)]
+    /// Spectral exponent: power ~ |k|^-beta, in [0, 8]; larger is smoother.
+    #[arg(long, default_value_t = 3.4)]
     pub beta: f32,
     /// Random seed.
     #[arg(long, default_value_t = 0)]
@@ -23,25 +24,25 @@ pub struct NoiseArgs {
     #[arg(long, default_value = "ellipsoid")]
     pub envelope: String,
     /// Envelope radii (fractions of the half-extent) x,y,z.
-    #[arg(long, value_delimiter = ',')]
-    pub envelope_radii: Option<Vec<f32>>,
+    #[arg(long, value_delimiter = ',', default_value = "0.85,0.7,0.75")]
+    pub envelope_radii: Vec<f32>,
     /// Envelope weight.
-    #[arg(long)]
-    pub envelope_weight: Option<f32>,
+    #[arg(long, default_value_t = 2.4)]
+    pub envelope_weight: f32,
     /// Noise weight.
-    #[arg(long)]
-    pub noise_weight: Option<f32>,
+    #[arg(long, default_value_t = 0.5)]
+    pub noise_weight: f32,
     /// Threshold subtracted before clamping at 0.
-    #[arg(long)]
-    pub threshold: Option<f32>,
-    /// Final gain.
-    #[arg(long)]
-    pub gain: Option<f32>,
+    #[arg(long, default_value_t = 0.9)]
+    pub threshold: f32,
+    /// Final gain (the peak, unless --no-normalize).
+    #[arg(long, default_value_t = 1.0)]
+    pub gain: f32,
     /// Keep raw values instead of dividing by the maximum.
     #[arg(long)]
     pub no_normalize: bool,
-    /// Fade to zero over this fraction of the half-extent at the box faces.
-    #[arg(long, default_value_t = 0.0)]
+    /// Fade to zero over this fraction of the half-extent at the box faces, in [0, 1].
+    #[arg(long, default_value_t = 0.15)]
     pub edge_fade: f32,
     /// Output file: .npy (numpy, index `[z][y][x]`), .vol (Mitsuba) or .vdb (OpenVDB
     /// fog volume, grid "density": zero voxels left out, the same box in the world).
@@ -50,15 +51,13 @@ pub struct NoiseArgs {
 }
 
 pub fn run(a: NoiseArgs) -> Result<()> {
-    let d = CloudParams::default();
     let [nx, ny, nz] = a.dims[..] else {
         bail!("--dims needs three numbers nx,ny,nz, got {:?}", a.dims)
     };
     let dims = [nx, ny, nz];
-    let radii = match a.envelope_radii.as_deref() {
-        None => d.envelope_radii,
-        Some(&[x, y, z]) => [x, y, z],
-        Some(other) => bail!("--envelope-radii needs three numbers x,y,z, got {other:?}"),
+    let radii = match a.envelope_radii[..] {
+        [x, y, z] => [x, y, z],
+        ref other => bail!("--envelope-radii needs three numbers x,y,z, got {other:?}"),
     };
     let params = CloudParams {
         dims,
@@ -70,10 +69,10 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             other => bail!("--envelope {other}: expected ellipsoid or none"),
         },
         envelope_radii: radii,
-        envelope_weight: a.envelope_weight.unwrap_or(d.envelope_weight),
-        noise_weight: a.noise_weight.unwrap_or(d.noise_weight),
-        threshold: a.threshold.unwrap_or(d.threshold),
-        gain: a.gain.unwrap_or(d.gain),
+        envelope_weight: a.envelope_weight,
+        noise_weight: a.noise_weight,
+        threshold: a.threshold,
+        gain: a.gain,
         normalize: !a.no_normalize,
         edge_fade: a.edge_fade,
     };
@@ -124,4 +123,34 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         100.0 * filled
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        noise: NoiseArgs,
+    }
+
+    #[test]
+    fn flag_defaults_are_the_library_defaults() {
+        let a = Cli::parse_from(["noise", "-o", "x.npy"]).noise;
+        let d = CloudParams::default();
+        assert_eq!(a.dims, d.dims);
+        assert_eq!(a.beta, d.beta);
+        assert_eq!(a.seed, d.seed);
+        assert_eq!(a.envelope, "ellipsoid");
+        assert_eq!(d.envelope, Envelope::Ellipsoid);
+        assert_eq!(a.envelope_radii, d.envelope_radii);
+        assert_eq!(a.envelope_weight, d.envelope_weight);
+        assert_eq!(a.noise_weight, d.noise_weight);
+        assert_eq!(a.threshold, d.threshold);
+        assert_eq!(a.gain, d.gain);
+        assert_eq!(!a.no_normalize, d.normalize);
+        assert_eq!(a.edge_fade, d.edge_fade);
+    }
 }

@@ -11,14 +11,16 @@
 //! `normalize` the result is divided by its maximum first (so `gain` is the peak).
 //! `edge_fade` > 0 multiplies by a smoothstep that falls to zero over that fraction of
 //! the half-extent at every box face, so noise alone cannot reach the faces and leave a
-//! boxy silhouette. The defaults (no fade) reproduce the recipe of the benchmark cloud.
+//! boxy silhouette. The defaults make a cumulus-like blob that leaves the box's faces and
+//! corners empty (the demo's recipe); [`CloudParams::benchmark`] is the recipe of the
+//! benchmark cloud, which fills the box to its faces.
 //!
-//! Scene file, or `voltrace noise` flags of the same names:
+//! Scene file, or `voltrace noise` flags of the same names (the defaults):
 //! ```toml
-//! density = { type = "noise", dims = [128, 128, 64], beta = 3.0, seed = 1984,
-//!             envelope = "ellipsoid", envelope_radii = [1.0, 1.0, 0.77],
-//!             envelope_weight = 1.6, noise_weight = 0.35, threshold = 0.35,
-//!             gain = 1.0, normalize = true, edge_fade = 0.0 }
+//! density = { type = "noise", dims = [64, 64, 32], beta = 3.4, seed = 0,
+//!             envelope = "ellipsoid", envelope_radii = [0.85, 0.7, 0.75],
+//!             envelope_weight = 2.4, noise_weight = 0.5, threshold = 0.9,
+//!             gain = 1.0, normalize = true, edge_fade = 0.15 }
 //! ```
 
 use crate::fft3::fft3;
@@ -59,43 +61,60 @@ pub enum Envelope {
 pub struct CloudParams {
     /// Grid resolution `[nx, ny, nz]`.
     pub dims: [usize; 3],
-    /// Spectral exponent: power ~ |k|^-beta. Default 3.
+    /// Spectral exponent: power ~ |k|^-beta. Default 3.4.
     pub beta: f32,
     /// Random seed.
     pub seed: u64,
     /// Envelope shape. Default ellipsoid.
     pub envelope: Envelope,
-    /// Ellipsoid radii in units of the half-extent. Default [1, 1, 1/1.3].
+    /// Ellipsoid radii in units of the half-extent. Default [0.85, 0.7, 0.75].
     pub envelope_radii: [f32; 3],
-    /// Weight of the envelope. Default 1.6.
+    /// Weight of the envelope. Default 2.4.
     pub envelope_weight: f32,
-    /// Weight of the unit-variance noise. Default 0.35.
+    /// Weight of the unit-variance noise. Default 0.5.
     pub noise_weight: f32,
-    /// Subtracted before clamping at zero. Default 0.35.
+    /// Subtracted before clamping at zero. Default 0.9.
     pub threshold: f32,
     /// Final scale. Default 1.
     pub gain: f32,
     /// Divide by the maximum before `gain`. Default true.
     pub normalize: bool,
     /// Fade to zero over this fraction of the half-extent at the box faces, in [0, 1].
-    /// Default 0 (no fade).
+    /// Default 0.15.
     pub edge_fade: f32,
 }
 
 impl Default for CloudParams {
+    /// A cloud-like blob clear of the box's faces (the demo's recipe).
     fn default() -> Self {
         Self {
             dims: [64, 64, 32],
-            beta: 3.0,
+            beta: 3.4,
             seed: 0,
             envelope: Envelope::Ellipsoid,
+            envelope_radii: [0.85, 0.7, 0.75],
+            envelope_weight: 2.4,
+            noise_weight: 0.5,
+            threshold: 0.9,
+            gain: 1.0,
+            normalize: true,
+            edge_fade: 0.15,
+        }
+    }
+}
+
+impl CloudParams {
+    /// The recipe of the benchmark cloud (`../shared/bench/make_bench_cloud.py`): a wide
+    /// ellipsoid and noise that reach the box's faces (no fade), beta 3.
+    pub fn benchmark() -> Self {
+        Self {
+            beta: 3.0,
             envelope_radii: [1.0, 1.0, 1.0 / 1.3],
             envelope_weight: 1.6,
             noise_weight: 0.35,
             threshold: 0.35,
-            gain: 1.0,
-            normalize: true,
             edge_fade: 0.0,
+            ..Self::default()
         }
     }
 }
@@ -357,7 +376,7 @@ mod tests {
         let p = CloudParams {
             dims: [32, 32, 16],
             seed: 3,
-            ..CloudParams::default()
+            ..CloudParams::benchmark()
         };
         let d = cloud(&p).unwrap();
         let max = d.iter().copied().fold(0.0f32, f32::max);
@@ -368,6 +387,38 @@ mod tests {
         assert!(centre > 0.0);
         let filled = d.iter().filter(|&&v| v > 0.0).count() as f32 / d.len() as f32;
         assert!(filled > 0.05 && filled < 0.6, "filled fraction {filled}");
+    }
+
+    #[test]
+    fn default_cloud_is_a_blob_clear_of_the_box() {
+        let p = CloudParams::default();
+        let [nx, ny, nz] = p.dims;
+        let d = cloud(&p).unwrap();
+        let at = |x: usize, y: usize, z: usize| d[(z * ny + y) * nx + x];
+        // Every face of the box is empty
+        let mut face_sum = 0.0;
+        for z in 0..nz {
+            for y in 0..ny {
+                face_sum += at(0, y, z) + at(nx - 1, y, z);
+            }
+            for x in 0..nx {
+                face_sum += at(x, 0, z) + at(x, ny - 1, z);
+            }
+        }
+        for y in 0..ny {
+            for x in 0..nx {
+                face_sum += at(x, y, 0) + at(x, y, nz - 1);
+            }
+        }
+        assert_eq!(face_sum, 0.0);
+        // The centre is dense and the blob fills well under the box
+        assert!(at(nx / 2, ny / 2, nz / 2) > 0.3);
+        let filled = d.iter().filter(|&&v| v > 0.0).count() as f32 / d.len() as f32;
+        assert!(filled > 0.05 && filled < 0.35, "filled fraction {filled}");
+        // The benchmark's recipe, in contrast, reaches the faces
+        let b = cloud(&CloudParams::benchmark()).unwrap();
+        let bx = |x: usize, y: usize, z: usize| b[(z * ny + y) * nx + x];
+        assert!((0..nz).any(|z| (0..ny).any(|y| bx(0, y, z) > 0.0)));
     }
 
     #[test]

@@ -753,14 +753,15 @@ fn simulate<'py>(
 }
 
 /// A 1/f noise cloud (`density = { type = "noise" }`, `voltrace noise`): float32 of
-/// numpy shape (nz, ny, nx).
+/// numpy shape (nz, ny, nx). Parameters left as None take the scene key's defaults
+/// (docs/SCENES.md): a cumulus-like blob clear of the box's faces.
 #[pyfunction]
-#[pyo3(signature = (dims=(64, 64, 32), beta=3.0, seed=0, envelope="ellipsoid", envelope_radii=None, envelope_weight=None, noise_weight=None, threshold=None, gain=None, normalize=true, edge_fade=0.0))]
+#[pyo3(signature = (dims=(64, 64, 32), beta=None, seed=0, envelope="ellipsoid", envelope_radii=None, envelope_weight=None, noise_weight=None, threshold=None, gain=None, normalize=true, edge_fade=None))]
 #[allow(clippy::too_many_arguments)]
 fn noise<'py>(
     py: Python<'py>,
     dims: (usize, usize, usize),
-    beta: f32,
+    beta: Option<f32>,
     seed: u64,
     envelope: &str,
     envelope_radii: Option<(f32, f32, f32)>,
@@ -769,12 +770,12 @@ fn noise<'py>(
     threshold: Option<f32>,
     gain: Option<f32>,
     normalize: bool,
-    edge_fade: f32,
+    edge_fade: Option<f32>,
 ) -> PyResult<PyObject> {
     let d = voltrace_gen::CloudParams::default();
     let params = voltrace_gen::CloudParams {
         dims: [dims.0, dims.1, dims.2],
-        beta,
+        beta: beta.unwrap_or(d.beta),
         seed,
         envelope: match envelope {
             "ellipsoid" => voltrace_gen::Envelope::Ellipsoid,
@@ -791,7 +792,7 @@ fn noise<'py>(
         threshold: threshold.unwrap_or(d.threshold),
         gain: gain.unwrap_or(d.gain),
         normalize,
-        edge_fade,
+        edge_fade: edge_fade.unwrap_or(d.edge_fade),
     };
     let data = py
         .allow_threads(|| voltrace_gen::cloud(&params))

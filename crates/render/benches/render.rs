@@ -19,7 +19,7 @@ fn bench_scene() -> Scene {
     let data = cloud(&CloudParams {
         dims,
         seed: 1984,
-        ..CloudParams::default()
+        ..CloudParams::benchmark()
     })
     .unwrap();
     let grid = DenseGrid::new(

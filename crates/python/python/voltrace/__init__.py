@@ -28,6 +28,14 @@ Functions:
   sequences, particle frames), the camera follows its keyframes, and the seed is keyed
   by the frame. ``load_file``'s other keywords are the command line's overrides,
   applied before the scene is built (as ``--width`` and so on).
+- ``Scene.set(key, value)`` changes a parameter of a loaded scene for the renders that
+  follow, without loading it again: ``"render.width"``, ``"render.height"``,
+  ``"render.spp"``, ``"render.seed"``, ``"output.exposure"``, ``"output.tonemap"``,
+  and a grid medium's ``"medium[i].kappa"`` and ``"medium[i].albedo"``. A
+  ``single_scatter`` render keeps its light grids (pass 1) for the next one until a
+  medium changes; anything else (camera, lights, densities): change the dict or file
+  and load it again. In Jupyter a ``Scene`` shows as its picture (``_repr_png_``:
+  rendered with its own settings, tone-mapped as its PNG).
 - ``render(scene, integrator=None, spp=None, width=None, height=None, seed=None,
   max_depth=None, layers=None, window=None, tile=None, threads=None)`` -> RGBA float32
   ``(height, width, 4)`` (linear radiance; alpha = 1 - transmittance), or with
@@ -45,7 +53,7 @@ Functions:
   exposure=None, tonemap=None)``: the command line's writers (the same bytes as
   ``voltrace render``), atomic: a temporary file renamed into place. ``channels`` is
   ``render``'s layer dict; the PNG is tone-mapped with the scene's ``[output]``.
-- ``noise(dims=(nx, ny, nz), beta=3.0, seed=0, ...)`` -> ``(nz, ny, nx)`` float32, the
+- ``noise(dims=(nx, ny, nz), beta=3.4, seed=0, ...)`` -> ``(nz, ny, nx)`` float32, the
   keys of ``density = { type = "noise" }``.
 - ``terrain(size=257, extent=(-1, -1, 1, 1), height=0.6, roughness=0.8, seed=0,
   sea_level=None, falloff=None)`` -> ``(size, size)`` heights.
