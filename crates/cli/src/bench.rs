@@ -1,14 +1,15 @@
 //! `voltrace bench`: the benchmark scene of shared/bench/BENCH_SCENE.md, timed.
 
 use anyhow::{Context, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Render the benchmark scene and report its speed.
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// The benchmark scene file.
-    #[arg(long, default_value = "scenes/bench/bench_ss.toml")]
-    pub scene: PathBuf,
+    /// The benchmark scene file [default: scenes/bench/bench_ss.toml, in the current
+    /// folder or else in the repository voltrace was built from].
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
     /// Image side in pixels.
     #[arg(long, default_value_t = 512)]
     pub size: usize,
@@ -36,9 +37,39 @@ pub struct BenchArgs {
     pub general_march: bool,
 }
 
+/// The benchmark scene relative to the repository root.
+const DEFAULT_SCENE: &str = "scenes/bench/bench_ss.toml";
+
+/// The scene `--scene` names, or the default one: in the current folder if there, else
+/// in the repository this binary was built from. A missing file is an error naming it.
+fn scene_path(scene: Option<&Path>) -> Result<PathBuf> {
+    if let Some(p) = scene {
+        if !p.is_file() {
+            anyhow::bail!("--scene {}: no such scene file", p.display());
+        }
+        return Ok(p.to_owned());
+    }
+    let here = PathBuf::from(DEFAULT_SCENE);
+    if here.is_file() {
+        return Ok(here);
+    }
+    // crates/cli/../../ is the repository root at build time
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let built = repo.join(DEFAULT_SCENE);
+    if built.is_file() {
+        return Ok(built);
+    }
+    anyhow::bail!(
+        "the benchmark scene {DEFAULT_SCENE} is neither in the current folder nor at {} \
+         (the repository voltrace was built from); give its path with --scene",
+        built.display()
+    )
+}
+
 pub fn run(a: BenchArgs) -> Result<()> {
+    let scene = scene_path(a.scene.as_deref())?;
     let load_start = std::time::Instant::now();
-    let mut loaded = crate::render::load_scene(&a.scene, |d| {
+    let mut loaded = crate::render::load_scene(&scene, |d| {
         d.render.width = a.size;
         d.render.height = a.height.unwrap_or(a.size);
         d.render.spp = a.spp;
@@ -46,15 +77,19 @@ pub fn run(a: BenchArgs) -> Result<()> {
             d.render.step = step;
         }
     })
-    .context(
-        "loading the benchmark scene (its density comes from ../shared/bench/make_bench_cloud.py)",
-    )?;
+    .with_context(|| {
+        format!(
+            "loading the benchmark scene {} (its density, a data file outside the \
+             repository, comes from ../shared/bench/make_bench_cloud.py)",
+            scene.display()
+        )
+    })?;
     loaded.settings.fast_march = !a.general_march;
     let load_seconds = load_start.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
     println!(
         "voltrace bench: {} at {}x{}, {} spp, {} threads, step {} voxels{}",
-        a.scene.display(),
+        scene.display(),
         loaded.settings.width,
         loaded.settings.height,
         a.spp,
@@ -102,7 +137,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         s.light_lookups
     );
     if let Some(step) = a.reference_step {
-        let mut reference = crate::render::load_scene(&a.scene, |d| {
+        let mut reference = crate::render::load_scene(&scene, |d| {
             d.render.width = a.size;
             d.render.height = a.height.unwrap_or(a.size);
             d.render.spp = a.spp;

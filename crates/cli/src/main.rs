@@ -31,8 +31,8 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "voltrace", version, about)]
 struct Cli {
-    /// Worker threads (default: all cores), at most 4 x the cores and at most 1024.
-    /// Images do not depend on it.
+    /// Worker threads (default: all cores), at most 4 x the cores and at most 1024. The
+    /// files a command writes do not depend on it, only the time it takes.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]

@@ -24,7 +24,8 @@ pub struct RenderArgs {
     /// Override render.height.
     #[arg(long)]
     pub height: Option<usize>,
-    /// Override render.spp (samples per pixel).
+    /// Override render.spp (samples per pixel). Without it, an --integrator other than
+    /// the scene's takes its own default: 4 for single_scatter and p1, 64 for path.
     #[arg(long)]
     pub spp: Option<usize>,
     /// Override render.seed.
@@ -39,6 +40,11 @@ pub struct RenderArgs {
     /// Override render.max_depth (path: scattering events, -1 unlimited).
     #[arg(long, allow_hyphen_values = true)]
     pub max_depth: Option<i64>,
+    /// Fast settings for a first look, for what the flags above leave: half the width
+    /// and height (a quarter of the pixels), a quarter of the samples for path and one
+    /// for single_scatter and p1, light grids at half resolution, twice the march step.
+    #[arg(long)]
+    pub preview: bool,
     /// Skip the PNG.
     #[arg(long)]
     pub no_png: bool,
@@ -127,6 +133,7 @@ fn overrides(a: &RenderArgs) -> Overrides {
         step: a.step,
         integrator: a.integrator.clone(),
         max_depth: a.max_depth,
+        preview: a.preview,
     }
 }
 

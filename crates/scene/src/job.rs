@@ -109,6 +109,16 @@ impl IntegratorKind {
             Self::P1 => "p1",
         }
     }
+
+    /// The samples per pixel a render takes when a caller switches to this integrator
+    /// without saying how many (`--integrator` without `--spp`): 4 for the deterministic
+    /// `single_scatter` and `p1` (anti-aliasing only), 64 for `path` (its noise).
+    pub fn default_spp(self) -> usize {
+        match self {
+            Self::SingleScatter | Self::P1 => 4,
+            Self::Path => 64,
+        }
+    }
 }
 
 impl FromStr for IntegratorKind {
@@ -170,12 +180,26 @@ pub struct Overrides {
     pub integrator: Option<String>,
     /// `render.max_depth`.
     pub max_depth: Option<i64>,
+    /// Fast settings for a first look (`--preview`), for the keys not set above: half
+    /// the width and height (a quarter of the pixels), a quarter of the samples for
+    /// `path` and one for the deterministic integrators, light grids at half the
+    /// resolution (`light_grid_scale` halved) and twice the march step.
+    pub preview: bool,
 }
 
 impl Overrides {
-    /// Writes the overrides into `desc`.
+    /// Writes the overrides into `desc`. An `integrator` other than the scene's, without
+    /// `spp`, takes that integrator's own samples per pixel
+    /// ([`IntegratorKind::default_spp`]): the scene's count was chosen for its own.
     pub fn apply(&self, desc: &mut SceneDesc) {
         let r = &mut desc.render;
+        if let Some(v) = &self.integrator {
+            if self.spp.is_none() && *v != r.integrator {
+                if let Ok(kind) = v.parse::<IntegratorKind>() {
+                    r.spp = kind.default_spp();
+                }
+            }
+        }
         if let Some(v) = self.width {
             r.width = v;
         }
@@ -196,6 +220,36 @@ impl Overrides {
         }
         if let Some(v) = self.max_depth {
             r.max_depth = v;
+        }
+        if self.preview {
+            self.apply_preview(r);
+        }
+    }
+
+    /// The `preview` settings, over the keys the other overrides leave.
+    fn apply_preview(&self, r: &mut crate::desc::RenderDesc) {
+        // Half the width and height
+        if self.width.is_none() {
+            r.width = r.width.div_ceil(2).max(1);
+        }
+        if self.height.is_none() {
+            r.height = r.height.div_ceil(2).max(1);
+        }
+        // A quarter of the path tracer's samples; one for the noise-free integrators
+        if self.spp.is_none() {
+            r.spp = if r.integrator == IntegratorKind::Path.name() {
+                (r.spp / 4).max(1)
+            } else {
+                1
+            };
+        }
+        // Light grids at half the resolution, and twice the march step
+        r.light_grid_scale = Some(r.light_grid_scale.unwrap_or(1.0) * 0.5);
+        if self.step.is_none() {
+            r.step *= 2.0;
+            if let Some(l) = &mut r.step_length {
+                *l *= 2.0;
+            }
         }
     }
 }
@@ -359,6 +413,10 @@ impl RenderJob {
         let mut settings = loaded.settings;
         if let Some(v) = o.spp {
             settings.spp = v;
+        } else if integrator.name() != loaded.integrator.name() {
+            // Another integrator takes its own samples per pixel, as with `Overrides`
+            let kind: IntegratorKind = integrator.name().parse()?;
+            settings.spp = kind.default_spp();
         }
         if let Some(v) = o.width {
             settings.width = v;
@@ -552,6 +610,7 @@ mod tests {
             step: Some(0.25),
             integrator: Some("path".into()),
             max_depth: Some(2),
+            preview: false,
         }
         .apply(&mut desc);
         let r = &desc.render;
@@ -562,6 +621,61 @@ mod tests {
         );
         // The scene's other integrator keys stay
         assert_eq!(r.p1_solver, before.p1_solver);
+    }
+
+    #[test]
+    fn another_integrator_takes_its_own_spp_unless_spp_is_given() {
+        let text =
+            "[render]\nintegrator = \"path\"\nspp = 64\n[camera]\nposition = [0.0, 0.0, 0.0]\n";
+        let desc = || crate::parse(text, Path::new("o.toml")).unwrap();
+        let with = |o: Overrides| {
+            let mut d = desc();
+            o.apply(&mut d);
+            d.render
+        };
+        let switch = |name: &str, spp: Option<usize>| Overrides {
+            integrator: Some(name.into()),
+            spp,
+            ..Overrides::default()
+        };
+        assert_eq!(with(switch("single_scatter", None)).spp, 4);
+        assert_eq!(with(switch("p1", None)).spp, 4);
+        assert_eq!(with(switch("single_scatter", Some(9))).spp, 9);
+        // The scene's own integrator keeps the scene's count
+        assert_eq!(with(switch("path", None)).spp, 64);
+        assert_eq!(with(Overrides::default()).spp, 64);
+    }
+
+    #[test]
+    fn preview_quarters_pixels_and_samples_and_coarsens_grids() {
+        let text = "[render]\nintegrator = \"path\"\nwidth = 641\nheight = 360\nspp = 64\nstep = 0.5\n[camera]\nposition = [0.0, 0.0, 0.0]\n";
+        let desc = || crate::parse(text, Path::new("o.toml")).unwrap();
+        let with = |o: Overrides| {
+            let mut d = desc();
+            o.apply(&mut d);
+            d.render
+        };
+        let r = with(Overrides {
+            preview: true,
+            ..Overrides::default()
+        });
+        assert_eq!((r.width, r.height, r.spp), (321, 180, 16));
+        assert_eq!((r.step, r.light_grid_scale), (1.0, Some(0.5)));
+        // Deterministic integrators take one sample; flags given win over the preview
+        let r = with(Overrides {
+            preview: true,
+            integrator: Some("p1".into()),
+            width: Some(100),
+            step: Some(0.25),
+            ..Overrides::default()
+        });
+        assert_eq!((r.width, r.height, r.spp, r.step), (100, 180, 1, 0.25));
+        let r = with(Overrides {
+            preview: true,
+            spp: Some(7),
+            ..Overrides::default()
+        });
+        assert_eq!(r.spp, 7);
     }
 
     #[test]
