@@ -7,6 +7,7 @@ mod animation;
 mod cli;
 mod common;
 mod determinism;
+mod docs;
 mod exr_layers;
 mod hardening;
 mod interrupt;
