@@ -48,10 +48,10 @@ mod tracking;
 
 pub use film::Film;
 pub use integrator::{
-    step_length, FluxLimiter, Integrator, LightStrategy, P1Options, P1Solution, P1Solver,
-    PathTracer, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET,
+    check_step_length, step_length, FluxLimiter, Integrator, LightStrategy, P1Options, P1Solution,
+    P1Solver, PathTracer, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET,
 };
-pub use layers::{add_layers, LAYER_NAMES};
+pub use layers::{add_layers, guides, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass};
 pub use march::{optical_depth, Media};
 pub use scene::Scene;
