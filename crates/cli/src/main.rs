@@ -15,6 +15,7 @@
 mod animate;
 mod bench;
 mod compare;
+mod denoise;
 mod frames;
 mod noise;
 mod output;

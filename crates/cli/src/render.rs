@@ -45,6 +45,11 @@ pub struct RenderArgs {
     /// for single_scatter and p1, light grids at half resolution, twice the march step.
     #[arg(long)]
     pub preview: bool,
+    /// Denoise a path render with Intel Open Image Denoise, guided by albedo and normal
+    /// layers; the EXR keeps the noisy image as noisy.RGB. Needs voltrace built with
+    /// `--features denoise` (docs/GUIDE.md, "Denoising").
+    #[arg(long)]
+    pub denoise: bool,
     /// Skip the PNG.
     #[arg(long)]
     pub no_png: bool,
@@ -198,6 +203,9 @@ fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result
 
 pub fn run(a: RenderArgs) -> Result<()> {
     check_layers(&a)?;
+    if a.denoise && a.frames.is_some() {
+        anyhow::bail!("--denoise renders one image: it does not take --frames yet");
+    }
     if let Some(range) = &a.frames {
         let range = crate::frames::frame_range("--frames", range)?;
         return animate(&a, range);
@@ -207,10 +215,19 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let partials: Vec<PathBuf> = files.iter().map(|f| partial_path(f)).collect();
     clean_stale(&[files.clone(), partials.clone()].concat());
     let o = overrides(&a);
+    if a.denoise && !cfg!(feature = "denoise") {
+        crate::denoise::check("path")?;
+    }
     let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
+    if a.denoise {
+        crate::denoise::check(loaded.integrator.name())?;
+    }
     let (mut film, stats, seconds) = render(&loaded, a.quiet)?;
     if !stats.interrupted {
+        if a.denoise {
+            crate::denoise::denoise(&mut film, &loaded.scene, &loaded.settings)?;
+        }
         add_layers(&a, &mut film, &loaded)?;
     }
     // An interrupted render never replaces a complete image: beside one, it is written

@@ -216,3 +216,61 @@ fn path_integrator_writes_a_variance_layer() {
         stderr(&o)
     );
 }
+
+#[test]
+fn preview_and_denoise_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("cube.toml");
+    common::cube_scene(&scene, "path", 16, 8);
+    let out = dir.path().join("p.png");
+    let (s, o) = (scene.to_str().unwrap(), out.to_str().unwrap());
+    // --preview: half the width and height, a quarter of the samples
+    let r = voltrace(&["render", s, "-o", o, "--preview"]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(stderr(&r).contains("path 8x8 at 2 spp"), "{}", stderr(&r));
+    // Another integrator without --spp takes its own: 4 for single_scatter
+    let r = voltrace(&["render", s, "-o", o, "--integrator", "single_scatter"]);
+    assert!(
+        stderr(&r).contains("single_scatter 16x16 at 4 spp"),
+        "{}",
+        stderr(&r)
+    );
+    // --denoise without the feature is an error saying how to build it; nothing written
+    let dn = dir.path().join("d.png");
+    let r = voltrace(&["render", s, "-o", dn.to_str().unwrap(), "--denoise"]);
+    if cfg!(feature = "denoise") {
+        assert!(r.status.success(), "{}", stderr(&r));
+    } else {
+        assert_eq!(r.status.code(), Some(1));
+        assert!(stderr(&r).contains("--features denoise"), "{}", stderr(&r));
+        assert!(!dn.exists());
+    }
+    // Only path renders are denoised
+    let r = voltrace(&["render", s, "-o", o, "--integrator", "p1", "--denoise"]);
+    assert!(!r.status.success());
+}
+
+#[test]
+fn bench_finds_its_scene_from_any_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_voltrace"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run(&["bench", "--size", "8", "--repeat", "1"]);
+    if repo()
+        .join("../shared/bench/bench_cloud_128x128x64.npy")
+        .exists()
+    {
+        assert!(o.status.success(), "{}", stderr(&o));
+    } else {
+        // The scene is found; the error is the density's, naming where it comes from
+        let e = stderr(&o);
+        assert!(e.contains("bench_ss.toml") && e.contains("make_bench_cloud.py"), "{e}");
+    }
+    let o = run(&["bench", "--scene", "missing.toml"]);
+    assert!(stderr(&o).contains("--scene missing.toml: no such scene file"), "{}", stderr(&o));
+}
