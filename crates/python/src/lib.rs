@@ -33,13 +33,50 @@ const GRID_KEYS: [&str; 4] = [
     "temperature_grid",
 ];
 
-/// A built scene: media, lights, camera, render settings and integrator.
-#[pyclass(module = "voltrace", frozen)]
+/// A built scene: media, lights, camera, render settings and integrator. `set`
+/// changes some of its parameters in place for the next render.
+#[pyclass(module = "voltrace")]
 struct Scene {
     /// The built scene and the animation frame it was loaded for (camera keyframes and
     /// `{frame}` applied, the seed keyed by the frame), as `voltrace render --frames N`.
     job: RenderJob,
+    /// Pass 1 of the last `single_scatter` render and what it was built for (the light
+    /// grid settings and march step): reused until `set` changes a medium or a light.
+    light_pass: std::sync::Mutex<Option<(String, std::sync::Arc<voltrace_render::LightPass>)>>,
 }
+
+impl Scene {
+    fn new(job: RenderJob) -> Self {
+        Scene {
+            job,
+            light_pass: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Forgets the cached light pass (a medium or a light changed).
+    fn lights_changed(&self) {
+        *self.light_pass.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
+    /// The medium `medium[index]` of a `set` key, as a grid medium.
+    fn grid_medium(&mut self, key: &str, index: usize) -> PyResult<&mut voltrace_media::GridMedium> {
+        let n = self.job.loaded.scene.media.len();
+        match self.job.loaded.scene.media.get_mut(index) {
+            Some(Medium::Grid(m)) => Ok(m),
+            Some(_) => Err(PyValueError::new_err(format!(
+                "{key}: medium[{index}] is not a grid medium; change it in the dict or file and load it again"
+            ))),
+            None => Err(PyValueError::new_err(format!(
+                "{key}: the scene has {n} media (medium[0] to medium[{}])",
+                n.saturating_sub(1)
+            ))),
+        }
+    }
+}
+
+/// The keys `Scene.set` takes, as its error message lists them.
+const SETTABLE: &str = "render.width, render.height, render.spp, render.seed, \
+    output.exposure, output.tonemap, medium[i].kappa, medium[i].albedo";
 
 #[pymethods]
 impl Scene {
@@ -108,6 +145,105 @@ impl Scene {
             .collect()
     }
 
+    /// Sets one parameter in place, for the renders that follow, without building the
+    /// scene again; `key` is written as in error messages. What may change:
+    /// `render.width`, `render.height`, `render.spp`, `render.seed` (integers),
+    /// `output.exposure` (stops), `output.tonemap` (`"clamp"` or `"filmic"`), and a
+    /// grid medium's `medium[i].kappa` (>= 0) and `medium[i].albedo` (a number or
+    /// three, in [0, 1]). Changing a medium drops the light grids `single_scatter`
+    /// keeps between renders; the others keep them. Anything else (the camera,
+    /// lights, densities): change the dict or file and load it again.
+    fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let bad = |what: &str| PyValueError::new_err(format!("{key}: {value}: {what}"));
+        let count = || -> PyResult<usize> {
+            value.extract().map_err(|_| bad("must be a whole number >= 0"))
+        };
+        match key {
+            "render.width" => self.job.loaded.settings.width = count()?,
+            "render.height" => self.job.loaded.settings.height = count()?,
+            "render.spp" => self.job.loaded.settings.spp = count()?,
+            "render.seed" => {
+                self.job.loaded.settings.seed =
+                    value.extract().map_err(|_| bad("must be a whole number >= 0"))?
+            }
+            "output.exposure" => {
+                let e: f32 = value.extract().map_err(|_| bad("must be a number"))?;
+                if !e.is_finite() {
+                    return Err(bad("must be finite"));
+                }
+                self.job.loaded.output.exposure = e;
+            }
+            "output.tonemap" => {
+                let t: String = value.extract().map_err(|_| bad("must be a string"))?;
+                self.job.loaded.output.tonemap = match t.as_str() {
+                    "clamp" => ToneCurve::Clamp,
+                    "filmic" => ToneCurve::Filmic,
+                    _ => return Err(bad("expected \"clamp\" or \"filmic\"")),
+                };
+            }
+            _ => {
+                // medium[i].kappa and medium[i].albedo
+                let parsed = key
+                    .strip_prefix("medium[")
+                    .and_then(|r| r.split_once("]."))
+                    .and_then(|(i, field)| Some((i.parse::<usize>().ok()?, field)));
+                let Some((index, field)) = parsed else {
+                    return Err(PyValueError::new_err(format!(
+                        "{key}: not a key set takes (these are: {SETTABLE})"
+                    )));
+                };
+                match field {
+                    "kappa" => {
+                        let k: f32 = value.extract().map_err(|_| bad("must be a number"))?;
+                        if !(k.is_finite() && k >= 0.0) {
+                            return Err(bad("must be finite and >= 0"));
+                        }
+                        self.grid_medium(key, index)?.kappa = k;
+                    }
+                    "albedo" => {
+                        let a = match value.extract::<f32>() {
+                            Ok(x) => [x; 3],
+                            Err(_) => value.extract::<[f32; 3]>().map_err(|_| {
+                                bad("must be a number or a list of three numbers")
+                            })?,
+                        };
+                        if !a.iter().all(|x| (0.0..=1.0).contains(x)) {
+                            return Err(bad("must lie in [0, 1]"));
+                        }
+                        self.grid_medium(key, index)?.albedo = a.into();
+                    }
+                    _ => {
+                        return Err(PyValueError::new_err(format!(
+                            "{key}: not a key set takes (these are: {SETTABLE})"
+                        )))
+                    }
+                }
+                self.lights_changed();
+            }
+        }
+        Ok(())
+    }
+
+    /// The scene rendered with its own settings, tone-mapped as its PNG: Jupyter shows
+    /// a `Scene` inline with this.
+    fn _repr_png_(&self, py: Python<'_>) -> PyResult<PyObject> {
+        let film = render_film(py, self, &RenderOverrides::default(), None, None)?;
+        let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
+        let (exposure, curve) = tone_of(&self.job.loaded);
+        // The PNG writer writes files: a private temporary one, read back
+        static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!(
+            "voltrace-repr-{}-{n}.png",
+            std::process::id()
+        ));
+        let written = voltrace_image::write_png(&path, film.width, film.height, &rgb, exposure, curve)
+            .map_err(image_error)
+            .and_then(|()| std::fs::read(&path).map_err(|e| PyRuntimeError::new_err(e.to_string())));
+        let _ = std::fs::remove_file(&path);
+        Ok(pyo3::types::PyBytes::new(py, &written?).into_any().unbind())
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scene({} x {}, {} spp, integrator {:?}, {} media, {} lights{})",
@@ -126,6 +262,28 @@ impl Scene {
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
+}
+
+/// A scene error of a dict, in the dict's words: dicts and lists, not TOML's tables
+/// and arrays.
+fn dict_error(e: impl std::fmt::Display) -> PyErr {
+    let text = e
+        .to_string()
+        .replace("a table with a `type` key", "a dict with a \"type\" key")
+        .replace("expected a table", "expected a dict")
+        .replace("invalid type: table", "invalid type: dict")
+        .replace("expected an array", "expected a list")
+        .replace("invalid type: array", "invalid type: list");
+    PyValueError::new_err(text)
+}
+
+/// The PNG's exposure and curve of a scene's `[output]`.
+fn tone_of(loaded: &LoadedScene) -> (f32, voltrace_image::ToneMap) {
+    let curve = match loaded.output.tonemap {
+        ToneCurve::Clamp => voltrace_image::ToneMap::Clamp,
+        ToneCurve::Filmic => voltrace_image::ToneMap::Filmic,
+    };
+    (loaded.output.exposure, curve)
 }
 
 /// Loads a scene file; relative paths inside it are taken from its folder. With
@@ -155,18 +313,19 @@ fn load_file(
         step,
         integrator,
         max_depth,
+        preview: false,
     };
     let job = py
         .allow_threads(|| RenderJob::load(&path, frame, &o))
         .map_err(value_error)?;
-    Ok(Scene { job })
+    Ok(Scene::new(job))
 }
 
 /// A scene built from a frame's text, at that frame (camera and seed), as
 /// `voltrace render --frames N`; `name` names it in errors.
 fn at_frame(loaded: LoadedScene, frame: Option<usize>, name: &Path) -> PyResult<Scene> {
     let job = RenderJob::at_frame(loaded, frame, name).map_err(value_error)?;
-    Ok(Scene { job })
+    Ok(Scene::new(job))
 }
 
 /// Builds a scene from TOML text; `name` names it in errors, relative paths are taken
@@ -418,7 +577,7 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
         None => text,
     };
     let mut loaded =
-        voltrace_scene::load_str(&text, Path::new(DICT_FILE), &base).map_err(value_error)?;
+        voltrace_scene::load_str(&text, Path::new(DICT_FILE), &base).map_err(dict_error)?;
     // The arrays replace their placeholders; densities first (side grids fill their box)
     let mut slots = slots;
     slots.sort_by_key(|s| (s.medium, s.key != "density"));
@@ -452,6 +611,68 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
     at_frame(loaded, frame, Path::new(DICT_FILE))
 }
 
+/// Renders `scene` with `o` and the `layers` (checked names), without the GIL. A
+/// `single_scatter` render without layers reuses the scene's light pass (pass 1) when
+/// it was built for the same light grid settings and step, and keeps it for the next.
+fn render_film(
+    py: Python<'_>,
+    scene: &Scene,
+    o: &RenderOverrides,
+    layers: Option<&[String]>,
+    pool: Option<&rayon::ThreadPool>,
+) -> PyResult<voltrace_render::Film> {
+    let loaded = &scene.job.loaded;
+    let (method, settings) = scene.job.settings(o).map_err(value_error)?;
+    let error = |e: voltrace_render::RenderError| match e {
+        voltrace_render::RenderError::Settings { .. } => value_error(e),
+        e => PyRuntimeError::new_err(e.to_string()),
+    };
+    let layers: Vec<&str> = layers.unwrap_or(&[]).iter().map(String::as_str).collect();
+    let work = || -> Result<voltrace_render::Film, voltrace_render::RenderError> {
+        if matches!(method, voltrace_render::Integrator::SingleScatter(_)) && layers.is_empty() {
+            // Pass 1 from the cache, or built and cached
+            settings.validate()?;
+            voltrace_render::check_step_length(&loaded.scene, &settings)?;
+            let step = voltrace_render::step_length(&loaded.scene, &settings);
+            let key = format!("{:?} {}", settings.light_grid, step.to_bits());
+            let cached = {
+                let c = scene.light_pass.lock().unwrap_or_else(|e| e.into_inner());
+                c.as_ref().filter(|(k, _)| *k == key).map(|(_, p)| p.clone())
+            };
+            let pass = match cached {
+                Some(p) => p,
+                None => {
+                    let p = std::sync::Arc::new(voltrace_render::LightPass::build(
+                        &loaded.scene,
+                        &settings.light_grid,
+                        step,
+                    )?);
+                    *scene.light_pass.lock().unwrap_or_else(|e| e.into_inner()) =
+                        Some((key, p.clone()));
+                    p
+                }
+            };
+            let (film, _) = voltrace_render::SingleScatter.eye_pass(
+                &loaded.scene,
+                &settings,
+                &pass,
+                &|_| {},
+            );
+            return Ok(film);
+        }
+        let mut film = method.render(&loaded.scene, &settings, &|_| {})?;
+        if !layers.is_empty() {
+            voltrace_render::add_layers(&mut film, &layers, &method, &loaded.scene, &settings)?;
+        }
+        Ok(film)
+    };
+    py.allow_threads(|| match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    })
+    .map_err(error)
+}
+
 /// Renders `scene` (see `voltrace.render`): RGBA float32 of shape (height, width, 4)
 /// (the window's size with `window` or `tile`), and with `layers` also a dict of the
 /// layers' channels, shape (height, width).
@@ -472,29 +693,6 @@ fn render<'py>(
     tile: Option<(usize, usize)>,
     threads: Option<usize>,
 ) -> PyResult<PyObject> {
-    let loaded = &scene.job.loaded;
-    let (method, settings) = scene
-        .job
-        .settings(&RenderOverrides {
-            integrator: integrator.map(str::to_owned),
-            max_depth,
-            spp,
-            width,
-            height,
-            seed,
-            window: window.map(|(x0, y0, x1, y1)| [x0, y0, x1, y1]),
-            tile: tile.map(|(index, count)| Tile { index, count }),
-        })
-        .map_err(value_error)?;
-    if let Some(names) = &layers {
-        let known = voltrace_render::LAYER_NAMES;
-        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
-            return Err(PyValueError::new_err(format!(
-                "layers: \"{bad}\": expected some of {}",
-                known.join(", ")
-            )));
-        }
-    }
     let pool = match threads {
         None => None,
         Some(0) => return Err(PyValueError::new_err("threads: 0: must be at least 1")),
@@ -505,32 +703,26 @@ fn render<'py>(
                 .map_err(|e| PyRuntimeError::new_err(format!("threads: {e}")))?,
         ),
     };
-    // Render without the GIL
-    let film = py
-        .allow_threads(|| {
-            let work = || -> Result<_, voltrace_render::RenderError> {
-                let mut film = method.render(&loaded.scene, &settings, &|_| {})?;
-                if let Some(names) = layers.as_ref().filter(|n| !n.is_empty()) {
-                    let names: Vec<&str> = names.iter().map(String::as_str).collect();
-                    voltrace_render::add_layers(
-                        &mut film,
-                        &names,
-                        &method,
-                        &loaded.scene,
-                        &settings,
-                    )?;
-                }
-                Ok(film)
-            };
-            match &pool {
-                Some(p) => p.install(work),
-                None => work(),
-            }
-        })
-        .map_err(|e| match e {
-            voltrace_render::RenderError::Settings { .. } => value_error(e),
-            e => PyRuntimeError::new_err(e.to_string()),
-        })?;
+    let overrides = RenderOverrides {
+        integrator: integrator.map(str::to_owned),
+        max_depth,
+        spp,
+        width,
+        height,
+        seed,
+        window: window.map(|(x0, y0, x1, y1)| [x0, y0, x1, y1]),
+        tile: tile.map(|(index, count)| Tile { index, count }),
+    };
+    if let Some(names) = &layers {
+        let known = voltrace_render::LAYER_NAMES;
+        if let Some(bad) = names.iter().find(|n| !known.contains(&n.as_str())) {
+            return Err(PyValueError::new_err(format!(
+                "layers: \"{bad}\": expected some of {}",
+                known.join(", ")
+            )));
+        }
+    }
+    let film = render_film(py, scene, &overrides, layers.as_deref(), pool.as_ref())?;
     let (w, h) = (film.width, film.height);
     let image = film.to_rgba().into_pyarray(py).reshape([h, w, 4])?;
     let Some(_) = layers else {

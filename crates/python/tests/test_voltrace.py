@@ -311,3 +311,49 @@ def test10_simulate_like_the_cli(tmp_path):
     subprocess.run([exe, "simulate", str(setup), "-o", str(tmp_path / "sim"), "--steps", "400", "-q"], check=True)
     for n in (0, 20, 40):
         assert np.array_equal(np.load(tmp_path / "sim" / f"ql_{n:04d}.npy"), frames[n]), f"frame {n}"
+
+
+def test11_set_and_render_again():
+    s = voltrace.load_dict(scene_dict(cloud()))
+    first = voltrace.render(s)
+    # Render settings and the PNG's tone change in place
+    s.set("render.width", 20)
+    s.set("output.exposure", 1.0)
+    assert (s.width, s.exposure) == (20, 1.0)
+    assert voltrace.render(s).shape == (32, 20, 4)
+    s.set("render.width", 40)
+    # The light pass kept between renders gives the same image as a fresh one
+    assert np.array_equal(voltrace.render(s), first)
+    # A medium change is seen (the kept light pass is dropped): darker at a lower albedo
+    s.set("medium[0].albedo", 0.3)
+    darker = voltrace.render(s)
+    d = scene_dict(cloud())
+    d["medium"][0]["albedo"] = 0.3
+    fresh = voltrace.render(voltrace.load_dict(d))
+    assert np.array_equal(darker, fresh)
+    assert darker[..., 0].mean() < 0.5 * first[..., 0].mean()
+    s.set("medium[0].kappa", 0.0)
+    assert voltrace.render(s)[..., 3].max() == 0.0
+    # Errors name the key
+    with pytest.raises(ValueError, match=r"^medium\[0\]\.albedo: 2(\.0)?: must lie in \[0, 1\]"):
+        s.set("medium[0].albedo", 2.0)
+    with pytest.raises(ValueError, match=r"^medium\[3\]\.kappa: the scene has 1 media"):
+        s.set("medium[3].kappa", 1.0)
+    with pytest.raises(ValueError, match=r"^camera\.fov: not a key set takes"):
+        s.set("camera.fov", 20.0)
+
+
+def test12_repr_png_and_dict_errors():
+    s = voltrace.load_dict(scene_dict(cloud()))
+    png = s._repr_png_()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # Errors speak of dicts and lists, not of the Rust types behind the scene file
+    d = scene_dict(cloud())
+    d["render"] = 5
+    with pytest.raises(ValueError, match=r"render: invalid type: integer `5`, expected a dict") as e:
+        voltrace.load_dict(d)
+    assert "struct" not in str(e.value)
+    d = scene_dict(cloud())
+    d["medium"][0]["phase"] = [1, 2]
+    with pytest.raises(ValueError, match=r"medium\[0\]\.phase: invalid type: list, expected a dict") as e:
+        voltrace.load_dict(d)

@@ -67,7 +67,7 @@ pub fn deserialize_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T,
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        let message = inner.message().trim().replace('\n', "; ");
+        let message = in_toml_terms(&inner.message().trim().replace('\n', "; "));
         let mut key = (path != "." && !path.is_empty()).then_some(path);
         // Name the unknown key itself, not only its table
         let unknown = message
@@ -93,10 +93,48 @@ pub fn deserialize_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T,
     })
 }
 
+/// A serde message in the words of a TOML file: its tables and arrays, not the Rust
+/// types behind them (`expected struct RenderDesc` is `expected a table`, a
+/// `sequence` an array, a `map` a table).
+pub fn in_toml_terms(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    // `expected struct Name`: the name is a Rust type the file never shows
+    while let Some(at) = rest.find("expected struct ") {
+        out.push_str(&rest[..at]);
+        out.push_str("expected a table");
+        let after = &rest[at + "expected struct ".len()..];
+        let end = after
+            .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(after.len());
+        rest = &after[end..];
+    }
+    out.push_str(rest);
+    out.replace("invalid type: sequence", "invalid type: array")
+        .replace("expected a sequence", "expected an array")
+        .replace("invalid type: map", "invalid type: table")
+        .replace("expected a map", "expected a table")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use serde::Deserialize;
+
+    #[test]
+    fn messages_name_toml_types_not_rust_ones() {
+        assert_eq!(
+            in_toml_terms("invalid type: integer `5`, expected struct RenderDesc"),
+            "invalid type: integer `5`, expected a table"
+        );
+        assert_eq!(
+            in_toml_terms("invalid type: map, expected a sequence"),
+            "invalid type: table, expected an array"
+        );
+        let e = deserialize_toml::<Doc>("grid = 5").unwrap_err();
+        assert!(!e.message.contains("struct"), "{}", e.message);
+        assert!(e.message.contains("expected a table"), "{}", e.message);
+    }
 
     #[derive(Debug, Deserialize, PartialEq)]
     #[serde(deny_unknown_fields)]

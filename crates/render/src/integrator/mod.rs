@@ -10,7 +10,7 @@ mod single_scatter;
 
 pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET};
 pub use path::{LightStrategy, PathTracer};
-pub use single_scatter::{step_length, SingleScatter};
+pub use single_scatter::{check_step_length, step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};
 use std::sync::atomic::AtomicBool;

@@ -540,10 +540,7 @@ pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
 /// `render.step_length` against the media: at least a thousandth of each medium's
 /// voxel (or feature length), the bound `render.step` has, so that no march takes more
 /// than about a thousand steps a voxel.
-pub(crate) fn check_step_length(
-    scene: &Scene,
-    settings: &RenderSettings,
-) -> Result<(), RenderError> {
+pub fn check_step_length(scene: &Scene, settings: &RenderSettings) -> Result<(), RenderError> {
     let Some(h) = settings.step_length else {
         return Ok(());
     };
