@@ -331,7 +331,12 @@ def test11_set_and_render_again():
     d["medium"][0]["albedo"] = 0.3
     fresh = voltrace.render(voltrace.load_dict(d))
     assert np.array_equal(darker, fresh)
-    assert darker[..., 0].mean() < 0.5 * first[..., 0].mean()
+    # The light the medium scatters (the background of 0.05 seen through it taken out)
+    # scales with the albedo: 0.3 / 0.9
+    def scattered(rgba):
+        return (rgba[..., 0] - 0.05 * (1.0 - rgba[..., 3])).sum()
+
+    assert 0.3 < scattered(darker) / scattered(first) < 0.37
     s.set("medium[0].kappa", 0.0)
     assert voltrace.render(s)[..., 3].max() == 0.0
     # Errors name the key
