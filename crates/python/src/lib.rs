@@ -59,7 +59,11 @@ impl Scene {
     }
 
     /// The medium `medium[index]` of a `set` key, as a grid medium.
-    fn grid_medium(&mut self, key: &str, index: usize) -> PyResult<&mut voltrace_media::GridMedium> {
+    fn grid_medium(
+        &mut self,
+        key: &str,
+        index: usize,
+    ) -> PyResult<&mut voltrace_media::GridMedium> {
         let n = self.job.loaded.scene.media.len();
         match self.job.loaded.scene.media.get_mut(index) {
             Some(Medium::Grid(m)) => Ok(m),
@@ -156,15 +160,18 @@ impl Scene {
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let bad = |what: &str| PyValueError::new_err(format!("{key}: {value}: {what}"));
         let count = || -> PyResult<usize> {
-            value.extract().map_err(|_| bad("must be a whole number >= 0"))
+            value
+                .extract()
+                .map_err(|_| bad("must be a whole number >= 0"))
         };
         match key {
             "render.width" => self.job.loaded.settings.width = count()?,
             "render.height" => self.job.loaded.settings.height = count()?,
             "render.spp" => self.job.loaded.settings.spp = count()?,
             "render.seed" => {
-                self.job.loaded.settings.seed =
-                    value.extract().map_err(|_| bad("must be a whole number >= 0"))?
+                self.job.loaded.settings.seed = value
+                    .extract()
+                    .map_err(|_| bad("must be a whole number >= 0"))?
             }
             "output.exposure" => {
                 let e: f32 = value.extract().map_err(|_| bad("must be a number"))?;
@@ -203,9 +210,9 @@ impl Scene {
                     "albedo" => {
                         let a = match value.extract::<f32>() {
                             Ok(x) => [x; 3],
-                            Err(_) => value.extract::<[f32; 3]>().map_err(|_| {
-                                bad("must be a number or a list of three numbers")
-                            })?,
+                            Err(_) => value
+                                .extract::<[f32; 3]>()
+                                .map_err(|_| bad("must be a number or a list of three numbers"))?,
                         };
                         if !a.iter().all(|x| (0.0..=1.0).contains(x)) {
                             return Err(bad("must lie in [0, 1]"));
@@ -233,13 +240,14 @@ impl Scene {
         // The PNG writer writes files: a private temporary one, read back
         static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!(
-            "voltrace-repr-{}-{n}.png",
-            std::process::id()
-        ));
-        let written = voltrace_image::write_png(&path, film.width, film.height, &rgb, exposure, curve)
-            .map_err(image_error)
-            .and_then(|()| std::fs::read(&path).map_err(|e| PyRuntimeError::new_err(e.to_string())));
+        let path =
+            std::env::temp_dir().join(format!("voltrace-repr-{}-{n}.png", std::process::id()));
+        let written =
+            voltrace_image::write_png(&path, film.width, film.height, &rgb, exposure, curve)
+                .map_err(image_error)
+                .and_then(|()| {
+                    std::fs::read(&path).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+                });
         let _ = std::fs::remove_file(&path);
         Ok(pyo3::types::PyBytes::new(py, &written?).into_any().unbind())
     }
@@ -637,7 +645,9 @@ fn render_film(
             let key = format!("{:?} {}", settings.light_grid, step.to_bits());
             let cached = {
                 let c = scene.light_pass.lock().unwrap_or_else(|e| e.into_inner());
-                c.as_ref().filter(|(k, _)| *k == key).map(|(_, p)| p.clone())
+                c.as_ref()
+                    .filter(|(k, _)| *k == key)
+                    .map(|(_, p)| p.clone())
             };
             let pass = match cached {
                 Some(p) => p,
@@ -652,12 +662,8 @@ fn render_film(
                     p
                 }
             };
-            let (film, _) = voltrace_render::SingleScatter.eye_pass(
-                &loaded.scene,
-                &settings,
-                &pass,
-                &|_| {},
-            );
+            let (film, _) =
+                voltrace_render::SingleScatter.eye_pass(&loaded.scene, &settings, &pass, &|_| {});
             return Ok(film);
         }
         let mut film = method.render(&loaded.scene, &settings, &|_| {})?;

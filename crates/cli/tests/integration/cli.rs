@@ -269,8 +269,15 @@ fn bench_finds_its_scene_from_any_folder() {
     } else {
         // The scene is found; the error is the density's, naming where it comes from
         let e = stderr(&o);
-        assert!(e.contains("bench_ss.toml") && e.contains("make_bench_cloud.py"), "{e}");
+        assert!(
+            e.contains("bench_ss.toml") && e.contains("make_bench_cloud.py"),
+            "{e}"
+        );
     }
     let o = run(&["bench", "--scene", "missing.toml"]);
-    assert!(stderr(&o).contains("--scene missing.toml: no such scene file"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--scene missing.toml: no such scene file"),
+        "{}",
+        stderr(&o)
+    );
 }
