@@ -187,13 +187,13 @@ fn density_file_problems_name_the_scene_line_and_the_file() {
     let e = load(&scene).unwrap_err().to_string();
     assert!(e.contains("must be >= 0"), "{e}");
 
-    // Wrong dtype: an int32 array.
+    // Wrong dtype: a complex array (integers, bool and float16 are read).
     let mut bytes = std::fs::read(&npy).unwrap();
     let at_descr = bytes.windows(3).position(|w| w == b"<f4").unwrap();
-    bytes[at_descr + 1] = b'i';
+    bytes[at_descr + 1] = b'c';
     std::fs::write(&npy, bytes).unwrap();
     let e = load(&scene).unwrap_err().to_string();
-    assert!(e.contains("dtype '<i4' is not supported"), "{e}");
+    assert!(e.contains("dtype '<c4' is not supported"), "{e}");
 }
 
 #[test]

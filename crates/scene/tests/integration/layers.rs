@@ -184,7 +184,8 @@ fn unknown_layers_are_errors() {
     .unwrap_err();
     assert_eq!(
         e.to_string(),
-        "layers: \"normals\": expected \"depth\", \"transmittance\", \"scattering\""
+        "layers: \"normals\": expected \"depth\", \"transmittance\", \"scattering\", \
+         \"albedo\", \"normal\""
     );
     assert!(film.layers.is_empty(), "nothing added");
 }
