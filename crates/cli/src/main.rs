@@ -190,6 +190,27 @@ mod tests {
         }
     }
 
+    /// Defaults of list flags show as they are typed (`64,64,32`), not space-separated.
+    #[test]
+    fn help_shows_list_defaults_as_typed() {
+        use clap::CommandFactory;
+        let mut cli = Cli::command();
+        cli.build();
+        for sub in cli.get_subcommands() {
+            for arg in sub.get_arguments() {
+                let defaults: Vec<_> = arg.get_default_values().iter().collect();
+                let delimited = arg.get_value_delimiter().is_some();
+                assert!(
+                    !(delimited && defaults.len() > 1),
+                    "{} --{}: {} default values, shown space-separated",
+                    sub.get_name(),
+                    arg.get_id(),
+                    defaults.len()
+                );
+            }
+        }
+    }
+
     #[test]
     fn a_cause_already_printed_is_not_printed_again() {
         let io = std::io::Error::from(std::io::ErrorKind::AlreadyExists);

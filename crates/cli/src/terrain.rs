@@ -23,7 +23,7 @@ pub struct TerrainArgs {
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
-        default_values_t = [-1.0, -1.0, 1.0, 1.0]
+        default_value = "-1,-1,1,1"
     )]
     pub extent: Vec<f32>,
     /// Peak height in scene units (heights span [0, height]).
