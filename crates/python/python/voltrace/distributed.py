@@ -438,7 +438,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     for key, typ in [("width", int), ("height", int), ("spp", int), ("seed", int), ("step", float), ("integrator", str)]:
         p.add_argument(f"--{key}", type=typ, help=f"override render.{key}")
     p.add_argument("--max-depth", type=int, help="override render.max_depth")
-    p.add_argument("--layers", default="", help="extra EXR layers, comma-separated: depth, transmittance, scattering")
+    p.add_argument("--layers", default="", help="extra EXR layers, comma-separated: depth, transmittance, scattering, albedo, normal")
     p.add_argument("--no-png", action="store_true", help="skip the PNG")
     p.add_argument("--no-exr", action="store_true", help="skip the EXR")
     p.add_argument("--force", action="store_true", help="render frames even where their files exist")
