@@ -16,6 +16,7 @@
 mod animate;
 mod bench;
 mod compare;
+mod denoise;
 mod frames;
 mod image_flags;
 mod noise;
@@ -34,8 +35,8 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "voltrace", version, about)]
 struct Cli {
-    /// Worker threads (default: all cores), at most 4 x the cores and at most 1024.
-    /// Images do not depend on it.
+    /// Worker threads (default: all cores), at most 4 x the cores and at most 1024. The
+    /// files a command writes do not depend on it, only the time it takes.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -192,6 +193,27 @@ mod tests {
     impl std::error::Error for Wrapper {
         fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
             Some(&self.0)
+        }
+    }
+
+    /// Defaults of list flags show as they are typed (`64,64,32`), not space-separated.
+    #[test]
+    fn help_shows_list_defaults_as_typed() {
+        use clap::CommandFactory;
+        let mut cli = Cli::command();
+        cli.build();
+        for sub in cli.get_subcommands() {
+            for arg in sub.get_arguments() {
+                let defaults: Vec<_> = arg.get_default_values().iter().collect();
+                let delimited = arg.get_value_delimiter().is_some();
+                assert!(
+                    !(delimited && defaults.len() > 1),
+                    "{} --{}: {} default values, shown space-separated",
+                    sub.get_name(),
+                    arg.get_id(),
+                    defaults.len()
+                );
+            }
         }
     }
 

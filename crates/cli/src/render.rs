@@ -24,7 +24,8 @@ pub struct RenderArgs {
     /// Override render.height.
     #[arg(long)]
     pub height: Option<usize>,
-    /// Override render.spp (samples per pixel).
+    /// Override render.spp (samples per pixel). Without it, an --integrator other than
+    /// the scene's takes its own default: 4 for single_scatter and p1, 64 for path.
     #[arg(long)]
     pub spp: Option<usize>,
     /// Override render.seed.
@@ -39,6 +40,16 @@ pub struct RenderArgs {
     /// Override render.max_depth (path: scattering events, -1 unlimited).
     #[arg(long, allow_hyphen_values = true)]
     pub max_depth: Option<i64>,
+    /// Fast settings for a first look, for what the flags above leave: half the width
+    /// and height (a quarter of the pixels), a quarter of the samples for path and one
+    /// for single_scatter and p1, light grids at half resolution, twice the march step.
+    #[arg(long)]
+    pub preview: bool,
+    /// Denoise a path render with Intel Open Image Denoise, guided by albedo and normal
+    /// layers; the EXR keeps the noisy image as noisy.RGB. Needs voltrace built with
+    /// `--features denoise` (docs/GUIDE.md, "Denoising").
+    #[arg(long)]
+    pub denoise: bool,
     /// Skip the PNG.
     #[arg(long)]
     pub no_png: bool,
@@ -164,6 +175,7 @@ fn overrides(a: &RenderArgs) -> Overrides {
         step: a.step,
         integrator: a.integrator.clone(),
         max_depth: a.max_depth,
+        preview: a.preview,
     }
 }
 
@@ -272,6 +284,9 @@ fn warn_about(film: &Film, loaded: &LoadedScene) {
 pub fn run(a: RenderArgs) -> Result<()> {
     check_layers(&a)?;
     check_format_flags(&a)?;
+    if a.denoise && a.frames.is_some() {
+        anyhow::bail!("--denoise renders one image: it does not take --frames yet");
+    }
     if let Some(range) = &a.frames {
         let range = crate::frames::frame_range("--frames", range)?;
         return animate(&a, range);
@@ -281,11 +296,20 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let partials: Vec<PathBuf> = files.iter().map(|f| partial_path(f)).collect();
     clean_stale(&[files.clone(), partials.clone()].concat());
     let o = overrides(&a);
+    if a.denoise && !cfg!(feature = "denoise") {
+        crate::denoise::check("path")?;
+    }
     let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
     apply_output_flags(&a, &mut loaded);
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
+    if a.denoise {
+        crate::denoise::check(loaded.integrator.name())?;
+    }
     let (mut film, stats, seconds) = render(&loaded, a.quiet)?;
     if !stats.interrupted {
+        if a.denoise {
+            crate::denoise::denoise(&mut film, &loaded.scene, &loaded.settings)?;
+        }
         add_layers(&a, &mut film, &loaded)?;
         warn_about(&film, &loaded);
     }
