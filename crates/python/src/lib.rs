@@ -189,19 +189,12 @@ impl Scene {
                     .map_err(|_| bad("must be a whole number >= 0"))?
             }
             "output.exposure" => {
-                let e: f32 = value.extract().map_err(|_| bad("must be a number"))?;
-                if !e.is_finite() {
-                    return Err(bad("must be finite"));
-                }
-                self.job.loaded.output.exposure = e;
+                self.job.loaded.output.exposure =
+                    exposure_arg(value).map_err(|e| bad(&e.to_string()))?;
             }
             "output.tonemap" => {
                 let t: String = value.extract().map_err(|_| bad("must be a string"))?;
-                self.job.loaded.output.tonemap = match t.as_str() {
-                    "clamp" => ToneCurve::Clamp,
-                    "filmic" => ToneCurve::Filmic,
-                    _ => return Err(bad("expected \"clamp\" or \"filmic\"")),
-                };
+                self.job.loaded.output.tonemap = t.parse().map_err(|e| bad(&format!("{e}")))?;
             }
             _ => {
                 // medium[i].kappa and medium[i].albedo
@@ -251,16 +244,16 @@ impl Scene {
     fn _repr_png_(&self, py: Python<'_>) -> PyResult<PyObject> {
         let film = render_film(py, self, &RenderOverrides::default(), None, None)?;
         let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
-        let (exposure, curve) = tone_of(&self.job.loaded);
+        let options = self.job.loaded.output.display_options();
         // The PNG writer writes files: a private temporary one, read back
         static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let path =
             std::env::temp_dir().join(format!("voltrace-repr-{}-{n}.png", std::process::id()));
         let written =
-            voltrace_image::write_png(&path, film.width, film.height, &rgb, exposure, curve)
+            voltrace_image::write_png_with(&path, film.width, film.height, &rgb, Some(&film.alpha), &options)
                 .map_err(image_error)
-                .and_then(|()| {
+                .and_then(|_| {
                     std::fs::read(&path).map_err(|e| PyRuntimeError::new_err(e.to_string()))
                 });
         let _ = std::fs::remove_file(&path);
@@ -298,15 +291,6 @@ fn dict_error(e: impl std::fmt::Display) -> PyErr {
         .replace("expected an array", "expected a list")
         .replace("invalid type: array", "invalid type: list");
     PyValueError::new_err(text)
-}
-
-/// The PNG's exposure and curve of a scene's `[output]`.
-fn tone_of(loaded: &LoadedScene) -> (f32, voltrace_image::ToneMap) {
-    let curve = match loaded.output.tonemap {
-        ToneCurve::Clamp => voltrace_image::ToneMap::Clamp,
-        ToneCurve::Filmic => voltrace_image::ToneMap::Filmic,
-    };
-    (loaded.output.exposure, curve)
 }
 
 /// Loads a scene file; relative paths inside it are taken from its folder. With

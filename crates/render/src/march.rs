@@ -45,8 +45,9 @@ impl Media {
     }
 }
 
-/// Most samples one run is cut into: a bound on the work of a single ray.
-const MAX_STEPS_PER_RUN: f32 = 1e7;
+/// Most samples one run is cut into: a bound on the work of a single ray, which
+/// `single_scatter::check_step_length` keeps every ray under.
+pub(crate) const MAX_STEPS_PER_RUN: f32 = 1e7;
 
 /// Collects into `out` the sorted intervals of `[t0, t1]` where some medium may have
 /// non-zero density along `ray` (world space). Every medium's entry and exit is an

@@ -25,6 +25,7 @@ use super::RenderStats;
 use crate::light_grid::LightPass;
 use crate::march::{
     analytic_optical_depth, march, nonempty_runs, optical_depth, MarchSamples, Media, Samples,
+    MAX_STEPS_PER_RUN,
 };
 use crate::pixels::render_pixels;
 use crate::settings::MIN_STEP_CELLS;
@@ -542,7 +543,7 @@ pub fn step_length(scene: &Scene, settings: &RenderSettings) -> f32 {
 /// than about a thousand steps a voxel.
 pub fn check_step_length(scene: &Scene, settings: &RenderSettings) -> Result<(), RenderError> {
     let Some(h) = settings.step_length else {
-        return Ok(());
+        return check_steps_per_ray(scene, settings);
     };
     let finest = scene
         .media
@@ -557,6 +558,37 @@ pub fn check_step_length(scene: &Scene, settings: &RenderSettings) -> Result<(),
             key: "render.step_length",
             message: format!(
                 "{h:e}: below a thousandth of the finest voxel ({finest}); use render.step (voxels) or a longer step_length"
+            ),
+        });
+    }
+    check_steps_per_ray(scene, settings)
+}
+
+/// The march's steps per ray stay under [`MAX_STEPS_PER_RUN`]: the longest box diagonal
+/// over the finest step must not exceed it (a longer run would be cut into coarser
+/// steps than asked).
+fn check_steps_per_ray(scene: &Scene, settings: &RenderSettings) -> Result<(), RenderError> {
+    let longest = scene
+        .media
+        .iter()
+        .map(|m| m.world_bounds().extent().length())
+        .fold(0.0f32, f32::max);
+    let finest = scene
+        .media
+        .iter()
+        .map(|m| medium_step(m, settings))
+        .fold(f32::INFINITY, f32::min);
+    let steps = longest / finest;
+    if steps > MAX_STEPS_PER_RUN {
+        let (key, value) = match settings.step_length {
+            Some(h) => ("render.step_length", format!("{h:e}")),
+            None => ("render.step", format!("{}", settings.step)),
+        };
+        return Err(RenderError::Settings {
+            key,
+            message: format!(
+                "{value}: a ray across the media ({longest} long) would take {steps:.2e} steps \
+                 of {finest:e}, more than the {MAX_STEPS_PER_RUN:e} a ray may take; use a longer step"
             ),
         });
     }

@@ -275,4 +275,22 @@ fn a_step_length_far_below_the_voxel_is_an_error_naming_it() {
         };
         assert!(integrator.render(&s, &fine, &|_| {}).is_ok());
     }
+    // A rod 1e4 long at a thousandth of its voxel: 1.6e8 steps along it, more than a
+    // ray may take (the march would cut them coarser than asked).
+    let rod = DenseGrid::constant(1.0, Bounds3::new(Vec3::ZERO, Vec3::new(1e4, 1.0, 1.0))).unwrap();
+    let s = scene(rod.into(), vec![sun()]);
+    let finest = RenderSettings {
+        step: 0.001,
+        ..settings(4)
+    };
+    match Integrator::SingleScatter(SingleScatter).render(&s, &finest, &|_| {}) {
+        Err(RenderError::Settings { key, message }) => {
+            assert_eq!(key, "render.step", "{message}");
+            assert!(
+                message.contains("more than the 1e7 a ray may take"),
+                "{message}"
+            );
+        }
+        other => panic!("{:?}", other.map(|f| f.width)),
+    }
 }

@@ -258,7 +258,10 @@ fn vol_density_takes_the_files_box_and_transforms_place_it() {
     let voltrace_media::Medium::Grid(m) = &loaded.scene.media[0] else {
         panic!("a grid medium")
     };
-    assert_eq!(m.density.bounds(), b);
+    // The scale goes into the box (the transform left is rigid).
+    let d = m.density.bounds();
+    assert!((d.min - b.min * 2.0).length() < 1e-5 && (d.max - b.max * 2.0).length() < 1e-5);
+    assert!((m.world_from_medium().matrix3.determinant() - 1.0).abs() < 1e-5);
     // Scale 2, then 90 degrees about z, then +10 in x: (x, y, z) -> (10 - 2y, 2x, 2z).
     let w = m.world_bounds();
     let want_min = voltrace_core::Vec3::new(4.0, -2.0, 4.0);
