@@ -184,20 +184,12 @@ fn film_samples(spp: usize, rng: &mut rng::Rng, out: &mut Vec<(f32, f32)>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use voltrace_media::Projection;
 
     /// An interrupt in the middle of a row stops that row within a pixel, and the film
     /// keeps only whole passes: here none, since the first pass is cut.
     #[test]
     fn an_interrupt_stops_a_row_within_a_pixel_and_drops_its_partial_pass() {
-        let camera = Camera::new(
-            Vec3::Z,
-            Vec3::ZERO,
-            Vec3::Y,
-            Projection::Orthographic { height: 1.0 },
-            1.0,
-        )
-        .unwrap();
+        let camera = crate::scene::test_scene::camera();
         let settings = RenderSettings {
             width: 256,
             height: 2,

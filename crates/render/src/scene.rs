@@ -87,3 +87,34 @@ impl Scene {
         })
     }
 }
+
+/// For the crate's unit tests: an orthographic camera at +z looking down, one unit
+/// high, and scenes of media alone under it.
+#[cfg(test)]
+pub(crate) mod test_scene {
+    use super::*;
+    use voltrace_media::Projection;
+
+    /// The camera.
+    pub(crate) fn camera() -> Camera {
+        Camera::new(
+            Vec3::Z,
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Orthographic { height: 1.0 },
+            1.0,
+        )
+        .unwrap()
+    }
+
+    /// `media` under [`camera`], with no lights, surfaces or background.
+    pub(crate) fn of_media(media: Vec<Medium>) -> Scene {
+        Scene {
+            media,
+            lights: vec![],
+            camera: camera(),
+            background: Vec3::ZERO,
+            surfaces: Default::default(),
+        }
+    }
+}

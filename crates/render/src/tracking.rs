@@ -206,7 +206,7 @@ pub(crate) fn ratio_track(
 mod tests {
     use super::*;
     use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
-    use voltrace_media::{Camera, GridMedium, Projection};
+    use voltrace_media::GridMedium;
 
     /// A 1 x 1 x 2 grid over the unit cube: density 1 in the lower voxel, 0 in the
     /// upper, so the majorant (one block) is `kappa` everywhere while the density is 0
@@ -220,21 +220,7 @@ mod tests {
         .unwrap();
         let m =
             GridMedium::new(g.into(), kappa, Vec3::ONE, PhaseFunction::Isotropic, None).unwrap();
-        let camera = Camera::new(
-            Vec3::Z,
-            Vec3::ZERO,
-            Vec3::Y,
-            Projection::Orthographic { height: 1.0 },
-            1.0,
-        )
-        .unwrap();
-        Scene {
-            media: vec![Medium::Grid(m)],
-            lights: vec![],
-            camera,
-            background: Vec3::ZERO,
-            surfaces: Default::default(),
-        }
+        crate::scene::test_scene::of_media(vec![Medium::Grid(m)])
     }
 
     /// Across the empty upper part, along x.

@@ -725,7 +725,7 @@ impl PathTracer {
 mod tests {
     use super::*;
     use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
-    use voltrace_media::{Camera, GridMedium, Medium, Projection};
+    use voltrace_media::{GridMedium, Medium};
 
     fn slab_scene(tau: f32, albedo: f32, half_width: f32) -> Scene {
         let g = DenseGrid::constant(
@@ -744,21 +744,7 @@ mod tests {
             None,
         )
         .unwrap();
-        let camera = Camera::new(
-            Vec3::Z,
-            Vec3::ZERO,
-            Vec3::Y,
-            Projection::Orthographic { height: 1.0 },
-            1.0,
-        )
-        .unwrap();
-        Scene {
-            media: vec![Medium::Grid(m)],
-            lights: vec![],
-            camera,
-            background: Vec3::ZERO,
-            surfaces: Default::default(),
-        }
+        crate::scene::test_scene::of_media(vec![Medium::Grid(m)])
     }
 
     /// Analog photon transport with the integrator's own free-flight and phase
