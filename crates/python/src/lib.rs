@@ -126,6 +126,27 @@ impl Scene {
         self.job.loaded.output.tonemap.name()
     }
 
+    /// `output.dither`: 8-bit PNGs dithered.
+    #[getter]
+    fn dither(&self) -> bool {
+        self.job.loaded.output.dither
+    }
+
+    /// `output.alpha`: PNGs with an alpha channel.
+    #[getter]
+    fn alpha(&self) -> bool {
+        self.job.loaded.output.alpha
+    }
+
+    /// `output.png_bits`: 8 or 16 bits a PNG channel.
+    #[getter]
+    fn png_bits(&self) -> u32 {
+        match self.job.loaded.output.png_depth {
+            voltrace_image::BitDepth::Eight => 8,
+            voltrace_image::BitDepth::Sixteen => 16,
+        }
+    }
+
     /// `output.exr_half`: colour channels written as 16-bit floats.
     #[getter]
     fn exr_half(&self) -> bool {
@@ -802,7 +823,9 @@ fn write_exr(
 ) -> PyResult<()> {
     let options = voltrace_image::ExrOptions {
         half,
-        compression: compression.parse().map_err(PyValueError::new_err)?,
+        compression: compression
+            .parse()
+            .map_err(|e| PyValueError::new_err(format!("compression: {e}")))?,
         ..voltrace_image::ExrOptions::default()
     };
     let (h, w, values) = image_values(rgba, 4, "rgba")?;
@@ -898,7 +921,8 @@ fn pixels_of(rgba: &Bound<'_, PyAny>) -> PyResult<Pixels> {
 /// exposure 0, agx), or `exposure` (stops, `"auto"` or `"auto+STOPS"`) and `tonemap`
 /// (`"agx"`, `"filmic"` or `"linear"`) given here.
 #[pyfunction]
-#[pyo3(signature = (path, rgba, scene=None, exposure=None, tonemap=None))]
+#[pyo3(signature = (path, rgba, scene=None, exposure=None, tonemap=None, dither=None, alpha=None, bits=None))]
+#[allow(clippy::too_many_arguments)]
 fn write_png(
     py: Python<'_>,
     path: PathBuf,
@@ -906,8 +930,16 @@ fn write_png(
     scene: Option<&Scene>,
     exposure: Option<&Bound<'_, PyAny>>,
     tonemap: Option<&str>,
+    dither: Option<bool>,
+    alpha: Option<bool>,
+    bits: Option<u32>,
 ) -> PyResult<()> {
-    let options = display_options(scene, exposure, tonemap)?;
+    let mut options = display_options(scene, exposure, tonemap)?;
+    options.dither = dither.unwrap_or(options.dither);
+    options.alpha = alpha.unwrap_or(options.alpha);
+    if let Some(bits) = bits {
+        options.depth = bit_depth(bits)?;
+    }
     let (h, w, rgb, alpha) = pixels_of(rgba)?;
     py.allow_threads(|| voltrace_image::write_png_with(&path, w, h, &rgb, Some(&alpha), &options))
         .map_err(image_error)?;
@@ -936,15 +968,7 @@ fn tonemap<'py>(
     let mut options = display_options(scene, exposure, curve)?;
     options.dither = dither;
     options.alpha = alpha;
-    options.depth = match bits {
-        8 => voltrace_image::BitDepth::Eight,
-        16 => voltrace_image::BitDepth::Sixteen,
-        n => {
-            return Err(PyValueError::new_err(format!(
-                "bits: {n}: expected 8 or 16"
-            )))
-        }
-    };
+    options.depth = bit_depth(bits)?;
     let (h, w, rgb, a) = pixels_of(rgba)?;
     let image = py
         .allow_threads(|| voltrace_image::encode_display(w, h, &rgb, Some(&a), &options))
@@ -958,6 +982,15 @@ fn tonemap<'py>(
             v.into_pyarray(py).reshape([h, w, c])?.into_any().unbind()
         }
     })
+}
+
+/// A `bits` argument: 8 or 16.
+fn bit_depth(bits: u32) -> PyResult<voltrace_image::BitDepth> {
+    match bits {
+        8 => Ok(voltrace_image::BitDepth::Eight),
+        16 => Ok(voltrace_image::BitDepth::Sixteen),
+        n => Err(PyValueError::new_err(format!("bits: {n}: expected 8 or 16"))),
+    }
 }
 
 /// A cloud-water frame: `[nx, ny, nz]` and the values, x fastest.

@@ -271,6 +271,16 @@ def test09_frames_tiles_and_writers_like_the_cli(tmp_path):
         voltrace.write_png(tmp_path / "no_such_dir" / "x.png", img)
     with pytest.raises(ValueError, match=r'tonemap: unknown tone map "aces": expected linear, filmic or agx'):
         voltrace.write_png(tmp_path / "x.png", img, tonemap="aces")
+    # The PNG keywords override the scene's [output]: bit depth and colour type in the header
+    assert (s4.dither, s4.alpha, s4.png_bits, s4.exr_half, s4.exr_compression) == (True, False, 8, False, "zip")
+    voltrace.write_png(tmp_path / "deep.png", img, scene=s4, alpha=True, bits=16)
+    header = (tmp_path / "deep.png").read_bytes()[24:26]
+    assert tuple(header) == (16, 6)  # 16 bits, RGBA
+    with pytest.raises(ValueError, match="bits: 12: expected 8 or 16"):
+        voltrace.write_png(tmp_path / "x.png", img, bits=12)
+    voltrace.write_exr(tmp_path / "half.exr", img, half=True, compression="piz")
+    with pytest.raises(ValueError, match=r"compression: unknown EXR compression \"jpeg\""):
+        voltrace.write_exr(tmp_path / "x.exr", img, compression="jpeg")
     # tonemap returns the PNG's pixels; one stop up on half the radiance is the same
     px = voltrace.tonemap(img, scene=s4)
     assert px.dtype == np.uint8 and px.shape == img.shape[:2] + (3,)

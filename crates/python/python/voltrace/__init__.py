@@ -49,8 +49,9 @@ Functions:
   window's size. ``threads`` limits the renderer's threads (default: all cores). With
   a scene loaded for a frame, ``seed`` is keyed by the frame as the scene's own seed.
   The GIL is released while rendering.
-- ``write_exr(path, rgba, channels=None, half=False, compression="zip")``, ``write_png(path, rgba, scene=None,
-  exposure=None, tonemap=None)``: the command line's writers (the same bytes as
+- ``write_exr(path, rgba, channels=None, half=False, compression="zip")``,
+  ``write_png(path, rgba, scene=None, exposure=None, tonemap=None, dither=None,
+  alpha=None, bits=None)``: the command line's writers (the same bytes as
   ``voltrace render``), atomic: a temporary file renamed into place. ``channels`` is
   ``render``'s layer dict; the PNG is tone-mapped with the scene's ``[output]``.
 - ``tonemap(rgba, exposure=None, curve=None, scene=None, dither=True, alpha=False,

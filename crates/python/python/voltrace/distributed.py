@@ -245,6 +245,9 @@ def _render_tile(scene, frame, tile, tiles, overrides, layers, threads):
         "channels": channels,
         "exposure": s.exposure,
         "tonemap": s.tonemap,
+        "dither": s.dither,
+        "alpha": s.alpha,
+        "png_bits": s.png_bits,
         "exr_half": s.exr_half,
         "exr_compression": s.exr_compression,
         "seconds": time.perf_counter() - t0,
@@ -426,7 +429,16 @@ def _write_frame(out, name, frame, bands, formats):
             compression=bands[0]["exr_compression"],
         )
     if "png" in files:
-        voltrace.write_png(files["png"], rgba, exposure=bands[0]["exposure"], tonemap=bands[0]["tonemap"])
+        b = bands[0]
+        voltrace.write_png(
+            files["png"],
+            rgba,
+            exposure=b["exposure"],
+            tonemap=b["tonemap"],
+            dither=b["dither"],
+            alpha=b["alpha"],
+            bits=b["png_bits"],
+        )
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
