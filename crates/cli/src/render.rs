@@ -578,7 +578,13 @@ pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f
             &|rows| bar.set_position(rows as u64),
             &CANCEL,
         )
-        .context("rendering failed");
+        .map_err(|e| match e {
+            // Before any pixel (the light pass, the P1 solve): nothing to write.
+            e @ voltrace_render::RenderError::Interrupted(_) => {
+                anyhow::Error::new(crate::Interrupted(e.to_string()))
+            }
+            e => anyhow::Error::new(e).context("rendering failed"),
+        });
     bar.finish_and_clear();
     let (film, stats) = result?;
     Ok((film, stats, start.elapsed().as_secs_f64()))

@@ -32,6 +32,7 @@ use crate::settings::{LightGridMethod, LightGridSettings};
 use crate::{RenderError, Scene};
 use glam::{Affine3A, Mat3, Vec3};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use voltrace_core::{Bounds3, DensityGrid, Ray};
 use voltrace_media::{AnalyticMedium, GridMedium, Light, Medium};
 
@@ -248,6 +249,17 @@ impl LightPass {
     /// Skies and environment maps are lit as `settings.sky_directions` directional
     /// lights each ([`Scene::with_directions`]), one grid per direction.
     pub fn build(scene: &Scene, settings: &LightGridSettings, h: f32) -> Result<Self, RenderError> {
+        Self::build_interruptible(scene, settings, h, &AtomicBool::new(false))
+    }
+
+    /// As [`LightPass::build`], stopping once `cancel` is set (checked between the
+    /// columns or nodes of each grid) with [`RenderError::Interrupted`].
+    pub fn build_interruptible(
+        scene: &Scene,
+        settings: &LightGridSettings,
+        h: f32,
+        cancel: &AtomicBool,
+    ) -> Result<Self, RenderError> {
         let scene = &*scene.with_directions(settings.sky_directions, settings.area_light_points);
         let mut grids = Vec::with_capacity(scene.media.len());
         let mut lookups = 0u64;
@@ -262,12 +274,13 @@ impl LightPass {
             for light in &scene.lights {
                 let (grid, n) = match medium {
                     Medium::Grid(m) => {
-                        let (grid, n, f) = build_one(scene, m, light, settings, share, h)?;
+                        let (grid, n, f) = build_one(scene, m, light, settings, share, h, cancel)?;
                         coarsened = coarsened.max(f);
                         (grid, n)
                     }
-                    Medium::Analytic(m) => build_analytic(scene, m, light, settings, h)?,
+                    Medium::Analytic(m) => build_analytic(scene, m, light, settings, h, cancel)?,
                 };
+                interrupted(cancel)?;
                 lookups += n;
                 per_light.push(grid);
             }
@@ -401,6 +414,7 @@ fn build_one(
     s: &LightGridSettings,
     budget: NodeBudget,
     h: f32,
+    cancel: &AtomicBool,
 ) -> Result<(LightGrid, u64, f32), RenderError> {
     let cells = light_cells(m, s);
     let bounds = m.density.bounds();
@@ -410,7 +424,7 @@ fn build_one(
         (LightGridMethod::Columns, Light::Directional(l)) if grid_media == 1 => {
             let frame = ColumnFrame::new(m, l.direction, spacing);
             let f = budget.fit(m, s, |f| frame.nodes(f))?;
-            let (grid, n) = columns(scene, m, &frame, f, h)?;
+            let (grid, n) = columns(scene, m, &frame, f, h, cancel)?;
             Ok((grid, n, f))
         }
         _ => {
@@ -419,7 +433,7 @@ fn build_one(
                 at(f).iter().map(|&c| (c + 1) as f64).product::<f64>()
             })?;
             let mut tau = NodeGrid::new(bounds, at(f))?;
-            let n = march_nodes(scene, m.world_from_medium(), light, h, &mut tau);
+            let n = march_nodes(scene, m.world_from_medium(), light, h, &mut tau, cancel);
             Ok((
                 LightGrid {
                     tau,
@@ -444,6 +458,7 @@ fn build_analytic(
     light: &Light,
     s: &LightGridSettings,
     h: f32,
+    cancel: &AtomicBool,
 ) -> Result<(LightGrid, u64), RenderError> {
     let casters = scene.media.iter().any(|m| m.as_grid().is_some()) || !scene.surfaces.is_empty();
     let cells = if casters {
@@ -460,7 +475,7 @@ fn build_analytic(
     let n = if cells == [1, 1, 1] {
         0
     } else {
-        march_nodes(scene, &Affine3A::IDENTITY, light, h, &mut tau)
+        march_nodes(scene, &Affine3A::IDENTITY, light, h, &mut tau, cancel)
     };
     Ok((
         LightGrid {
@@ -474,19 +489,24 @@ fn build_analytic(
 
 /// Every node independently: march from the node to the light through all grid media
 /// (analytic media are added exactly at lookup); nodes a surface hides from the light
-/// hold [`OCCLUDED_TAU`].
+/// hold [`OCCLUDED_TAU`]. Once `cancel` is set the nodes left are skipped (the caller
+/// checks it after each grid).
 fn march_nodes(
     scene: &Scene,
     world_from_grid: &Affine3A,
     light: &Light,
     h: f32,
     grid: &mut NodeGrid,
+    cancel: &AtomicBool,
 ) -> u64 {
     let [nx, ny, _] = grid.dims;
     let g = &*grid;
     let values: Vec<(f32, u64)> = (0..g.data.len())
         .into_par_iter()
         .map(|idx| {
+            if cancel.load(Ordering::Relaxed) {
+                return (0.0, 0);
+            }
             let (i, j, k) = (idx % nx, (idx / nx) % ny, idx / (nx * ny));
             let p = world_from_grid.transform_point3(g.node(i, j, k));
             let ls = light.sample(p);
@@ -501,6 +521,15 @@ fn march_nodes(
         .collect();
     grid.data = values.iter().map(|v| v.0).collect();
     values.iter().map(|v| v.1).sum()
+}
+
+/// [`RenderError::Interrupted`] once `cancel` is set.
+fn interrupted(cancel: &AtomicBool) -> Result<(), RenderError> {
+    if cancel.load(Ordering::Relaxed) {
+        Err(RenderError::Interrupted("the light pass"))
+    } else {
+        Ok(())
+    }
 }
 
 /// The farthest distance along `ray` at which any grid medium could lie.
@@ -649,6 +678,7 @@ fn columns(
     frame: &ColumnFrame,
     f: f32,
     h: f32,
+    cancel: &AtomicBool,
 ) -> Result<(LightGrid, u64), RenderError> {
     let (dir_world, along_light, grid_from_medium) =
         (frame.dir_world, frame.along_light, frame.grid_from_medium);
@@ -667,6 +697,9 @@ fn columns(
     let kappa = m.kappa;
     let (min, spacing_grid, ny) = (tau.min, tau.spacing, tau.dims[1]);
     let fill_row = |row: usize, out: &mut [f32]| -> u64 {
+        if cancel.load(Ordering::Relaxed) {
+            return 0;
+        }
         let (j, k) = (row % ny, row / ny);
         let start = min + spacing_grid * Vec3::new(0.0, j as f32, k as f32);
         let top = medium_from_grid.transform_point3(start);
@@ -697,6 +730,7 @@ fn columns(
         .enumerate()
         .map(|(row, out)| fill_row(row, out))
         .sum();
+    interrupted(cancel)?;
     let column_shadow = (!scene.surfaces.is_empty())
         .then(|| column_shadows(scene, m, &tau, &medium_from_grid, dir_world, world_per_unit));
     Ok((
@@ -873,6 +907,33 @@ mod tests {
             looked_up = looked_up.max((grid.transmittance(p) - want).abs());
         }
         (at_nodes, looked_up)
+    }
+
+    /// Both methods stop once cancelled, saying where; uncancelled they build.
+    #[test]
+    fn a_cancelled_light_pass_stops_with_an_error_saying_so() {
+        let sun = Light::Directional(DirectionalLight {
+            direction: Vec3::new(1.0, -0.5, 1.0).normalize(),
+            irradiance: Vec3::ONE,
+            cos_half_angle: 1.0,
+        });
+        let scene = scene_with(homogeneous_box(2.0), sun);
+        for method in [LightGridMethod::Columns, LightGridMethod::March] {
+            let settings = LightGridSettings {
+                method,
+                ..Default::default()
+            };
+            let cancel = AtomicBool::new(true);
+            match LightPass::build_interruptible(&scene, &settings, 0.01, &cancel) {
+                Err(e @ RenderError::Interrupted(_)) => assert_eq!(
+                    e.to_string(),
+                    "interrupted during the light pass: nothing rendered"
+                ),
+                other => panic!("{method:?}: {:?}", other.map(|p| p.grids.len())),
+            }
+            cancel.store(false, Ordering::Relaxed);
+            assert!(LightPass::build_interruptible(&scene, &settings, 0.01, &cancel).is_ok());
+        }
     }
 
     #[test]

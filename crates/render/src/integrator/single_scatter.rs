@@ -69,7 +69,7 @@ impl SingleScatter {
         progress: &(dyn Fn(usize) + Sync),
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
-        let (pass, light_pass_seconds) = timed_light_pass(scene, settings)?;
+        let (pass, light_pass_seconds) = timed_light_pass(scene, settings, cancel)?;
         let (film, stats) = self.eye_pass_with(scene, settings, &pass, None, progress, cancel);
         Ok((
             film,
@@ -521,9 +521,11 @@ struct EyeDepth {
 pub(super) fn timed_light_pass(
     scene: &Scene,
     settings: &RenderSettings,
+    cancel: &AtomicBool,
 ) -> Result<(LightPass, f64), RenderError> {
     let start = Instant::now();
-    let pass = LightPass::build(scene, &settings.light_grid, step_length(scene, settings))?;
+    let h = step_length(scene, settings);
+    let pass = LightPass::build_interruptible(scene, &settings.light_grid, h, cancel)?;
     Ok((pass, start.elapsed().as_secs_f64()))
 }
 

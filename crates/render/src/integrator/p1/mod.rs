@@ -350,7 +350,8 @@ impl P1 {
     ) -> Result<(Film, RenderStats), RenderError> {
         let transport = self.transport_scene(scene);
         let scene = transport.as_ref();
-        let (pass, light_pass_seconds) = timed_light_pass(&self.lit_scene(scene), settings)?;
+        let (pass, light_pass_seconds) =
+            timed_light_pass(&self.lit_scene(scene), settings, cancel)?;
         let start = Instant::now();
         let solution = self.solve_interruptible(scene, &pass, cancel)?;
         let solve_seconds = start.elapsed().as_secs_f64();
