@@ -202,6 +202,21 @@ impl MarchSamples<2, 1> for DistanceSamples<'_> {
     }
 }
 
+/// The centre ray of pixel `[x, y]` of an image of `[w, h]` pixels, the first surface
+/// it meets, and in `runs` the stretches of media before that surface.
+fn centre_ray(
+    scene: &Scene,
+    [x, y]: [usize; 2],
+    [w, h]: [f32; 2],
+    runs: &mut Vec<(f32, f32)>,
+) -> (Ray, Option<voltrace_geometry::SurfaceHit>) {
+    let ray = scene.camera.ray((x as f32 + 0.5) / w, (y as f32 + 0.5) / h);
+    let surface = scene.surfaces.geometry.intersect(&ray, f32::INFINITY);
+    let t_end = surface.map_or(f32::INFINITY, |s| s.t);
+    nonempty_runs(&scene.media, Media::All, &ray, 0.0, t_end, runs);
+    (ray, surface)
+}
+
 /// The `"depth"` layer: per pixel of the film's window, the expected distance along
 /// the pixel-centre ray to the first collision in a medium or the first surface,
 /// given one occurs (`+inf` otherwise).
@@ -217,11 +232,7 @@ fn first_event_depth(scene: &Scene, settings: &RenderSettings) -> Vec<f32> {
             let y = y0 + row;
             let mut runs = Vec::new();
             for (i, value) in values.iter_mut().enumerate() {
-                let x = x0 + i;
-                let ray = scene.camera.ray((x as f32 + 0.5) / w, (y as f32 + 0.5) / h);
-                let surface = scene.surfaces.geometry.intersect(&ray, f32::INFINITY);
-                let t_end = surface.map_or(f32::INFINITY, |s| s.t);
-                nonempty_runs(&scene.media, Media::All, &ray, 0.0, t_end, &mut runs);
+                let (ray, surface) = centre_ray(scene, [x0 + i, y], [w, h], &mut runs);
                 let mut samples = DistanceSamples {
                     media: &scene.media,
                     ray: &ray,
@@ -337,11 +348,7 @@ pub fn guides(scene: &Scene, settings: &RenderSettings) -> (Vec<Rgb>, Vec<Rgb>) 
             let y = y0 + row;
             let mut runs = Vec::new();
             for (i, (a, nrm)) in albedos.iter_mut().zip(normals.iter_mut()).enumerate() {
-                let x = x0 + i;
-                let ray = scene.camera.ray((x as f32 + 0.5) / w, (y as f32 + 0.5) / h);
-                let surface = scene.surfaces.geometry.intersect(&ray, f32::INFINITY);
-                let t_end = surface.map_or(f32::INFINITY, |s| s.t);
-                nonempty_runs(&scene.media, Media::All, &ray, 0.0, t_end, &mut runs);
+                let (ray, surface) = centre_ray(scene, [x0 + i, y], [w, h], &mut runs);
                 let mut samples = GuideSamples {
                     media: &scene.media,
                     ray: &ray,

@@ -437,17 +437,11 @@ mod tests {
         // A hand-made v1.0 file of two big-endian doubles, shape (1, 1, 2).
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("d.npy");
-        let mut header =
-            "{'descr': '>f8', 'fortran_order': False, 'shape': (1, 1, 2), }".to_string();
-        let total = 10 + header.len() + 1;
-        header.push_str(&" ".repeat((64 - total % 64) % 64));
-        header.push('\n');
-        let mut bytes = MAGIC.to_vec();
-        bytes.extend([1, 0]);
-        bytes.extend((header.len() as u16).to_le_bytes());
-        bytes.extend(header.as_bytes());
-        bytes.extend(1.5f64.to_be_bytes());
-        bytes.extend(0.25f64.to_be_bytes());
+        let data: Vec<u8> = [1.5f64, 0.25]
+            .iter()
+            .flat_map(|v| v.to_be_bytes())
+            .collect();
+        let bytes = npy_bytes(">f8", false, (1, 1, 2), &data);
         std::fs::write(&p, bytes).unwrap();
         let g = read(&p).unwrap();
         assert_eq!(g.dims, [2, 1, 1]);
