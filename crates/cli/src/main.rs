@@ -11,6 +11,7 @@
 //! voltrace roofline                                 # lookups/s and memory bandwidth of this machine
 //! voltrace animate 'out/anim/f_*.png' -o cloud.gif   # frames to an animated GIF (or .mp4 with ffmpeg)
 //! voltrace tonemap cloud.exr -o cloud.png --exposure 1 --tonemap filmic  # re-tone-map an EXR
+//! voltrace view scenes/demo.toml                     # a live viewer in the browser (prints its URL)
 //! ```
 
 mod animate;
@@ -27,6 +28,7 @@ mod roofline;
 mod simulate;
 mod terrain;
 mod tonemap;
+mod view;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -66,6 +68,8 @@ enum Command {
     Animate(animate::AnimateArgs),
     /// Tone-map a linear OpenEXR to a PNG (exposure, curve, dither, alpha, 16-bit).
     Tonemap(tonemap::TonemapArgs),
+    /// Serve a live viewer of a scene on a local web page (look development).
+    View(view::ViewArgs),
 }
 
 /// A run stopped by SIGINT / SIGTERM after writing what it had: exit status 130.
@@ -160,6 +164,7 @@ fn main() -> ExitCode {
         Command::Roofline(a) => roofline::run(a),
         Command::Animate(a) => animate::run(a),
         Command::Tonemap(a) => tonemap::run(a),
+        Command::View(a) => view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

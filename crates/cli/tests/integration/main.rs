@@ -18,3 +18,4 @@ mod terrain;
 mod tiles;
 mod tonemap;
 mod vdb;
+mod view;

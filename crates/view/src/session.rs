@@ -1,0 +1,665 @@
+//! One viewer connection's scene: the scene text as edited (toml_edit), the scene built
+//! from it, and what is kept between renders: pass 1 (the light grids) and P1's
+//! solution while neither the lights nor the media change, the media themselves while
+//! only the camera, lights or display change (they are not loaded again).
+//!
+//! Every image is rendered exactly as `voltrace render` renders the scene text shown
+//! (same passes, same settings, same seed): a saved scene renders on the command line
+//! to the image the viewer showed, bit for bit.
+
+use crate::edit::{self, ScenePrior};
+use crate::protocol::{FrameInfo, Op};
+use crate::state::{CameraState, ViewState};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Instant;
+use toml_edit::DocumentMut;
+use voltrace_render::{
+    Film, Integrator, LightPass, P1Solution, RenderError, RenderSettings, SingleScatter,
+};
+use voltrace_scene::{LoadedScene, SceneDesc};
+
+/// Why a session could not open or change.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// The scene file (its `file:line: key: ...` message).
+    #[error(transparent)]
+    Scene(#[from] voltrace_scene::SceneError),
+    /// A frame's camera or the like.
+    #[error(transparent)]
+    Job(#[from] voltrace_scene::job::JobError),
+    /// The scene file is not TOML toml_edit can keep the layout of.
+    #[error("{0}: {1}")]
+    Toml(PathBuf, String),
+    /// An edit that does not apply to this scene.
+    #[error(transparent)]
+    Edit(#[from] edit::EditError),
+    /// Rendering failed.
+    #[error("rendering failed: {0}")]
+    Render(#[from] RenderError),
+    /// Writing a saved file failed.
+    #[error("{0}")]
+    Save(String),
+}
+
+/// The size of the viewer's full frames, over the scene's (`voltrace view --width`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ViewSize {
+    /// Overrides `render.width`.
+    pub width: Option<usize>,
+    /// Overrides `render.height`.
+    pub height: Option<usize>,
+}
+
+/// One image a render stage made, with what the page is told about it.
+pub struct Stage {
+    /// The image as PNG (the scene's exposure and tone curve).
+    pub png: Vec<u8>,
+    /// Its header (the id and `ms` are filled in by the caller).
+    pub info: FrameInfo,
+}
+
+/// What renders have kept: pass 1 and P1's solution, each with the key of what it was
+/// built from.
+#[derive(Default)]
+struct Cache {
+    pass: Option<(String, Arc<LightPass>)>,
+    p1: Option<(String, Arc<LightPass>, Arc<P1Solution>)>,
+    /// Milliseconds of the last pass 1 (with P1's solve for p1).
+    pass_ms: Option<f64>,
+    /// Milliseconds of the last full-size eye pass, by integrator name.
+    eye_ms: Vec<(&'static str, f64)>,
+}
+
+/// A viewer session: the scene being looked at and changed.
+pub struct Session {
+    /// The scene file.
+    file: PathBuf,
+    /// The scene text, as edited.
+    doc: DocumentMut,
+    /// What the file said, for edits that restore it.
+    prior: ScenePrior,
+    /// The viewer's image size over the scene's.
+    size: ViewSize,
+    /// Whether the text names the frame (`{frame}`).
+    per_frame: bool,
+    /// The frame chosen, if any.
+    frame: Option<usize>,
+    /// Whether the camera follows the keyframes (a frame was chosen and the camera not
+    /// moved since).
+    keyframed: bool,
+    /// The description last built.
+    desc: SceneDesc,
+    /// The scene last built.
+    loaded: LoadedScene,
+    /// The key of the media built (their description and frame).
+    media_key: String,
+    cache: Cache,
+    /// The last complete image of the current settings (what a save writes).
+    finished: Option<Film>,
+}
+
+/// The debug text of a value: the cache keys.
+fn key_of(parts: &[&dyn std::fmt::Debug]) -> String {
+    parts
+        .iter()
+        .map(|p| format!("{p:?}"))
+        .collect::<Vec<_>>()
+        .join("|")
+}
+
+/// Milliseconds since `t`.
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Session {
+    /// Opens the scene file at `file`.
+    pub fn open(file: &Path, size: ViewSize) -> Result<Self, SessionError> {
+        let text = voltrace_core::input::read_text(file)
+            .map_err(|e| SessionError::Toml(file.to_owned(), format!("cannot read: {e}")))?;
+        let doc: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+            SessionError::Toml(file.to_owned(), e.to_string())
+        })?;
+        let per_frame = voltrace_scene::has_frame_placeholder(&text);
+        let desc = Self::describe(file, &text, per_frame, None, size)?;
+        let prior = ScenePrior {
+            integrator: desc.render.integrator.clone(),
+            spp: desc.render.spp,
+        };
+        let loaded = Self::build(file, &text, per_frame, None, &desc, true)?;
+        let media_key = key_of(&[&desc.media]);
+        Ok(Session {
+            file: file.to_owned(),
+            doc,
+            prior,
+            size,
+            per_frame,
+            frame: None,
+            keyframed: false,
+            desc,
+            loaded,
+            media_key,
+            cache: Cache::default(),
+            finished: None,
+        })
+    }
+
+    /// The scene file.
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// The scene text as edited.
+    pub fn text(&self) -> String {
+        self.doc.to_string()
+    }
+
+    /// The scene as built now.
+    pub fn loaded(&self) -> &LoadedScene {
+        &self.loaded
+    }
+
+    /// The frame shown, if one was chosen.
+    pub fn frame(&self) -> Option<usize> {
+        self.frame
+    }
+
+    /// The description of `text` at `frame` with the viewer's size.
+    fn describe(
+        file: &Path,
+        text: &str,
+        per_frame: bool,
+        frame: Option<usize>,
+        size: ViewSize,
+    ) -> Result<SceneDesc, SessionError> {
+        let text = Self::frame_text(text, per_frame, frame);
+        let mut desc = voltrace_scene::parse(&text, file)?;
+        if let Some(w) = size.width {
+            desc.render.width = w;
+        }
+        if let Some(h) = size.height {
+            desc.render.height = h;
+        }
+        Ok(desc)
+    }
+
+    /// The text rendered at `frame`: `{frame}` substituted (the first frame without
+    /// one), as `voltrace render --frames` does.
+    fn frame_text(text: &str, per_frame: bool, frame: Option<usize>) -> String {
+        match (per_frame, frame) {
+            (true, Some(f)) => voltrace_scene::substitute_frame(text, f),
+            (true, None) => voltrace_scene::substitute_frame(text, 0),
+            _ => text.to_owned(),
+        }
+    }
+
+    /// Builds `desc` (`with_media`: also its media, else none).
+    fn build(
+        file: &Path,
+        text: &str,
+        per_frame: bool,
+        frame: Option<usize>,
+        desc: &SceneDesc,
+        with_media: bool,
+    ) -> Result<LoadedScene, SessionError> {
+        let text = Self::frame_text(text, per_frame, frame);
+        let base = file
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let src = voltrace_scene::Source { file, text: &text };
+        if with_media {
+            return Ok(voltrace_scene::build(desc, &src, base)?);
+        }
+        let mut bare = desc.clone();
+        bare.media.clear();
+        Ok(voltrace_scene::build(&bare, &src, base)?)
+    }
+
+    /// Builds the scene from the text as edited, loading the media again only when
+    /// their description (or the frame's text) changed, then shows the frame.
+    fn rebuild(&mut self) -> Result<(), SessionError> {
+        let text = self.doc.to_string();
+        let desc = Self::describe(&self.file, &text, self.per_frame, self.frame, self.size)?;
+        let frame_key = if self.per_frame { self.frame } else { None };
+        let media_key = key_of(&[&desc.media, &frame_key]);
+        let same_media = media_key == self.media_key;
+        let mut loaded = Self::build(
+            &self.file,
+            &text,
+            self.per_frame,
+            self.frame,
+            &desc,
+            !same_media,
+        )?;
+        if let Some(f) = self.frame {
+            // As `voltrace render --frames`: the keyframes' camera and the frame's seed
+            let seed = loaded.settings.seed;
+            if !self.keyframed {
+                let camera = loaded.scene.camera;
+                voltrace_scene::job::show_frame(&mut loaded, &self.file, f, seed)?;
+                loaded.scene.camera = camera;
+            } else {
+                voltrace_scene::job::show_frame(&mut loaded, &self.file, f, seed)?;
+            }
+        }
+        if same_media {
+            loaded.scene.media = std::mem::take(&mut self.loaded.scene.media);
+        }
+        self.desc = desc;
+        self.loaded = loaded;
+        self.media_key = media_key;
+        self.finished = None;
+        Ok(())
+    }
+
+    /// Applies a change; on an error the scene stays as it was.
+    pub fn apply(&mut self, op: &Op) -> Result<(), SessionError> {
+        let before = self.doc.clone();
+        let (frame, keyframed) = (self.frame, self.keyframed);
+        let result = (|| {
+            match op {
+                Op::Frame { frame } => {
+                    self.frame = Some(*frame);
+                    self.keyframed = self.loaded.camera_path.is_some();
+                }
+                Op::Camera { .. } if self.loaded.camera_path.is_some() => {
+                    // A moved camera leaves the keyframes: the file's [camera] is shown
+                    self.frame = None;
+                    self.keyframed = false;
+                }
+                _ => {}
+            }
+            edit::apply(&mut self.doc, op, &self.prior)?;
+            self.rebuild()
+        })();
+        if result.is_err() {
+            self.doc = before;
+            self.frame = frame;
+            self.keyframed = keyframed;
+            // The scene as it was: a failed build moved nothing out of it
+            let _ = self.rebuild();
+        }
+        result
+    }
+
+    /// The page's controls and values.
+    pub fn state(&self) -> ViewState {
+        let c = &self.loaded.scene.camera;
+        let d = &self.desc.camera;
+        let first = d.keyframes.first();
+        let look_at = if self.keyframed {
+            // The keyframed camera: a point ahead at the distance the file's camera has
+            let dist = d.position.zip(d.look_at).map_or(1.0, |(p, l)| {
+                (glam::Vec3::from(p) - glam::Vec3::from(l)).length()
+            });
+            (c.position + c.forward() * dist).to_array()
+        } else {
+            d.look_at.or(first.map(|k| k.look_at)).unwrap_or([0.0; 3])
+        };
+        let fov = match c.projection {
+            voltrace_media::Projection::Perspective { fov_y } => Some(fov_y.to_degrees()),
+            _ => None,
+        };
+        let camera = CameraState {
+            position: c.position.to_array(),
+            look_at,
+            up: d.up,
+            fov,
+        };
+        let frames = match &self.loaded.camera_path {
+            Some(p) => {
+                let (a, b) = p.frames();
+                Some([a.max(0.0).floor() as usize, b.max(0.0).ceil() as usize])
+            }
+            None if self.per_frame => Some([0, 100]),
+            None => None,
+        };
+        let name = self
+            .file
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        ViewState::of(&name, &self.desc, camera, frames, self.frame)
+    }
+
+    /// The settings of a coarse frame: a quarter of the width and height, one sample.
+    fn coarse_settings(&self) -> RenderSettings {
+        let s = self.loaded.settings;
+        RenderSettings {
+            width: s.width.div_ceil(4).max(1),
+            height: s.height.div_ceil(4).max(1),
+            spp: 1,
+            window: None,
+            ..s
+        }
+    }
+
+    /// The light-pass key: what pass 1 depends on (lights, media, surfaces, the light
+    /// grid settings, the step), not the camera or the display.
+    fn pass_key(&self) -> String {
+        let d = &self.desc;
+        let frame_key = if self.per_frame { self.frame } else { None };
+        let s = &self.loaded.settings;
+        key_of(&[
+            &d.lights,
+            &d.media,
+            &d.surfaces,
+            &d.background,
+            &frame_key,
+            &s.light_grid,
+            &s.step,
+            &s.step_length,
+        ])
+    }
+
+    /// Pass 1 for single scattering: kept, or built (and kept).
+    fn single_pass(
+        &mut self,
+        cancel: &AtomicBool,
+        reused: &mut Vec<String>,
+        rebuilt: &mut Vec<String>,
+    ) -> Result<Arc<LightPass>, SessionError> {
+        let key = self.pass_key();
+        if let Some((k, p)) = &self.cache.pass {
+            if *k == key {
+                reused.push("light pass".into());
+                return Ok(p.clone());
+            }
+        }
+        let t = Instant::now();
+        let scene = &self.loaded.scene;
+        let settings = &self.loaded.settings;
+        let h = voltrace_render::step_length(scene, settings);
+        let pass = Arc::new(LightPass::build_interruptible(
+            scene,
+            &settings.light_grid,
+            h,
+            cancel,
+        )?);
+        let took = ms(t);
+        rebuilt.push(format!("light pass {took:.0} ms"));
+        self.cache.pass_ms = Some(took);
+        self.cache.pass = Some((key, pass.clone()));
+        Ok(pass)
+    }
+
+    /// Pass 1 and the solve for P1: kept, or computed (and kept), as `P1::render` does.
+    fn p1_solution(
+        &mut self,
+        p1: &voltrace_render::P1,
+        cancel: &AtomicBool,
+        reused: &mut Vec<String>,
+        rebuilt: &mut Vec<String>,
+    ) -> Result<(Arc<LightPass>, Arc<P1Solution>), SessionError> {
+        let key = format!("{}|{:?}", self.pass_key(), p1.options());
+        if let Some((k, p, s)) = &self.cache.p1 {
+            if *k == key {
+                reused.push("light pass".into());
+                reused.push("p1 solve".into());
+                return Ok((p.clone(), s.clone()));
+            }
+        }
+        let t = Instant::now();
+        let scene = &self.loaded.scene;
+        let settings = &self.loaded.settings;
+        let transport = p1.transport_scene(scene);
+        let h = voltrace_render::step_length(&transport, settings);
+        let pass = LightPass::build_interruptible(
+            &p1.lit_scene(&transport),
+            &settings.light_grid,
+            h,
+            cancel,
+        )?;
+        let pass_ms = ms(t);
+        let t = Instant::now();
+        let solution = p1.solve_interruptible(&transport, &pass, cancel)?;
+        let solve_ms = ms(t);
+        rebuilt.push(format!("light pass {pass_ms:.0} ms"));
+        rebuilt.push(format!("p1 solve {solve_ms:.0} ms"));
+        self.cache.pass_ms = Some(pass_ms + solve_ms);
+        let (pass, solution) = (Arc::new(pass), Arc::new(solution));
+        self.cache.p1 = Some((key, pass.clone(), solution.clone()));
+        Ok((pass, solution))
+    }
+
+    /// Renders one image of the current scene with `settings` (pass 1 and P1's
+    /// solution from the cache where they are still valid). `None`: cancelled.
+    fn render_with(
+        &mut self,
+        settings: &RenderSettings,
+        cancel: &AtomicBool,
+        reused: &mut Vec<String>,
+        rebuilt: &mut Vec<String>,
+    ) -> Result<Option<Film>, SessionError> {
+        settings.validate()?;
+        let integrator = self.loaded.integrator.clone();
+        if !matches!(integrator, Integrator::Path(_)) {
+            voltrace_render::check_step_length(&self.loaded.scene, settings)?;
+        }
+        let interrupted =
+            |e: &SessionError| matches!(e, SessionError::Render(RenderError::Interrupted(_)));
+        let (film, stats) = match &integrator {
+            Integrator::SingleScatter(_) => {
+                let pass = match self.single_pass(cancel, reused, rebuilt) {
+                    Err(e) if interrupted(&e) => return Ok(None),
+                    r => r?,
+                };
+                SingleScatter.eye_pass_with(
+                    &self.loaded.scene,
+                    settings,
+                    &pass,
+                    None,
+                    &|_| {},
+                    cancel,
+                )
+            }
+            Integrator::P1(p1) => {
+                let (pass, solution) = match self.p1_solution(p1, cancel, reused, rebuilt) {
+                    Err(e) if interrupted(&e) => return Ok(None),
+                    r => r?,
+                };
+                let transport = p1.transport_scene(&self.loaded.scene);
+                SingleScatter.eye_pass_with(
+                    &transport,
+                    settings,
+                    &pass,
+                    Some(&solution),
+                    &|_| {},
+                    cancel,
+                )
+            }
+            other => {
+                match other.render_interruptible(&self.loaded.scene, settings, &|_| {}, cancel) {
+                    Err(RenderError::Interrupted(_)) => return Ok(None),
+                    r => r?,
+                }
+            }
+        };
+        Ok((!stats.interrupted).then_some(film))
+    }
+
+    /// The predicted milliseconds of a full frame now (`None`: not known yet).
+    fn predicted_ms(&self) -> Option<f64> {
+        let name = self.loaded.integrator.name();
+        let eye = self
+            .cache
+            .eye_ms
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, t)| *t)?;
+        let key = self.pass_key();
+        let kept = match &self.loaded.integrator {
+            Integrator::SingleScatter(_) => {
+                self.cache.pass.as_ref().is_some_and(|(k, _)| *k == key)
+            }
+            Integrator::P1(_) => self
+                .cache
+                .p1
+                .as_ref()
+                .is_some_and(|(k, _, _)| k.starts_with(&key)),
+            _ => true,
+        };
+        Some(eye + if kept { 0.0 } else { self.cache.pass_ms? })
+    }
+
+    /// Renders the current scene progressively, calling `emit` with each image: a
+    /// coarse one (a quarter size, one sample) first unless the full frame is
+    /// predicted within 90 ms (it then comes within about 100 ms itself), then the
+    /// full frame; for `path`, images at 1/16, 1/4 and all of the samples per pixel.
+    /// Returns `false` when `cancel` stopped it.
+    pub fn render(
+        &mut self,
+        cancel: &AtomicBool,
+        emit: &mut dyn FnMut(Stage) -> bool,
+    ) -> Result<bool, SessionError> {
+        let full = self.loaded.settings;
+        let is_path = matches!(self.loaded.integrator, Integrator::Path(_));
+        let coarse_first = is_path || self.predicted_ms().is_none_or(|t| t > 90.0);
+        // What this update computed again, over its stages (a coarse frame's light
+        // pass serves the full frame too)
+        let mut update_rebuilt: Vec<String> = Vec::new();
+        if coarse_first {
+            let settings = self.coarse_settings();
+            let (mut reused, mut rebuilt) = (Vec::new(), Vec::new());
+            let t = Instant::now();
+            let Some(film) = self.render_with(&settings, cancel, &mut reused, &mut rebuilt)? else {
+                return Ok(false);
+            };
+            update_rebuilt.extend(rebuilt.iter().cloned());
+            let info = self.info("coarse", &settings, &film, ms(t), reused, rebuilt, false);
+            let png = self.png(&film);
+            if !emit(Stage { png, info }) {
+                return Ok(false);
+            }
+        }
+        let rounds: Vec<usize> = if is_path {
+            let t = full.spp;
+            let mut r = vec![(t / 16).max(1), (t / 4).max(1), t];
+            r.dedup();
+            r
+        } else {
+            vec![full.spp]
+        };
+        for (i, &spp) in rounds.iter().enumerate() {
+            let settings = RenderSettings { spp, ..full };
+            let (mut reused, mut rebuilt) = (Vec::new(), Vec::new());
+            let t = Instant::now();
+            let Some(film) = self.render_with(&settings, cancel, &mut reused, &mut rebuilt)? else {
+                return Ok(false);
+            };
+            let took = ms(t);
+            let last = i + 1 == rounds.len();
+            let eye_only = rebuilt.is_empty();
+            // What an earlier stage of this update computed was not kept for it
+            reused.retain(|r| !update_rebuilt.iter().any(|b| b.starts_with(r.as_str())));
+            update_rebuilt.append(&mut rebuilt);
+            if last {
+                let name = self.loaded.integrator.name();
+                let pass_ms = self.cache.pass_ms.filter(|_| !eye_only).unwrap_or(0.0);
+                self.cache.eye_ms.retain(|(n, _)| *n != name);
+                self.cache.eye_ms.push((name, (took - pass_ms).max(0.0)));
+                self.finished = Some(film.clone());
+            }
+            let stage = if i == 0 { "full" } else { "refine" };
+            let info = self.info(
+                stage,
+                &settings,
+                &film,
+                took,
+                reused,
+                update_rebuilt.clone(),
+                last,
+            );
+            let png = self.png(&film);
+            if !emit(Stage { png, info }) {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// The header of an image.
+    #[allow(clippy::too_many_arguments)]
+    fn info(
+        &self,
+        stage: &str,
+        settings: &RenderSettings,
+        film: &Film,
+        render_ms: f64,
+        reused: Vec<String>,
+        rebuilt: Vec<String>,
+        done: bool,
+    ) -> FrameInfo {
+        FrameInfo {
+            id: 0,
+            stage: stage.into(),
+            width: film.width,
+            height: film.height,
+            spp: settings.spp,
+            target_spp: self.loaded.settings.spp,
+            rel_error: relative_error(film),
+            ms: 0.0,
+            render_ms,
+            apply_ms: 0.0,
+            reused,
+            rebuilt,
+            done,
+        }
+    }
+
+    /// The complete image of the current settings: the last one rendered, or rendered
+    /// now (not cancellable).
+    pub fn final_film(&mut self) -> Result<Film, SessionError> {
+        if let Some(f) = &self.finished {
+            return Ok(f.clone());
+        }
+        let settings = self.loaded.settings;
+        let never = AtomicBool::new(false);
+        let film = self
+            .render_with(&settings, &never, &mut Vec::new(), &mut Vec::new())?
+            .expect("a render nothing cancels completes");
+        self.finished = Some(film.clone());
+        Ok(film)
+    }
+
+    /// The display image of a film (the scene's exposure and curve, no alpha) as PNG
+    /// bytes.
+    pub fn png(&self, film: &Film) -> Vec<u8> {
+        let options = voltrace_image::DisplayOptions {
+            alpha: false,
+            depth: voltrace_image::BitDepth::Eight,
+            ..self.loaded.output.display_options()
+        };
+        let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
+        crate::image_bytes::png_of(film.width, film.height, &rgb, &options)
+    }
+
+    /// Saves the scene text as `NAME.toml` and the image as `NAME.png` and `NAME.exr`
+    /// beside the scene file; returns the files and the command that renders the saved
+    /// scene to the same image.
+    pub fn save(&mut self, name: &str) -> Result<(Vec<PathBuf>, String), SessionError> {
+        crate::protocol::check_save_name(name).map_err(SessionError::Save)?;
+        let film = self.final_film()?;
+        crate::save::save(self, name, &film)
+    }
+
+    /// The viewer's size overrides.
+    pub fn size(&self) -> ViewSize {
+        self.size
+    }
+}
+
+/// The estimated relative RMS error of an image from its pixels' variance:
+/// sqrt(sum of variances) / sqrt(sum of squared means), over the channels.
+pub fn relative_error(film: &Film) -> Option<f32> {
+    let v = film.variance.as_ref()?;
+    let var: f64 = v.iter().map(|c| (c.x + c.y + c.z) as f64).sum();
+    let sq: f64 = film
+        .rgb
+        .iter()
+        .map(|c| (c.x * c.x + c.y * c.y + c.z * c.z) as f64)
+        .sum();
+    (sq > 0.0).then(|| (var / sq).sqrt() as f32)
+}
