@@ -222,9 +222,16 @@ fn refuse(
         return Some((StatusCode::FORBIDDEN, "missing or wrong token\n").into_response());
     }
     if let Some(origin) = headers.get(header::ORIGIN) {
+        // Bound beyond loopback (`--bind`), the page may be asked for under any of the
+        // machine's names: its own origin is then the one the request names as Host
+        let host = headers
+            .get(header::HOST)
+            .and_then(|h| h.to_str().ok())
+            .filter(|_| !shared.options.bind.is_loopback())
+            .map(|h| format!("http://{h}"));
         let ok = origin
             .to_str()
-            .is_ok_and(|o| shared.origins.iter().any(|a| a == o));
+            .is_ok_and(|o| shared.origins.iter().any(|a| a == o) || host.as_deref() == Some(o));
         if !ok {
             return Some((StatusCode::FORBIDDEN, "foreign origin\n").into_response());
         }
@@ -256,7 +263,7 @@ async fn page(
         h,
         header::CONTENT_SECURITY_POLICY,
         "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; \
-         img-src blob: data:; connect-src 'self' ws: ; frame-ancestors 'none'",
+         img-src blob: data:; connect-src 'self'; frame-ancestors 'none'",
     );
     r
 }

@@ -599,7 +599,8 @@ impl Session {
             height: film.height,
             spp: settings.spp,
             target_spp: self.loaded.settings.spp,
-            rel_error: relative_error(film),
+            // One sample has no variance to estimate it from
+            rel_error: relative_error(film).filter(|_| settings.spp > 1),
             ms: 0.0,
             render_ms,
             apply_ms: 0.0,
@@ -662,4 +663,131 @@ pub fn relative_error(film: &Film) -> Option<f32> {
         .map(|c| (c.x * c.x + c.y * c.y + c.z * c.z) as f64)
         .sum();
     (sq > 0.0).then(|| (var / sq).sqrt() as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::Op;
+
+    /// A small scene with a sun, a sky and camera keyframes.
+    const SCENE: &str = r#"
+[render]
+width = 16
+height = 16
+spp = 1
+[camera]
+position = [0.5, -1.5, 0.3]
+look_at = [0.5, 0.5, 0.2]
+keyframes = [
+  { frame = 0, position = [0.5, -1.5, 0.3], look_at = [0.5, 0.5, 0.2] },
+  { frame = 10, position = [1.5, -1.0, 0.6], look_at = [0.5, 0.5, 0.2] },
+]
+[[light]]
+type = "directional"
+direction = [1.0, 0.0, 1.0]
+[[light]]
+type = "sky"   # the blue sky
+radiance = 0.2
+[[medium]]
+kappa = 10.0
+density = { type = "constant" }
+bounds = { min = [0.0, 0.0, 0.0], max = [1.0, 1.0, 0.5] }
+"#;
+
+    fn open() -> (tempfile::TempDir, Session) {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("s.toml");
+        std::fs::write(&file, SCENE).unwrap();
+        let s = Session::open(&file, ViewSize::default()).unwrap();
+        (dir, s)
+    }
+
+    /// Renders to the end; returns the last image's header.
+    fn render(s: &mut Session) -> FrameInfo {
+        let mut last = None;
+        let done = s
+            .render(&AtomicBool::new(false), &mut |stage| {
+                last = Some(stage.info);
+                true
+            })
+            .unwrap();
+        assert!(done);
+        last.unwrap()
+    }
+
+    #[test]
+    fn sky_controls_change_the_sky_and_pass_one() {
+        let (_dir, mut s) = open();
+        let state = s.state();
+        assert_eq!(state.suns.len(), 1);
+        assert_eq!(state.skies.len(), 1);
+        assert_eq!(state.skies[0].radiance, Some(0.2));
+        render(&mut s);
+        s.apply(&Op::Display {
+            exposure: Some(1.0),
+            tonemap: None,
+        })
+        .unwrap();
+        assert!(render(&mut s).reused.contains(&"light pass".to_string()));
+        s.apply(&Op::Sky {
+            light: 1,
+            radiance: Some(0.5),
+            color: Some([0.5, 0.7, 1.0]),
+            turbidity: None,
+        })
+        .unwrap();
+        assert!(s.text().contains("radiance = 0.5\n"), "{}", s.text());
+        assert!(s.text().contains("type = \"sky\"   # the blue sky\n"));
+        assert_eq!(s.state().skies[0].color, Some([0.5, 0.7, 1.0]));
+        let info = render(&mut s);
+        assert!(
+            info.rebuilt.iter().any(|r| r.starts_with("light pass")),
+            "{info:?}"
+        );
+        // A sky control on the sun is refused and changes nothing
+        let before = s.text();
+        assert!(s
+            .apply(&Op::Sky {
+                light: 0,
+                radiance: Some(1.0),
+                color: None,
+                turbidity: None
+            })
+            .is_err());
+        assert_eq!(s.text(), before);
+    }
+
+    #[test]
+    fn a_frame_puts_the_camera_on_its_keyframes_until_it_moves() {
+        let (_dir, mut s) = open();
+        assert_eq!(s.state().frames, Some([0, 10]));
+        let p0 = s.loaded().scene.camera.position;
+        s.apply(&Op::Frame { frame: 10 }).unwrap();
+        assert_eq!(s.state().frame, Some(10));
+        let p10 = s.loaded().scene.camera.position;
+        assert!(
+            (p10 - glam::Vec3::new(1.5, -1.0, 0.6)).length() < 1e-5,
+            "{p10}"
+        );
+        assert_ne!(p0, p10);
+        // As `voltrace render --frames 10`: the frame's seed
+        assert_eq!(
+            s.loaded().settings.seed,
+            voltrace_scene::job::frame_seed(0, 10)
+        );
+        // Moving the camera leaves the keyframes: the file's [camera] takes the move
+        s.apply(&Op::Camera {
+            position: [0.2, -1.5, 0.3],
+            look_at: [0.5, 0.5, 0.2],
+            fov: None,
+        })
+        .unwrap();
+        assert_eq!(s.state().frame, None);
+        assert_eq!(
+            s.loaded().scene.camera.position,
+            glam::Vec3::new(0.2, -1.5, 0.3)
+        );
+        assert_eq!(s.loaded().settings.seed, 0);
+    }
 }

@@ -313,3 +313,46 @@ async fn the_page_renders_orbits_moves_the_sun_and_saves() {
     c.close().await.unwrap();
     server.stop();
 }
+
+/// Not a check: the screenshot of the guide (docs/GUIDE.md, "Look development"), of
+/// $VOLTRACE_VIEW_SCENE (default scenes/demo.toml) at 480 x 270, written to
+/// target/tmp/view-browser/guide.png. Run with `cargo test -p voltrace-view --test
+/// browser -- --ignored`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore]
+async fn guide_screenshot() {
+    let exe = chromedriver().expect("chromedriver on PATH");
+    let artefacts = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-browser");
+    std::fs::create_dir_all(&artefacts).unwrap();
+    let scene = std::env::var_os("VOLTRACE_VIEW_SCENE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/demo.toml"));
+    let server = voltrace_view::start(ServeOptions {
+        scene,
+        bind: "127.0.0.1".parse().unwrap(),
+        port: 0,
+        size: ViewSize {
+            width: Some(480),
+            height: Some(270),
+        },
+    })
+    .unwrap();
+    let (_driver, port) = start_driver(&exe);
+    let mut caps = serde_json::Map::new();
+    caps.insert(
+        "goog:chromeOptions".into(),
+        serde_json::json!({"args": ["--headless=new", "--no-sandbox", "--disable-gpu",
+            "--disable-dev-shm-usage", "--window-size=840,560"]}),
+    );
+    let http = hyper_util::client::legacy::connect::HttpConnector::new();
+    let c = ClientBuilder::new(http)
+        .capabilities(caps)
+        .connect(&format!("http://127.0.0.1:{port}"))
+        .await
+        .expect("a WebDriver session");
+    c.goto(&server.url()).await.unwrap();
+    wait_done(&c, 0).await;
+    screenshot(&c, &artefacts, "guide.png").await;
+    c.close().await.unwrap();
+    server.stop();
+}

@@ -292,3 +292,33 @@ fn a_camera_move_keeps_the_light_pass_and_a_sun_move_rebuilds_it() {
         }
     }
 }
+
+#[test]
+fn path_refines_with_more_samples_and_a_falling_error() {
+    let (_dir, path) = scene();
+    let server = serve(&path);
+    let mut c = ready(&server);
+    c.send(1, json!({"type": "integrator", "name": "path", "spp": 16}))
+        .unwrap();
+    let mut seen = Vec::new();
+    c.until_done(1, |i| seen.push(i.clone())).unwrap();
+    let stages: Vec<(&str, usize, usize)> = seen
+        .iter()
+        .map(|i| (i.stage.as_str(), i.width, i.spp))
+        .collect();
+    assert_eq!(
+        stages,
+        vec![
+            ("coarse", 16, 1),
+            ("full", 64, 1),
+            ("refine", 64, 4),
+            ("refine", 64, 16)
+        ]
+    );
+    assert!(seen.iter().all(|i| i.target_spp == 16));
+    // One sample estimates no variance; then about 1/sqrt(spp): halved with each
+    // fourfold of samples (0.7: within the noise of the estimate)
+    assert!(seen[..2].iter().all(|i| i.rel_error.is_none()));
+    let (e4, e16) = (seen[2].rel_error.unwrap(), seen[3].rel_error.unwrap());
+    assert!(e4 > 0.0 && e16 < 0.7 * e4, "{e4} {e16}");
+}

@@ -99,7 +99,8 @@ fn voltrace_args(line: &str) -> Option<Vec<String>> {
 }
 
 /// `args` with the flags that set a size replaced by small ones: tiny images at one
-/// sample (path: two), small grids and terrains, two frames, one benchmark run.
+/// sample (path: two), small grids and terrains, two frames, one benchmark run (and
+/// for `view`, which serves until stopped, its benchmark of one update).
 fn shrink(args: &[String]) -> Vec<String> {
     // Global flags come before the subcommand
     let sub_at = args
@@ -113,6 +114,7 @@ fn shrink(args: &[String]) -> Vec<String> {
         "terrain" => &["--size"],
         "particles" => &["--frames"],
         "bench" => &["--size", "--repeat", "--spp"],
+        "view" => &["--width", "--height", "--bench", "--port"],
         _ => &[],
     };
     let mut out = Vec::new();
@@ -146,6 +148,8 @@ fn shrink(args: &[String]) -> Vec<String> {
         "terrain" => vec!["--size", "17"],
         "particles" => vec!["--frames", "0..2"],
         "bench" => vec!["--size", "12", "--repeat", "1", "--spp", "1"],
+        // The viewer serves until stopped: its benchmark instead, one update of each
+        "view" => vec!["--width", "24", "--height", "14", "--bench", "1"],
         _ => vec![],
     };
     out.extend(small.iter().map(|s| s.to_string()));
