@@ -239,7 +239,9 @@ fn twenty_clients_at_once_each_get_their_images() {
 fn clients_that_leave_mid_render_free_their_place() {
     let (_dir, path) = scene();
     let server = serve(&path);
-    // More clients than may be open at once, each leaving with a render in flight
+    // More clients than may be open at once, each leaving with a long render in
+    // flight: a path render of 4096 samples per pixel (minutes on this machine)
+    let t = std::time::Instant::now();
     for i in 0..(voltrace_view::server::MAX_CLIENTS + 8) {
         let mut c = Client::connect(&server.ws_url(), None, TIMEOUT).unwrap();
         c.state().unwrap();
@@ -249,12 +251,34 @@ fn clients_that_leave_mid_render_free_their_place() {
             json!({"type": "medium", "medium": 0, "kappa": 30.0 + i as f32}),
         )
         .unwrap();
+        c.send(
+            3,
+            json!({"type": "integrator", "name": "path", "spp": 4096}),
+        )
+        .unwrap();
+        // The long render is under way once its first image is here
+        loop {
+            match c.next_event().unwrap() {
+                Event::Frame(info, _) if info.id == 3 => {
+                    assert!(!info.done);
+                    break;
+                }
+                Event::Reply(Reply::Error { message, .. }) => panic!("{message}"),
+                _ => {}
+            }
+        }
         drop(c);
     }
-    // Still served
+    // Still served, and soon: the renders left behind were cancelled (left running,
+    // they hold up the next clients: 46 s here instead of under 1 s)
     let mut c = ready(&server);
-    c.send(3, camera(0.45)).unwrap();
-    c.until_done(3, |_| {}).unwrap();
+    c.send(4, camera(0.45)).unwrap();
+    c.until_done(4, |_| {}).unwrap();
+    assert!(
+        t.elapsed() < Duration::from_secs(20),
+        "{:?}: the abandoned renders went on",
+        t.elapsed()
+    );
 }
 
 #[test]
