@@ -205,7 +205,23 @@ pub fn apply(doc: &mut DocumentMut, op: &Op, scene_spp: &ScenePrior) -> Result<(
         Op::Display { exposure, tonemap } => {
             let o = table(doc, "output");
             if let Some(e) = exposure {
-                set(o, "exposure", num(*e));
+                // An automatic exposure stays automatic: the value is its compensation
+                let auto = o
+                    .get("exposure")
+                    .and_then(Item::as_str)
+                    .is_some_and(|v| v.trim().starts_with("auto"));
+                let v = if auto {
+                    let stops = num(*e).to_string();
+                    let stops = stops.trim();
+                    Value::from(if *e >= 0.0 {
+                        format!("auto+{stops}")
+                    } else {
+                        format!("auto{stops}")
+                    })
+                } else {
+                    num(*e)
+                };
+                set(o, "exposure", v);
             }
             if let Some(t) = tonemap {
                 set(o, "tonemap", Value::from(t.as_str()));
@@ -379,6 +395,29 @@ mod tests {
             Err(EditError::NoSuch("the scene has no medium[3]".into()))
         );
         assert_eq!(doc.to_string(), before);
+    }
+
+    #[test]
+    fn an_automatic_exposure_stays_automatic() {
+        let text =
+            "[camera]\nposition = [0, -2, 0]\nlook_at = [0, 0, 0]\n[output]\nexposure = \"auto\"\n";
+        let mut doc: DocumentMut = text.parse().unwrap();
+        for (e, want) in [(0.5, "auto+0.5"), (-1.25, "auto-1.25")] {
+            let op = Op::Display {
+                exposure: Some(e),
+                tonemap: None,
+            };
+            apply(&mut doc, &op, &prior()).unwrap();
+            assert_eq!(doc["output"]["exposure"].as_str(), Some(want));
+            let desc = voltrace_scene::parse(&doc.to_string(), "s.toml".as_ref()).unwrap();
+            assert_eq!(
+                desc.output.exposure,
+                voltrace_image::Exposure {
+                    stops: e,
+                    auto: true
+                }
+            );
+        }
     }
 
     #[test]

@@ -276,11 +276,10 @@ impl Session {
             self.rebuild()
         })();
         if result.is_err() {
+            // The text and the view as they were; a failed build replaced nothing
             self.doc = before;
             self.frame = frame;
             self.keyframed = keyframed;
-            // The scene as it was: a failed build moved nothing out of it
-            let _ = self.rebuild();
         }
         result
     }
