@@ -479,6 +479,54 @@ impl Session {
         Ok((!stats.interrupted).then_some(film))
     }
 
+    /// Whether pass 1 (and P1's solve) of the current scene is kept (`path` has none).
+    fn pass_one_kept(&self) -> bool {
+        let key = self.pass_key();
+        match &self.loaded.integrator {
+            Integrator::SingleScatter(_) => {
+                self.cache.pass.as_ref().is_some_and(|(k, _)| *k == key)
+            }
+            Integrator::P1(p1) => {
+                let key = format!("{key}|{:?}", p1.options());
+                self.cache.p1.as_ref().is_some_and(|(k, _, _)| *k == key)
+            }
+            _ => true,
+        }
+    }
+
+    /// A coarse frame before pass 1 is built again: single scattering through light
+    /// grids of a quarter of the resolution (a sixteenth of the columns), which take
+    /// a few milliseconds. For `p1` it leaves out the multiple scattering until the
+    /// full frame. `None`: cancelled.
+    fn preview(
+        &self,
+        settings: &RenderSettings,
+        cancel: &AtomicBool,
+        rebuilt: &mut Vec<String>,
+    ) -> Result<Option<Film>, SessionError> {
+        settings.validate()?;
+        let scene = &self.loaded.scene;
+        voltrace_render::check_step_length(scene, settings)?;
+        let mut grid = settings.light_grid;
+        match grid.resolution {
+            Some(r) => grid.resolution = Some(r.map(|n| (n / 4).max(2))),
+            None => grid.scale = Some(grid.scale.unwrap_or(1.0) * 0.25),
+        }
+        let t = Instant::now();
+        let h = voltrace_render::step_length(scene, settings);
+        let pass = match LightPass::build_interruptible(scene, &grid, h, cancel) {
+            Err(RenderError::Interrupted(_)) => return Ok(None),
+            r => r?,
+        };
+        rebuilt.push(format!("coarse light pass {:.0} ms", ms(t)));
+        if matches!(self.loaded.integrator, Integrator::P1(_)) {
+            rebuilt.push("single scattering only".into());
+        }
+        let (film, stats) =
+            SingleScatter.eye_pass_with(scene, settings, &pass, None, &|_| {}, cancel);
+        Ok((!stats.interrupted).then_some(film))
+    }
+
     /// The predicted milliseconds of a full frame now (`None`: not known yet).
     fn predicted_ms(&self) -> Option<f64> {
         let name = self.loaded.integrator.name();
@@ -523,7 +571,12 @@ impl Session {
             let settings = self.coarse_settings();
             let (mut reused, mut rebuilt) = (Vec::new(), Vec::new());
             let t = Instant::now();
-            let Some(film) = self.render_with(&settings, cancel, &mut reused, &mut rebuilt)? else {
+            let film = if self.pass_one_kept() {
+                self.render_with(&settings, cancel, &mut reused, &mut rebuilt)?
+            } else {
+                self.preview(&settings, cancel, &mut rebuilt)?
+            };
+            let Some(film) = film else {
                 return Ok(false);
             };
             update_rebuilt.extend(rebuilt.iter().cloned());
@@ -713,6 +766,28 @@ bounds = { min = [0.0, 0.0, 0.0], max = [1.0, 1.0, 0.5] }
             .unwrap();
         assert!(done);
         last.unwrap()
+    }
+
+    #[test]
+    fn a_first_or_slow_frame_comes_coarse_first_through_coarse_light_grids() {
+        let (_dir, mut s) = open();
+        let mut stages = Vec::new();
+        s.render(&AtomicBool::new(false), &mut |stage| {
+            stages.push(stage.info);
+            true
+        })
+        .unwrap();
+        let got: Vec<(&str, usize)> = stages.iter().map(|i| (i.stage.as_str(), i.width)).collect();
+        assert_eq!(got, vec![("coarse", 4), ("full", 16)]);
+        assert!(
+            stages[0].rebuilt[0].starts_with("coarse light pass"),
+            "{stages:?}"
+        );
+        assert!(stages[1]
+            .rebuilt
+            .iter()
+            .any(|r| r.starts_with("light pass")));
+        assert!(stages[1].done && !stages[0].done);
     }
 
     #[test]

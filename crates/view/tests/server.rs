@@ -296,12 +296,21 @@ fn a_camera_move_keeps_the_light_pass_and_a_sun_move_rebuilds_it() {
         json!({"type": "sun", "light": 0, "azimuth": 10.0, "elevation": 30.0}),
     )
     .unwrap();
-    let (info, png_b) = c.until_done(2, |_| {}).unwrap();
+    let mut stages = Vec::new();
+    let (info, png_b) = c.until_done(2, |i| stages.push(i.clone())).unwrap();
     assert!(
         info.rebuilt.iter().any(|r| r.starts_with("light pass")),
         "{info:?}"
     );
     assert_ne!(png_a, png_b);
+    // A coarse frame (when the full one is predicted slow) takes quarter-resolution
+    // light grids (session.rs tests it for certain)
+    if stages.len() == 2 {
+        assert!(
+            stages[0].rebuilt[0].starts_with("coarse light pass"),
+            "{stages:?}"
+        );
+    }
     // A change cancels the render in flight: of three changes sent at once, the
     // images end with the last one's
     c.send(3, camera(0.3)).unwrap();
