@@ -336,14 +336,36 @@ impl Session {
     }
 
     /// The light-pass key: what pass 1 depends on (lights, media, surfaces, the light
-    /// grid settings, the step), not the camera or the display.
-    fn pass_key(&self) -> String {
+    /// grid settings, the step), not the camera or the display. For `single` scattering
+    /// the media's albedo and phase function and the suns' irradiance and colour leave
+    /// it too: its light grids hold optical depths only. (P1's light pass is of the
+    /// delta-scaled medium, which they change, and its solve takes the light's power.)
+    fn pass_key(&self, single: bool) -> String {
         let d = &self.desc;
         let frame_key = if self.per_frame { self.frame } else { None };
         let s = &self.loaded.settings;
+        let (mut lights, mut media) = (d.lights.clone(), d.media.clone());
+        if single {
+            use voltrace_scene::desc::{LightDesc, PhaseDesc, Spectrum};
+            for m in &mut media {
+                m.albedo = Spectrum::Scalar(0.0);
+                m.phase = PhaseDesc::Isotropic;
+            }
+            for l in &mut lights {
+                if let LightDesc::Directional {
+                    irradiance,
+                    color,
+                    temperature,
+                    ..
+                } = l
+                {
+                    (*irradiance, *color, *temperature) = (0.0, Spectrum::Scalar(0.0), None);
+                }
+            }
+        }
         key_of(&[
-            &d.lights,
-            &d.media,
+            &lights,
+            &media,
             &d.surfaces,
             &d.background,
             &frame_key,
@@ -360,7 +382,7 @@ impl Session {
         reused: &mut Vec<String>,
         rebuilt: &mut Vec<String>,
     ) -> Result<Arc<LightPass>, SessionError> {
-        let key = self.pass_key();
+        let key = self.pass_key(true);
         if let Some((k, p)) = &self.cache.pass {
             if *k == key {
                 reused.push("light pass".into());
@@ -392,7 +414,7 @@ impl Session {
         reused: &mut Vec<String>,
         rebuilt: &mut Vec<String>,
     ) -> Result<(Arc<LightPass>, Arc<P1Solution>), SessionError> {
-        let key = format!("{}|{:?}", self.pass_key(), p1.options());
+        let key = format!("{}|{:?}", self.pass_key(false), p1.options());
         if let Some((k, p, s)) = &self.cache.p1 {
             if *k == key {
                 reused.push("light pass".into());
@@ -481,13 +503,13 @@ impl Session {
 
     /// Whether pass 1 (and P1's solve) of the current scene is kept (`path` has none).
     fn pass_one_kept(&self) -> bool {
-        let key = self.pass_key();
         match &self.loaded.integrator {
             Integrator::SingleScatter(_) => {
+                let key = self.pass_key(true);
                 self.cache.pass.as_ref().is_some_and(|(k, _)| *k == key)
             }
             Integrator::P1(p1) => {
-                let key = format!("{key}|{:?}", p1.options());
+                let key = format!("{}|{:?}", self.pass_key(false), p1.options());
                 self.cache.p1.as_ref().is_some_and(|(k, _, _)| *k == key)
             }
             _ => true,
@@ -536,18 +558,7 @@ impl Session {
             .iter()
             .find(|(n, _)| *n == name)
             .map(|(_, t)| *t)?;
-        let key = self.pass_key();
-        let kept = match &self.loaded.integrator {
-            Integrator::SingleScatter(_) => {
-                self.cache.pass.as_ref().is_some_and(|(k, _)| *k == key)
-            }
-            Integrator::P1(_) => self
-                .cache
-                .p1
-                .as_ref()
-                .is_some_and(|(k, _, _)| k.starts_with(&key)),
-            _ => true,
-        };
+        let kept = self.pass_one_kept();
         Some(eye + if kept { 0.0 } else { self.cache.pass_ms? })
     }
 
@@ -788,6 +799,48 @@ bounds = { min = [0.0, 0.0, 0.0], max = [1.0, 1.0, 0.5] }
             .iter()
             .any(|r| r.starts_with("light pass")));
         assert!(stages[1].done && !stages[0].done);
+    }
+
+    #[test]
+    fn single_scattering_keeps_pass_one_through_albedo_phase_and_sun_power() {
+        let (_dir, mut s) = open();
+        render(&mut s);
+        let medium = Op::Medium {
+            medium: 0,
+            kappa: None,
+            albedo: Some(0.5),
+            g: Some(0.4),
+        };
+        s.apply(&medium).unwrap();
+        let info = render(&mut s);
+        assert!(info.reused.contains(&"light pass".to_string()), "{info:?}");
+        let sun = s.state().suns[0].clone();
+        let power = |e: f32| Op::Sun {
+            light: 0,
+            azimuth: sun.azimuth,
+            elevation: sun.elevation,
+            irradiance: Some(e),
+            color: Some([1.0, 0.9, 0.8]),
+        };
+        // The first writes the direction as its angles give it: a new pass 1
+        s.apply(&power(2.0)).unwrap();
+        render(&mut s);
+        s.apply(&power(3.0)).unwrap();
+        let info = render(&mut s);
+        assert!(info.reused.contains(&"light pass".to_string()), "{info:?}");
+        // Kappa changes the optical depths: pass 1 again
+        s.apply(&Op::Medium {
+            medium: 0,
+            kappa: Some(12.0),
+            albedo: None,
+            g: None,
+        })
+        .unwrap();
+        let info = render(&mut s);
+        assert!(
+            info.rebuilt.iter().any(|r| r.starts_with("light pass")),
+            "{info:?}"
+        );
     }
 
     #[test]

@@ -113,3 +113,14 @@ fn path_look_saved_renders_the_same_on_the_command_line() {
     ops.push(json!({"type": "integrator", "name": "path", "spp": 8}));
     saved_look_renders_the_same(&ops, "path_look");
 }
+
+/// Albedo, phase and the sun's power keep single scattering's pass 1 (built for the
+/// first image): the image is still the command line's, bit for bit.
+#[test]
+fn single_scatter_with_pass_one_kept_renders_the_same_on_the_command_line() {
+    let ops = vec![
+        json!({"type": "medium", "medium": 0, "albedo": 0.6, "g": 0.7}),
+        json!({"type": "display", "exposure": 1.0}),
+    ];
+    saved_look_renders_the_same(&ops, "ss_kept");
+}
