@@ -6,7 +6,7 @@ use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use voltrace_render::{Film, RenderStats};
+use voltrace_render::{Film, Prepared, RenderStats};
 use voltrace_scene::job::{show_frame, Overrides, Tile};
 use voltrace_scene::LoadedScene;
 
@@ -284,8 +284,8 @@ fn warn_about(film: &Film, loaded: &LoadedScene) {
 pub fn run(a: RenderArgs) -> Result<()> {
     check_layers(&a)?;
     check_format_flags(&a)?;
-    if a.denoise && a.frames.is_some() {
-        anyhow::bail!("--denoise renders one image: it does not take --frames yet");
+    if a.denoise && !cfg!(feature = "denoise") {
+        crate::denoise::check("path")?;
     }
     if let Some(range) = &a.frames {
         let range = crate::frames::frame_range("--frames", range)?;
@@ -296,9 +296,6 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let partials: Vec<PathBuf> = files.iter().map(|f| partial_path(f)).collect();
     clean_stale(&[files.clone(), partials.clone()].concat());
     let o = overrides(&a);
-    if a.denoise && !cfg!(feature = "denoise") {
-        crate::denoise::check("path")?;
-    }
     let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
     apply_output_flags(&a, &mut loaded);
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
@@ -445,6 +442,11 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
     apply_output_flags(a, &mut loaded);
     let tile = window(a, loaded.settings.width, loaded.settings.height)?;
     loaded.settings.window = tile;
+    if a.denoise {
+        crate::denoise::check(loaded.integrator.name())?;
+    }
+    // Frames of one text differ in their camera alone: pass 1 is built once
+    let mut prepared: Option<Prepared> = None;
     if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !crate::output::names_a_folder(&a.output) {
             std::fs::create_dir_all(dir).with_context(|| {
@@ -486,13 +488,19 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
             loaded.settings.window = tile;
         }
         show_frame(&mut loaded, &a.scene, frame, base_seed)?;
-        let (mut film, stats, seconds) = render(&loaded, a.quiet)?;
+        if !per_frame && prepared.is_none() && loaded.integrator.name() != "path" {
+            prepared = Some(prepare(&loaded)?);
+        }
+        let (mut film, stats, seconds) = render_with(&loaded, a.quiet, prepared.as_ref())?;
         if stats.interrupted {
             return Err(crate::Interrupted(format!(
                 "interrupted in frame {frame}: frames {}..{frame} are written; run again to resume",
                 range.start
             ))
             .into());
+        }
+        if a.denoise {
+            crate::denoise::denoise(&mut film, &loaded.scene, &loaded.settings)?;
         }
         add_layers(a, &mut film, &loaded)?;
         if done == 0 {
@@ -554,6 +562,36 @@ fn handle_interrupts() {
 /// Renders with a progress bar (hidden when stderr is not a terminal or `quiet`). A
 /// first Ctrl-C stops it early with the samples done (`RenderStats::interrupted`).
 pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f64)> {
+    render_with(loaded, quiet, None)
+}
+
+/// Pass 1 of `loaded` (light grids, P1's solution), for frames that differ only in
+/// their camera; Ctrl-C stops it.
+fn prepare(loaded: &LoadedScene) -> Result<Prepared> {
+    handle_interrupts();
+    loaded
+        .integrator
+        .prepare(&loaded.scene, &loaded.settings, &CANCEL)
+        .map_err(render_error)
+}
+
+/// A render's error: an interrupt before any pixel (the light pass, the P1 solve) has
+/// nothing to write.
+fn render_error(e: voltrace_render::RenderError) -> anyhow::Error {
+    match e {
+        e @ voltrace_render::RenderError::Interrupted(_) => {
+            anyhow::Error::new(crate::Interrupted(e.to_string()))
+        }
+        e => anyhow::Error::new(e).context("rendering failed"),
+    }
+}
+
+/// As [`render`], with pass 1 from [`prepare`] when given.
+fn render_with(
+    loaded: &LoadedScene,
+    quiet: bool,
+    prepared: Option<&Prepared>,
+) -> Result<(Film, RenderStats, f64)> {
     check_render_memory(&loaded.settings, rayon::current_num_threads())?;
     handle_interrupts();
     let bar = if quiet {
@@ -570,21 +608,17 @@ pub fn render(loaded: &LoadedScene, quiet: bool) -> Result<(Film, RenderStats, f
         .progress_chars("=> "),
     );
     let start = Instant::now();
-    let result = loaded
-        .integrator
-        .render_interruptible(
-            &loaded.scene,
-            &loaded.settings,
-            &|rows| bar.set_position(rows as u64),
-            &CANCEL,
-        )
-        .map_err(|e| match e {
-            // Before any pixel (the light pass, the P1 solve): nothing to write.
-            e @ voltrace_render::RenderError::Interrupted(_) => {
-                anyhow::Error::new(crate::Interrupted(e.to_string()))
-            }
-            e => anyhow::Error::new(e).context("rendering failed"),
-        });
+    let (scene, settings) = (&loaded.scene, &loaded.settings);
+    let progress = |rows: usize| bar.set_position(rows as u64);
+    let result = match prepared {
+        Some(p) => loaded
+            .integrator
+            .render_prepared(p, scene, settings, &progress, &CANCEL),
+        None => loaded
+            .integrator
+            .render_interruptible(scene, settings, &progress, &CANCEL),
+    }
+    .map_err(render_error);
     bar.finish_and_clear();
     let (film, stats) = result?;
     Ok((film, stats, start.elapsed().as_secs_f64()))
@@ -693,23 +727,15 @@ fn write_png(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<f32> {
         origin: [x0, y0],
         ..loaded.output.display_options()
     };
-    let background = loaded.scene.background;
-    let scene = &loaded.scene;
-    let backdrop_only = !scene.has_environment() && scene.surfaces.is_empty();
-    let rgb: Vec<[f32; 3]> = if options.alpha && backdrop_only {
-        // The backdrop is seen through the media with weight 1 - alpha
-        film.rgb
-            .iter()
-            .zip(&film.alpha)
-            .map(|(c, a)| {
-                (*c - background * (1.0 - a))
-                    .max(voltrace_core::Rgb::ZERO)
-                    .to_array()
-            })
-            .collect()
-    } else {
-        film.rgb.iter().map(|c| c.to_array()).collect()
-    };
+    let rgb: Vec<[f32; 3]> = film
+        .rgb
+        .iter()
+        .zip(&film.alpha)
+        .map(|(c, a)| match options.alpha {
+            true => loaded.scene.without_backdrop(*c, *a).to_array(),
+            false => c.to_array(),
+        })
+        .collect();
     Ok(voltrace_image::write_png_with(
         path,
         film.width,

@@ -43,7 +43,7 @@ pub use exr_io::{
     ExrWindows, EXR_COMPRESSION_NAMES,
 };
 pub use hdr_io::read_hdr_rgb;
-pub use png_io::{write_display_png, write_png, write_png_with};
+pub use png_io::{encode_png, write_display_png, write_png, write_png_with};
 pub use tonemap::{
     aces_filmic, luminance, srgb_decode, srgb_encode, tone_curve, tonemap, ToneMap, UnknownToneMap,
     TONEMAP_NAMES,
@@ -104,6 +104,14 @@ pub enum ImageError {
     File {
         /// The file.
         path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// An encoder failure in memory.
+    #[error("encoding {what}: {message}")]
+    Encode {
+        /// The format.
+        what: &'static str,
         /// What went wrong.
         message: String,
     },

@@ -3,6 +3,7 @@
 use crate::{
     encode_display, DisplayImage, DisplayOptions, DisplayPixels, Exposure, ImageError, ToneMap,
 };
+use std::io::Write;
 use std::path::Path;
 
 /// Writes `rgb` (linear, row-major, `width * height` pixels) as an 8-bit sRGB PNG,
@@ -42,7 +43,18 @@ pub fn write_png_with(
 
 /// Writes a display image as a PNG (8 or 16 bits, RGB or RGBA), atomically.
 pub fn write_display_png(path: &Path, image: &DisplayImage) -> Result<(), ImageError> {
-    let what = "write_display_png: pixels";
+    let bytes = encode_png(image)?;
+    voltrace_core::atomic::write_atomic(path, |w| w.write_all(&bytes)).map_err(|e| {
+        ImageError::File {
+            path: path.to_owned(),
+            message: e.to_string(),
+        }
+    })
+}
+
+/// A display image as the bytes of a PNG file (for Jupyter, a web page).
+pub fn encode_png(image: &DisplayImage) -> Result<Vec<u8>, ImageError> {
+    let what = "encode_png: pixels";
     let (width, height, channels) = (image.width, image.height, image.channels);
     let got = match &image.pixels {
         DisplayPixels::U8(v) => v.len(),
@@ -78,15 +90,14 @@ pub fn write_display_png(path: &Path, image: &DisplayImage) -> Result<(), ImageE
         }
         (_, c) => return Err(ImageError::Channels { what, channels: c }),
     };
-    voltrace_core::atomic::write_atomic(path, |w| {
-        dynamic
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(std::io::Error::other)
-    })
-    .map_err(|e| ImageError::File {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    dynamic
+        .write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| ImageError::Encode {
+            what: "PNG",
+            message: e.to_string(),
+        })?;
+    Ok(bytes.into_inner())
 }
 
 /// Writes 8-bit RGB bytes (row-major) as a PNG, atomically; `what` names the caller in

@@ -19,8 +19,8 @@ use std::path::{Path, PathBuf};
 use voltrace_core::grid::SparseGrid;
 use voltrace_core::{DenseGrid, DensityGrid};
 use voltrace_media::Medium;
+use voltrace_scene::edit::EditableScene;
 use voltrace_scene::job::{Overrides, RenderJob, RenderOverrides, Tile};
-use voltrace_scene::LoadedScene;
 
 /// The name errors give a scene built from a dict.
 const DICT_FILE: &str = "<dict>";
@@ -40,22 +40,71 @@ struct Scene {
     /// The built scene and the animation frame it was loaded for (camera keyframes and
     /// `{frame}` applied, the seed keyed by the frame), as `voltrace render --frames N`.
     job: RenderJob,
-    /// Pass 1 of the last `single_scatter` render and what it was built for (the light
-    /// grid settings and march step): reused until `set` changes a medium or a light.
-    light_pass: std::sync::Mutex<Option<(String, std::sync::Arc<voltrace_render::LightPass>)>>,
+    /// The scene's text with what `set` changed, from which `set` builds it again.
+    source: EditableScene,
+    /// Whether numpy arrays stand for some of its grids (a dict's): its media cannot be
+    /// built again from the text.
+    arrays: bool,
+    /// Pass 1 of the last render (light grids, P1's solution): reused while the
+    /// integrator, light grid settings and step stay, until `set` changes a medium or a
+    /// light.
+    prepared: std::sync::Mutex<Option<std::sync::Arc<voltrace_render::Prepared>>>,
 }
 
 impl Scene {
-    fn new(job: RenderJob) -> Self {
+    fn new(source: EditableScene, job: RenderJob, arrays: bool) -> Self {
         Scene {
             job,
-            light_pass: std::sync::Mutex::new(None),
+            source,
+            arrays,
+            prepared: std::sync::Mutex::new(None),
         }
     }
 
-    /// Forgets the cached light pass (a medium or a light changed).
+    /// Forgets the prepared pass 1 (a medium or a light changed).
     fn lights_changed(&self) {
-        *self.light_pass.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        *self.prepared.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
+    /// `medium[index].kappa` (finite, >= 0) or `.albedo` (one number or three, in
+    /// [0, 1]) of a grid medium, checked, set in the text and in the built scene.
+    fn set_in_place(
+        &mut self,
+        key: &str,
+        index: usize,
+        field: &str,
+        value: &Bound<'_, PyAny>,
+        toml: toml_edit::Value,
+    ) -> PyResult<()> {
+        let bad = |what: &str| PyValueError::new_err(format!("{key}: {value}: {what}"));
+        let (kappa, albedo) = if field == "kappa" {
+            let k: f32 = value.extract().map_err(|_| bad("must be a number"))?;
+            if !(k.is_finite() && k >= 0.0) {
+                return Err(bad("must be finite and >= 0"));
+            }
+            (Some(k), None)
+        } else {
+            let a = match value.extract::<f32>() {
+                Ok(x) => [x; 3],
+                Err(_) => value
+                    .extract::<[f32; 3]>()
+                    .map_err(|_| bad("must be a number or a list of three numbers"))?,
+            };
+            if !a.iter().all(|x| (0.0..=1.0).contains(x)) {
+                return Err(bad("must lie in [0, 1]"));
+            }
+            (None, Some(a))
+        };
+        self.grid_medium(key, index)?;
+        self.source.record(key, toml).map_err(value_error)?;
+        let m = self.grid_medium(key, index)?;
+        if let Some(k) = kappa {
+            m.kappa = k;
+        }
+        if let Some(a) = albedo {
+            m.albedo = a.into();
+        }
+        Ok(())
     }
 
     /// The medium `medium[index]` of a `set` key, as a grid medium.
@@ -77,10 +126,6 @@ impl Scene {
         }
     }
 }
-
-/// The keys `Scene.set` takes, as its error message lists them.
-const SETTABLE: &str = "render.width, render.height, render.spp, render.seed, \
-    output.exposure, output.tonemap, medium[i].kappa, medium[i].albedo";
 
 #[pymethods]
 impl Scene {
@@ -185,100 +230,87 @@ impl Scene {
             .collect()
     }
 
-    /// Sets one parameter in place, for the renders that follow, without building the
-    /// scene again; `key` is written as in error messages. What may change:
-    /// `render.width`, `render.height`, `render.spp`, `render.seed` (integers),
-    /// `output.exposure` (stops), `output.tonemap` (`"clamp"` or `"filmic"`), and a
-    /// grid medium's `medium[i].kappa` (>= 0) and `medium[i].albedo` (a number or
-    /// three, in [0, 1]). Changing a medium drops the light grids `single_scatter`
-    /// keeps between renders; the others keep them. Anything else (the camera,
-    /// lights, densities): change the dict or file and load it again.
+    /// Sets one key of the scene, as the file or dict writes it (`"camera.position"`,
+    /// `"light[0].elevation"`, `"render.spp"`, `"medium[0].density.octaves"`), for the
+    /// renders that follow; the value is checked as loading checks it, and a rejected
+    /// one changes nothing. Any key may change. What is built again depends on the key:
+    /// - `camera.*`, `render.*`, `output.*`: the camera and settings; pass 1 (the light
+    ///   grids, P1's solution) is kept unless the integrator, `render.step` or the
+    ///   light grid settings changed;
+    /// - `light[i].*`, `surface[i].*`, `background.*`: lights and surfaces, pass 1 again;
+    /// - a grid medium's `medium[i].kappa` and `medium[i].albedo`: changed in place
+    ///   (no density read again), pass 1 again;
+    /// - any other `medium[i].*`: the medium is built again (its file read again). A
+    ///   dict whose media hold numpy arrays takes only the two in-place keys.
+    ///
+    /// `to_toml()` gives the scene's text with the values set.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let bad = |what: &str| PyValueError::new_err(format!("{key}: {value}: {what}"));
-        let count = || -> PyResult<usize> {
-            value
-                .extract()
-                .map_err(|_| bad("must be a whole number >= 0"))
+        let error = |e: voltrace_scene::job::JobError| {
+            if self.arrays {
+                dict_error(e)
+            } else {
+                value_error(e)
+            }
         };
-        match key {
-            "render.width" => self.job.loaded.settings.width = count()?,
-            "render.height" => self.job.loaded.settings.height = count()?,
-            "render.spp" => self.job.loaded.settings.spp = count()?,
-            "render.seed" => {
-                self.job.loaded.settings.seed = value
-                    .extract()
-                    .map_err(|_| bad("must be a whole number >= 0"))?
-            }
-            "output.exposure" => {
-                self.job.loaded.output.exposure =
-                    exposure_arg(value).map_err(|e| bad(&e.to_string()))?;
-            }
-            "output.tonemap" => {
-                let t: String = value.extract().map_err(|_| bad("must be a string"))?;
-                self.job.loaded.output.tonemap = t.parse().map_err(|e| bad(&format!("{e}")))?;
-            }
-            _ => {
-                // medium[i].kappa and medium[i].albedo
-                let parsed = key
-                    .strip_prefix("medium[")
-                    .and_then(|r| r.split_once("]."))
-                    .and_then(|(i, field)| Some((i.parse::<usize>().ok()?, field)));
-                let Some((index, field)) = parsed else {
-                    return Err(PyValueError::new_err(format!(
-                        "{key}: not a key set takes (these are: {SETTABLE})"
-                    )));
-                };
-                match field {
-                    "kappa" => {
-                        let k: f32 = value.extract().map_err(|_| bad("must be a number"))?;
-                        if !(k.is_finite() && k >= 0.0) {
-                            return Err(bad("must be finite and >= 0"));
-                        }
-                        self.grid_medium(key, index)?.kappa = k;
-                    }
-                    "albedo" => {
-                        let a = match value.extract::<f32>() {
-                            Ok(x) => [x; 3],
-                            Err(_) => value
-                                .extract::<[f32; 3]>()
-                                .map_err(|_| bad("must be a number or a list of three numbers"))?,
-                        };
-                        if !a.iter().all(|x| (0.0..=1.0).contains(x)) {
-                            return Err(bad("must lie in [0, 1]"));
-                        }
-                        self.grid_medium(key, index)?.albedo = a.into();
-                    }
-                    _ => {
-                        return Err(PyValueError::new_err(format!(
-                            "{key}: not a key set takes (these are: {SETTABLE})"
-                        )))
-                    }
+        let toml = to_toml(value, key)?
+            .ok_or_else(|| PyValueError::new_err(format!("{key}: None: give a value")))?;
+        let toml = edit_value(&toml);
+        // A grid medium's kappa and albedo change in place: no density read again
+        if let Some((index, field)) = medium_key(key) {
+            if matches!(field, "kappa" | "albedo") {
+                if let Some(Medium::Grid(_)) = self.job.loaded.scene.media.get(index) {
+                    self.set_in_place(key, index, field, value, toml)?;
+                    self.lights_changed();
+                    return Ok(());
                 }
-                self.lights_changed();
+            }
+            if self.arrays {
+                self.grid_medium(key, index)?;
+                return Err(PyValueError::new_err(format!(
+                    "{DICT_FILE}: {key}: a scene whose media hold numpy arrays changes only \
+                     medium[i].kappa and medium[i].albedo in place; change the dict and \
+                     load it again"
+                )));
             }
         }
+        let change = self.source.set(&mut self.job, key, toml).map_err(error)?;
+        if change != voltrace_scene::edit::Change::View {
+            self.lights_changed();
+        }
         Ok(())
+    }
+
+    /// The scene's TOML text with the values `set` changed: the file's comments and
+    /// layout kept; `voltrace render` of it gives this scene's image.
+    fn to_toml(&self) -> String {
+        self.source.text()
     }
 
     /// The scene rendered with its own settings, tone-mapped as its PNG: Jupyter shows
     /// a `Scene` inline with this.
     fn _repr_png_(&self, py: Python<'_>) -> PyResult<PyObject> {
         let film = render_film(py, self, &RenderOverrides::default(), None, None)?;
-        let rgb: Vec<[f32; 3]> = film.rgb.iter().map(|c| c.to_array()).collect();
         let options = self.job.loaded.output.display_options();
-        // The PNG writer writes files: a private temporary one, read back
-        static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let path =
-            std::env::temp_dir().join(format!("voltrace-repr-{}-{n}.png", std::process::id()));
-        let written =
-            voltrace_image::write_png_with(&path, film.width, film.height, &rgb, Some(&film.alpha), &options)
-                .map_err(image_error)
-                .and_then(|_| {
-                    std::fs::read(&path).map_err(|e| PyRuntimeError::new_err(e.to_string()))
-                });
-        let _ = std::fs::remove_file(&path);
-        Ok(pyo3::types::PyBytes::new(py, &written?).into_any().unbind())
+        let scene = &self.job.loaded.scene;
+        let rgb: Vec<[f32; 3]> = film
+            .rgb
+            .iter()
+            .zip(&film.alpha)
+            .map(|(c, a)| match options.alpha {
+                true => scene.without_backdrop(*c, *a).to_array(),
+                false => c.to_array(),
+            })
+            .collect();
+        let png = voltrace_image::encode_display(
+            film.width,
+            film.height,
+            &rgb,
+            Some(&film.alpha),
+            &options,
+        )
+        .and_then(|image| voltrace_image::encode_png(&image))
+        .map_err(image_error)?;
+        Ok(pyo3::types::PyBytes::new(py, &png).into_any().unbind())
     }
 
     fn __repr__(&self) -> String {
@@ -295,6 +327,38 @@ impl Scene {
                 .map_or(String::new(), |f| format!(", frame {f}"))
         )
     }
+}
+
+/// `medium[i].field` as (i, field).
+fn medium_key(key: &str) -> Option<(usize, &str)> {
+    let (i, field) = key.strip_prefix("medium[")?.split_once("].")?;
+    Some((i.parse().ok()?, field))
+}
+
+/// A TOML value as `toml_edit` writes it (tables inline).
+fn edit_value(v: &toml::Value) -> toml_edit::Value {
+    match v {
+        toml::Value::String(s) => s.as_str().into(),
+        toml::Value::Integer(i) => (*i).into(),
+        toml::Value::Float(f) => (*f).into(),
+        toml::Value::Boolean(b) => (*b).into(),
+        toml::Value::Datetime(d) => d.to_string().as_str().into(),
+        toml::Value::Array(a) => a
+            .iter()
+            .map(edit_value)
+            .collect::<toml_edit::Array>()
+            .into(),
+        toml::Value::Table(t) => t
+            .iter()
+            .map(|(k, v)| (k.as_str(), edit_value(v)))
+            .collect::<toml_edit::InlineTable>()
+            .into(),
+    }
+}
+
+/// An RGB pixel from the first three of `p`.
+fn glam_rgb(p: &[f32]) -> voltrace_core::Rgb {
+    voltrace_core::Rgb::new(p[0], p[1], p[2])
 }
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
@@ -343,17 +407,10 @@ fn load_file(
         max_depth,
         preview: false,
     };
-    let job = py
-        .allow_threads(|| RenderJob::load(&path, frame, &o))
+    let (source, job) = py
+        .allow_threads(|| EditableScene::load(&path, frame, o))
         .map_err(value_error)?;
-    Ok(Scene::new(job))
-}
-
-/// A scene built from a frame's text, at that frame (camera and seed), as
-/// `voltrace render --frames N`; `name` names it in errors.
-fn at_frame(loaded: LoadedScene, frame: Option<usize>, name: &Path) -> PyResult<Scene> {
-    let job = RenderJob::at_frame(loaded, frame, name).map_err(value_error)?;
-    Ok(Scene::new(job))
+    Ok(Scene::new(source, job, false))
 }
 
 /// Builds a scene from TOML text; `name` names it in errors, relative paths are taken
@@ -361,12 +418,10 @@ fn at_frame(loaded: LoadedScene, frame: Option<usize>, name: &Path) -> PyResult<
 #[pyfunction]
 #[pyo3(signature = (text, base = PathBuf::from("."), name = "<string>".to_owned(), frame = None))]
 fn load_toml(text: &str, base: PathBuf, name: String, frame: Option<usize>) -> PyResult<Scene> {
-    let text = match frame {
-        Some(n) => voltrace_scene::substitute_frame(text, n),
-        None => text.to_owned(),
-    };
-    let loaded = voltrace_scene::load_str(&text, Path::new(&name), &base).map_err(value_error)?;
-    at_frame(loaded, frame, Path::new(&name))
+    let (source, job) =
+        EditableScene::from_text(text, Path::new(&name), &base, frame, Overrides::default())
+            .map_err(value_error)?;
+    Ok(Scene::new(source, job, false))
 }
 
 /// A numpy density waiting for its medium.
@@ -600,12 +655,16 @@ fn dict_to_toml(d: &Bound<'_, PyDict>) -> PyResult<(String, Vec<ArraySlot>)> {
 #[pyo3(signature = (scene, base = PathBuf::from("."), frame = None))]
 fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> PyResult<Scene> {
     let (text, slots) = dict_to_toml(scene)?;
-    let text = match frame {
-        Some(n) => voltrace_scene::substitute_frame(&text, n),
-        None => text,
-    };
-    let mut loaded =
-        voltrace_scene::load_str(&text, Path::new(DICT_FILE), &base).map_err(dict_error)?;
+    let (source, mut job) = EditableScene::from_text(
+        &text,
+        Path::new(DICT_FILE),
+        &base,
+        frame,
+        Overrides::default(),
+    )
+    .map_err(dict_error)?;
+    let arrays = !slots.is_empty();
+    let loaded = &mut job.loaded;
     // The arrays replace their placeholders; densities first (side grids fill their box)
     let mut slots = slots;
     slots.sort_by_key(|s| (s.medium, s.key != "density"));
@@ -636,12 +695,13 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
             },
         }
     }
-    at_frame(loaded, frame, Path::new(DICT_FILE))
+    Ok(Scene::new(source, job, arrays))
 }
 
 /// Renders `scene` with `o` and the `layers` (checked names), without the GIL. A
-/// `single_scatter` render without layers reuses the scene's light pass (pass 1) when
-/// it was built for the same light grid settings and step, and keeps it for the next.
+/// render without layers reuses the scene's pass 1 (light grids, P1's solution) when
+/// it was prepared for the same integrator, light grid settings and step, and keeps
+/// it for the next.
 fn render_film(
     py: Python<'_>,
     scene: &Scene,
@@ -657,33 +717,26 @@ fn render_film(
     };
     let layers: Vec<&str> = layers.unwrap_or(&[]).iter().map(String::as_str).collect();
     let work = || -> Result<voltrace_render::Film, voltrace_render::RenderError> {
-        if matches!(method, voltrace_render::Integrator::SingleScatter(_)) && layers.is_empty() {
-            // Pass 1 from the cache, or built and cached
-            settings.validate()?;
-            voltrace_render::check_step_length(&loaded.scene, &settings)?;
-            let step = voltrace_render::step_length(&loaded.scene, &settings);
-            let key = format!("{:?} {}", settings.light_grid, step.to_bits());
+        if layers.is_empty() {
+            // Pass 1 from the cache, or prepared and cached
+            let never = std::sync::atomic::AtomicBool::new(false);
             let cached = {
-                let c = scene.light_pass.lock().unwrap_or_else(|e| e.into_inner());
+                let c = scene.prepared.lock().unwrap_or_else(|e| e.into_inner());
                 c.as_ref()
-                    .filter(|(k, _)| *k == key)
-                    .map(|(_, p)| p.clone())
+                    .filter(|p| method.fits(p, &loaded.scene, &settings))
+                    .cloned()
             };
-            let pass = match cached {
+            let prepared = match cached {
                 Some(p) => p,
                 None => {
-                    let p = std::sync::Arc::new(voltrace_render::LightPass::build(
-                        &loaded.scene,
-                        &settings.light_grid,
-                        step,
-                    )?);
-                    *scene.light_pass.lock().unwrap_or_else(|e| e.into_inner()) =
-                        Some((key, p.clone()));
+                    let p =
+                        std::sync::Arc::new(method.prepare(&loaded.scene, &settings, &never)?);
+                    *scene.prepared.lock().unwrap_or_else(|e| e.into_inner()) = Some(p.clone());
                     p
                 }
             };
             let (film, _) =
-                voltrace_render::SingleScatter.eye_pass(&loaded.scene, &settings, &pass, &|_| {});
+                method.render_prepared(&prepared, &loaded.scene, &settings, &|_| {}, &never)?;
             return Ok(film);
         }
         let mut film = method.render(&loaded.scene, &settings, &|_| {})?;
@@ -898,28 +951,41 @@ fn display_options(
 type Pixels = (usize, usize, Vec<[f32; 3]>, Vec<f32>);
 
 /// Reads `rgba` (3 or 4 channels) as [`Pixels`].
-fn pixels_of(rgba: &Bound<'_, PyAny>) -> PyResult<Pixels> {
+/// With `backdrop_of` (a scene, for an image with alpha), the scene's constant backdrop
+/// is taken out of the colour, as the command line's PNG with alpha does.
+fn pixels_of(rgba: &Bound<'_, PyAny>, backdrop_of: Option<&Scene>) -> PyResult<Pixels> {
     let channels = match rgba.getattr("shape")?.extract::<Vec<usize>>()?.get(2) {
         Some(3) => 3,
         _ => 4,
     };
     let (h, w, values) = image_values(rgba, channels, "rgba")?;
-    let rgb = values
-        .chunks_exact(channels)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    let alpha = values
+    let alpha: Vec<f32> = values
         .chunks_exact(channels)
         .map(|p| if channels == 4 { p[3] } else { 1.0 })
+        .collect();
+    let rgb = values
+        .chunks_exact(channels)
+        .zip(&alpha)
+        .map(|(p, a)| match backdrop_of {
+            Some(s) => s
+                .job
+                .loaded
+                .scene
+                .without_backdrop(glam_rgb(p), *a)
+                .to_array(),
+            None => [p[0], p[1], p[2]],
+        })
         .collect();
     Ok((h, w, rgb, alpha))
 }
 
 /// Writes the RGB of `rgba` (float32 `(height, width, 4)` or `(height, width, 3)`,
-/// linear) as a dithered 8-bit sRGB PNG, atomically, tone-mapped as the command line
-/// does: with `scene`'s `[output]` (without a scene, a scene file's defaults:
-/// exposure 0, agx), or `exposure` (stops, `"auto"` or `"auto+STOPS"`) and `tonemap`
-/// (`"agx"`, `"filmic"` or `"linear"`) given here.
+/// linear) as an sRGB PNG, atomically, tone-mapped as the command line does: with
+/// `scene`'s `[output]` (without a scene, a scene file's defaults: exposure 0, agx,
+/// dithered 8-bit RGB), or `exposure` (stops, `"auto"` or `"auto+STOPS"`), `tonemap`
+/// (`"agx"`, `"filmic"` or `"linear"`), `dither`, `alpha` (RGBA with straight alpha;
+/// with `scene`, its constant backdrop taken out of the colour, as the command line
+/// does) and `bits` (8 or 16) given here.
 #[pyfunction]
 #[pyo3(signature = (path, rgba, scene=None, exposure=None, tonemap=None, dither=None, alpha=None, bits=None))]
 #[allow(clippy::too_many_arguments)]
@@ -940,7 +1006,7 @@ fn write_png(
     if let Some(bits) = bits {
         options.depth = bit_depth(bits)?;
     }
-    let (h, w, rgb, alpha) = pixels_of(rgba)?;
+    let (h, w, rgb, alpha) = pixels_of(rgba, scene.filter(|_| options.alpha))?;
     py.allow_threads(|| voltrace_image::write_png_with(&path, w, h, &rgb, Some(&alpha), &options))
         .map_err(image_error)?;
     Ok(())
@@ -949,7 +1015,8 @@ fn write_png(
 /// Tone-maps `rgba` (float32 `(height, width, 4)` or `(height, width, 3)`, linear) to
 /// display pixels as the PNG writer does, and returns them: uint8 `(height, width, 3)`
 /// (dithered unless `dither=False`), with `alpha=True` `(height, width, 4)` (straight
-/// alpha from `rgba`'s), with `bits=16` uint16. `exposure` is stops, `"auto"` or
+/// alpha from `rgba`'s; with `scene`, its constant backdrop taken out of the colour),
+/// with `bits=16` uint16. `exposure` is stops, `"auto"` or
 /// `"auto+STOPS"`; `curve` is `"agx"`, `"filmic"` or `"linear"`; both default to
 /// `scene`'s `[output]` (without a scene: 0 and agx).
 #[pyfunction]
@@ -969,7 +1036,7 @@ fn tonemap<'py>(
     options.dither = dither;
     options.alpha = alpha;
     options.depth = bit_depth(bits)?;
-    let (h, w, rgb, a) = pixels_of(rgba)?;
+    let (h, w, rgb, a) = pixels_of(rgba, scene.filter(|_| alpha))?;
     let image = py
         .allow_threads(|| voltrace_image::encode_display(w, h, &rgb, Some(&a), &options))
         .map_err(image_error)?;
@@ -989,7 +1056,9 @@ fn bit_depth(bits: u32) -> PyResult<voltrace_image::BitDepth> {
     match bits {
         8 => Ok(voltrace_image::BitDepth::Eight),
         16 => Ok(voltrace_image::BitDepth::Sixteen),
-        n => Err(PyValueError::new_err(format!("bits: {n}: expected 8 or 16"))),
+        n => Err(PyValueError::new_err(format!(
+            "bits: {n}: expected 8 or 16"
+        ))),
     }
 }
 

@@ -363,14 +363,77 @@ def test11_set_and_render_again():
         s.set("medium[0].albedo", 2.0)
     with pytest.raises(ValueError, match=r"^medium\[3\]\.kappa: the scene has 1 media"):
         s.set("medium[3].kappa", 1.0)
-    with pytest.raises(ValueError, match=r"^camera\.fov: not a key set takes"):
-        s.set("camera.fov", 20.0)
+    with pytest.raises(ValueError, match=r"a scene whose media hold numpy arrays"):
+        s.set("medium[0].phase.g", 0.5)
+    with pytest.raises(ValueError, match=r"^<dict>:\d+: camera\.lens: unknown field `lens`"):
+        s.set("camera.lens", 20.0)
+
+
+def test11b_set_any_key_and_save(tmp_path):
+    """Camera, light and medium keys set on a file scene give the image of the file
+    written with those values; pass 1 is kept across camera moves (p1 too), and
+    `to_toml` keeps the file's comments and renders on the command line the same."""
+    np.save(tmp_path / "cloud.npy", cloud())
+    text = "# the test cloud\n" + SCENE_TOML.format(integrator="p1", file="cloud.npy")
+    (tmp_path / "s.toml").write_text(text)
+    s = voltrace.load_file(tmp_path / "s.toml")
+    first = voltrace.render(s)
+
+    def fresh(old, new):
+        (tmp_path / "f.toml").write_text(text.replace(old, new))
+        return voltrace.render(voltrace.load_file(tmp_path / "f.toml"))
+
+    s.set("camera.position", [0.9, -1.5, 1.0])
+    moved = voltrace.render(s)
+    assert np.array_equal(moved, fresh("position = [0.5, -1.6, 0.9]", "position = [0.9, -1.5, 1.0]"))
+    assert not np.array_equal(moved, first)
+    s.set("camera.position", [0.5, -1.6, 0.9])
+    assert np.array_equal(voltrace.render(s), first), "the kept P1 solution gives the first image"
+    s.set("light[0].irradiance", 4.0)
+    assert np.array_equal(voltrace.render(s), fresh("irradiance = 8.0", "irradiance = 4.0"))
+    s.set("light[0].irradiance", 8.0)
+    s.set("medium[0].phase.g", 0.7)
+    assert np.array_equal(voltrace.render(s), fresh("g = 0.4", "g = 0.7"))
+    s.set("medium[0].phase.g", 0.4)
+    assert np.array_equal(voltrace.render(s), first)
+    # A rejected value changes nothing
+    with pytest.raises(ValueError, match=r"s\.toml:\d+: camera\.fov"):
+        s.set("camera.fov", -3.0)
+    with pytest.raises(ValueError, match=r"light: has 1 entries"):
+        s.set("light[2].irradiance", 1.0)
+    assert np.array_equal(voltrace.render(s), first)
+    # Saved, comments kept, and the command line renders it to the same image
+    s.set("render.width", 24)
+    saved = s.to_toml()
+    assert saved.startswith("# the test cloud") and "width = 24" in saved
+    (tmp_path / "saved.toml").write_text(saved)
+    exe = need_cli()
+    subprocess.run([exe, "render", str(tmp_path / "saved.toml"), "-o", str(tmp_path / "saved.exr"), "-q"],
+                   check=True)
+    OpenEXR = pytest.importorskip("OpenEXR")
+    cli_image = OpenEXR.File(str(tmp_path / "saved.exr")).channels()["RGBA"].pixels
+    assert np.array_equal(cli_image, voltrace.render(s))
 
 
 def test12_repr_png_and_dict_errors():
     s = voltrace.load_dict(scene_dict(cloud()))
     png = s._repr_png_()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # With alpha and the scene, the backdrop (0.05, 0.1, 0.2) seen through the media is
+    # taken out of the colour, as the command line's PNG does: the media alone over a
+    # transparent background
+    img = voltrace.render(s)
+    with_scene = voltrace.tonemap(img, scene=s, alpha=True, dither=False)
+    backdrop = np.array([0.05, 0.1, 0.2], np.float32)
+    media = img.copy()
+    media[..., :3] = np.maximum(img[..., :3] - backdrop * (1.0 - img[..., 3:4]), 0.0)
+    assert np.array_equal(with_scene, voltrace.tonemap(media, alpha=True, dither=False))
+    # Without the scene the colour is kept: thin pixels are bluer
+    plain = voltrace.tonemap(img, alpha=True, dither=False)
+    thin = (img[..., 3] > 0.01) & (img[..., 3] < 0.5)
+    assert thin.sum() > 10
+    assert (plain[thin][:, 2].astype(int) - with_scene[thin][:, 2]).mean() > 10
+    assert np.array_equal(with_scene[..., 3], plain[..., 3])
     # Errors speak of dicts and lists, not of the Rust types behind the scene file
     d = scene_dict(cloud())
     d["render"] = 5

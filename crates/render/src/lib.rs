@@ -49,8 +49,8 @@ mod tracking;
 pub use film::Film;
 pub use integrator::{
     check_step_length, step_length, FluxLimiter, Integrator, LightStrategy, P1Options, P1Solution,
-    P1Solver, PathTracer, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET,
-    UNLIMITED_DEPTH,
+    P1Solver, PathTracer, Prepared, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL,
+    P1_CELL_BUDGET, UNLIMITED_DEPTH,
 };
 pub use layers::{add_layers, guides, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass};

@@ -54,6 +54,36 @@ impl Scene {
         self.lights.iter().any(Light::is_environment)
     }
 
+    /// The colour of a pixel with coverage `alpha` with the backdrop taken out: the
+    /// media alone, over a transparent background, as a PNG with alpha shows them.
+    /// Only a constant backdrop can be taken out (see [`Scene::constant_backdrop`]);
+    /// otherwise the colour comes back as it is.
+    pub fn without_backdrop(&self, rgb: Rgb, alpha: f32) -> Rgb {
+        match self.constant_backdrop() {
+            // The backdrop is seen through the media with weight 1 - alpha
+            Some(b) => (rgb - b * (1.0 - alpha)).max(Rgb::ZERO),
+            None => rgb,
+        }
+    }
+
+    /// The radiance every camera ray that leaves the scene sees, when it is the same
+    /// in every direction: the backdrop and skies uniform over the whole sphere, with
+    /// no surfaces in front of them. `None` with a surface, a hemisphere sky, a sun
+    /// and sky or an environment map.
+    pub fn constant_backdrop(&self) -> Option<Rgb> {
+        if !self.surfaces.is_empty() {
+            return None;
+        }
+        let mut backdrop = self.background;
+        for l in self.lights.iter().filter(|l| l.is_environment()) {
+            match l {
+                Light::Sky(sky) if sky.up().is_none() => backdrop += sky.radiance_value(),
+                _ => return None,
+            }
+        }
+        Some(backdrop)
+    }
+
     /// Whether rays can reach a light by themselves (a sky, an environment map or an
     /// emissive surface).
     pub fn has_reachable_lights(&self) -> bool {
@@ -116,5 +146,31 @@ pub(crate) mod test_scene {
             background: Vec3::ZERO,
             surfaces: Default::default(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrace_media::UniformSky;
+
+    #[test]
+    fn a_constant_backdrop_is_the_background_and_whole_sphere_skies() {
+        let mut s = test_scene::of_media(vec![]);
+        s.background = Vec3::new(0.1, 0.2, 0.3);
+        assert_eq!(s.constant_backdrop(), Some(s.background));
+        s.lights
+            .push(Light::Sky(UniformSky::new(Vec3::splat(0.5), None)));
+        assert_eq!(s.constant_backdrop(), Some(Vec3::new(0.6, 0.7, 0.8)));
+        // Half covered, the backdrop weighs 1/2 in the colour and is taken out
+        let c = s.without_backdrop(Vec3::new(0.3, 0.5, 0.9), 0.5);
+        assert!(
+            (c - Vec3::new(0.0, 0.15, 0.5)).abs().max_element() < 1e-6,
+            "{c}"
+        );
+        s.lights
+            .push(Light::Sky(UniformSky::new(Vec3::ONE, Some(Vec3::Z))));
+        assert_eq!(s.constant_backdrop(), None);
+        assert_eq!(s.without_backdrop(Vec3::ONE, 0.5), Vec3::ONE);
     }
 }

@@ -37,6 +37,7 @@ pub mod animation;
 mod build;
 mod checks;
 pub mod desc;
+pub mod edit;
 mod error;
 pub mod job;
 pub mod particles;

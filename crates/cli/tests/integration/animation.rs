@@ -42,6 +42,10 @@ fn frames_render_skip_and_resume() {
     let f0 = std::fs::read(frame(0, "exr")).unwrap();
     let f2 = std::fs::read(frame(2, "exr")).unwrap();
     assert_ne!(f0, f2);
+    // Frame 2 of the sequence (pass 1 built at frame 0 and kept) equals frame 2
+    // rendered alone, bit for bit.
+    run("2", &["--force"]);
+    assert_eq!(f2, std::fs::read(frame(2, "exr")).unwrap());
     // A rerun over a longer range renders only what is missing.
     std::fs::remove_file(frame(1, "png")).unwrap();
     let err = run("0..4", &[]);

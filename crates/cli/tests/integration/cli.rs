@@ -248,6 +248,26 @@ fn preview_and_denoise_flags() {
     // Only path renders are denoised
     let r = voltrace(&["render", s, "-o", o, "--integrator", "p1", "--denoise"]);
     assert!(!r.status.success());
+    // Frames are denoised one by one
+    let seq = dir.path().join("seq.png");
+    let r = voltrace(&[
+        "render",
+        s,
+        "-o",
+        seq.to_str().unwrap(),
+        "--frames",
+        "0..2",
+        "--denoise",
+    ]);
+    let first = dir.path().join("seq_0000.exr");
+    if cfg!(feature = "denoise") {
+        assert!(r.status.success(), "{}", stderr(&r));
+        assert!(first.exists() && dir.path().join("seq_0001.png").exists());
+    } else {
+        assert_eq!(r.status.code(), Some(1));
+        assert!(stderr(&r).contains("--features denoise"), "{}", stderr(&r));
+        assert!(!first.exists());
+    }
 }
 
 #[test]

@@ -6,10 +6,12 @@ mod fast_march;
 mod forward_peak;
 mod p1;
 mod path;
+mod prepared;
 mod single_scatter;
 
 pub use p1::{FluxLimiter, P1Options, P1Solution, P1Solver, P1, P1_BYTES_PER_CELL, P1_CELL_BUDGET};
 pub use path::{LightStrategy, PathTracer, UNLIMITED_DEPTH};
+pub use prepared::Prepared;
 pub use single_scatter::{check_step_length, step_length, SingleScatter};
 
 use crate::{Film, RenderError, RenderSettings, Scene};

@@ -37,6 +37,17 @@ pub struct LoadedScene {
 
 /// Validates `desc` and builds the scene; relative paths are taken from `base`.
 pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene, SceneError> {
+    let mut loaded = build_without_media(desc, src, base)?;
+    loaded.scene.media = build_media(desc, src, base)?;
+    Ok(loaded)
+}
+
+/// [`build`] of everything but `[[medium]]`: the scene comes with no media.
+pub(crate) fn build_without_media(
+    desc: &SceneDesc,
+    src: &Source,
+    base: &Path,
+) -> Result<LoadedScene, SceneError> {
     let settings = settings::render_settings(&desc.render, src)?;
     let integrator = settings::integrator(&desc.render, src)?;
     let output = settings::output_settings(&desc.output, src)?;
@@ -60,15 +71,9 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
     };
     let (surfaces, area_lights) = surfaces::surfaces(desc, src, base)?;
     lights.extend(area_lights);
-    let media = desc
-        .media
-        .iter()
-        .enumerate()
-        .map(|(i, m)| media::medium(m, src, &format!("medium[{i}]"), base))
-        .collect::<Result<_, _>>()?;
     Ok(LoadedScene {
         scene: Scene {
-            media,
+            media: Vec::new(),
             lights,
             camera,
             background,
@@ -79,6 +84,19 @@ pub fn build(desc: &SceneDesc, src: &Source, base: &Path) -> Result<LoadedScene,
         output,
         camera_path,
     })
+}
+
+/// The media of `desc`, loading density files and running generators.
+pub(crate) fn build_media(
+    desc: &SceneDesc,
+    src: &Source,
+    base: &Path,
+) -> Result<Vec<voltrace_media::Medium>, SceneError> {
+    desc.media
+        .iter()
+        .enumerate()
+        .map(|(i, m)| media::medium(m, src, &format!("medium[{i}]"), base))
+        .collect()
 }
 
 /// The constant radiance of `[background]`.
