@@ -425,12 +425,46 @@ fn load_toml(text: &str, base: PathBuf, name: String, frame: Option<usize>) -> P
 }
 
 /// A numpy density waiting for its medium.
-struct ArraySlot {
+struct ArraySlot<'py> {
     medium: usize,
     key: &'static str,
     dims: [usize; 3],
-    data: Vec<f32>,
-    sparse: bool,
+    values: SlotValues<'py>,
+}
+
+/// What a slot's grid is made from.
+enum SlotValues<'py> {
+    /// A dense grid's voxels, converted to f32 (x fastest).
+    Dense(Vec<f32>),
+    /// The array itself, read in place into the bricks of a sparse grid.
+    Sparse(Bound<'py, PyAny>),
+}
+
+/// Calls `f` with the voxels of the numpy array `a` (shape `(nz, ny, nx)`, any memory
+/// order) as f32 by `(x, y, z)`, read in place for numpy's integer, float32/64 and
+/// bool dtypes; others (float16, ...) are converted to float32 by numpy first.
+fn with_voxels<R>(
+    a: &Bound<'_, PyAny>,
+    f: impl FnOnce(&(dyn Fn(usize, usize, usize) -> f32 + Sync)) -> R,
+) -> PyResult<R> {
+    macro_rules! in_place {
+        ($($t:ty),*) => {$(
+            if let Ok(r) = a.extract::<numpy::PyReadonlyArray3<'_, $t>>() {
+                let v = r.as_array();
+                return Ok(f(&|x, y, z| v[[z, y, x]] as f32));
+            }
+        )*};
+    }
+    in_place!(f32, f64, u8, u16, u32, u64, i8, i16, i32, i64);
+    if let Ok(r) = a.extract::<numpy::PyReadonlyArray3<'_, bool>>() {
+        let v = r.as_array();
+        return Ok(f(&|x, y, z| u8::from(v[[z, y, x]]) as f32));
+    }
+    let np = a.py().import("numpy")?;
+    let c = np.call_method1("asarray", (a, np.getattr("float32")?))?;
+    let r: numpy::PyReadonlyArray3<'_, f32> = c.extract()?;
+    let v = r.as_array();
+    Ok(f(&|x, y, z| v[[z, y, x]]))
 }
 
 /// A Python value as TOML (`None` is `Ok(None)`: the key is left out).
@@ -504,13 +538,37 @@ fn to_toml(v: &Bound<'_, PyAny>, at: &str) -> PyResult<Option<toml::Value>> {
     )))
 }
 
-/// A numpy array's values as an owned f32 grid `[nx, ny, nz]` (numpy shape
-/// `(nz, ny, nx)`, C order, as `.npy` densities).
+/// A numpy array's values (shape `(nz, ny, nx)`, any dtype and memory order) as an
+/// owned f32 grid `[nx, ny, nz]`, x fastest, in one copy.
 fn array_grid(v: &Bound<'_, PyAny>, at: &str) -> PyResult<([usize; 3], Vec<f32>)> {
-    let np = v.py().import("numpy")?;
-    let a = np.call_method1("ascontiguousarray", (v, np.getattr("float32")?))?;
-    let a: PyReadonlyArrayDyn<'_, f32> = a.extract()?;
-    let shape = a.shape().to_vec();
+    let dims = array_dims(v, at)?;
+    if let Ok(a) = v.extract::<PyReadonlyArrayDyn<'_, f32>>() {
+        // C order, x fastest: the grid's own layout, copied whole
+        if a.is_c_contiguous() {
+            return Ok((dims, a.as_slice().map_err(value_error)?.to_vec()));
+        }
+    }
+    // Other dtypes and orders: converted voxel by voxel into the grid's own buffer
+    use rayon::prelude::*;
+    let [nx, ny, nz] = dims;
+    let mut data = vec![0.0f32; nx * ny * nz];
+    with_voxels(v, |voxel| {
+        data.par_chunks_mut(nx * ny)
+            .enumerate()
+            .for_each(|(z, slab)| {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        slab[y * nx + x] = voxel(x, y, z);
+                    }
+                }
+            })
+    })?;
+    Ok((dims, data))
+}
+
+/// The grid dims `[nx, ny, nz]` of a numpy array of shape `(nz, ny, nx)`, checked.
+fn array_dims(v: &Bound<'_, PyAny>, at: &str) -> PyResult<[usize; 3]> {
+    let shape: Vec<usize> = v.getattr("shape")?.extract()?;
     let [nz, ny, nx] = shape[..] else {
         return Err(PyValueError::new_err(format!(
             "{DICT_FILE}: {at}: an array of shape {shape:?}: a density needs 3 dimensions (nz, ny, nx)"
@@ -521,8 +579,7 @@ fn array_grid(v: &Bound<'_, PyAny>, at: &str) -> PyResult<([usize; 3], Vec<f32>)
             "{DICT_FILE}: {at}: an array of shape {shape:?} has no voxels"
         )));
     }
-    let data = a.as_slice().map_err(value_error)?.to_vec();
-    Ok(([nx, ny, nz], data))
+    Ok([nx, ny, nz])
 }
 
 fn is_array(v: &Bound<'_, PyAny>) -> PyResult<bool> {
@@ -530,10 +587,10 @@ fn is_array(v: &Bound<'_, PyAny>) -> PyResult<bool> {
 }
 
 /// The TOML of a `[[medium]]` dict, its numpy densities taken out as slots.
-fn medium_to_toml(
-    m: &Bound<'_, PyDict>,
+fn medium_to_toml<'py>(
+    m: &Bound<'py, PyDict>,
     index: usize,
-    slots: &mut Vec<ArraySlot>,
+    slots: &mut Vec<ArraySlot<'py>>,
 ) -> PyResult<toml::Table> {
     let at = format!("medium[{index}]");
     let mut t = match to_toml_without(m, &at, &GRID_KEYS)? {
@@ -576,8 +633,27 @@ fn medium_to_toml(
             }
             continue;
         };
-        let (dims, data) = array_grid(&array, &format!("{at}.{key}"))?;
-        let max = data.iter().copied().fold(0.0f32, f32::max);
+        let sparse = layout.as_deref() == Some("sparse");
+        let (dims, values, max) = if sparse {
+            // Bricks straight from the array: no dense copy
+            let dims = array_dims(&array, &format!("{at}.{key}"))?;
+            let max = with_voxels(&array, |v| {
+                let mut max = 0.0f32;
+                for z in 0..dims[2] {
+                    for y in 0..dims[1] {
+                        for x in 0..dims[0] {
+                            max = max.max(v(x, y, z));
+                        }
+                    }
+                }
+                max
+            })?;
+            (dims, SlotValues::Sparse(array), max)
+        } else {
+            let (dims, data) = array_grid(&array, &format!("{at}.{key}"))?;
+            let max = data.iter().copied().fold(0.0f32, f32::max);
+            (dims, SlotValues::Dense(data), max)
+        };
         // A placeholder with the array's maximum, so the medium's checks (an albedo
         // grid above 1, the blackbody table's range) see what the array holds
         let mut p = toml::Table::new();
@@ -602,8 +678,7 @@ fn medium_to_toml(
             medium: index,
             key,
             dims,
-            data,
-            sparse: layout.as_deref() == Some("sparse"),
+            values,
         });
     }
     Ok(t)
@@ -627,7 +702,7 @@ fn to_toml_without(d: &Bound<'_, PyDict>, at: &str, skip: &[&str]) -> PyResult<t
 }
 
 /// The scene dict as TOML text, and its numpy densities.
-fn dict_to_toml(d: &Bound<'_, PyDict>) -> PyResult<(String, Vec<ArraySlot>)> {
+fn dict_to_toml<'py>(d: &Bound<'py, PyDict>) -> PyResult<(String, Vec<ArraySlot<'py>>)> {
     let mut slots = Vec::new();
     let mut top = match to_toml_without(d, "scene", &["medium"])? {
         toml::Value::Table(t) => t,
@@ -676,14 +751,14 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
             )));
         };
         let bounds = m.density.bounds();
-        let dense = DenseGrid::new(s.dims, s.data, bounds)
-            .map_err(|e| PyValueError::new_err(format!("{at}: {e}")))?;
-        let grid: DensityGrid = if s.sparse {
-            SparseGrid::from_dense(&dense)
-                .map_err(|e| PyValueError::new_err(format!("{at}: {e}")))?
-                .into()
-        } else {
-            dense.into()
+        let bad = |e: voltrace_core::GridError| PyValueError::new_err(format!("{at}: {e}"));
+        let grid: DensityGrid = match s.values {
+            SlotValues::Dense(data) => DenseGrid::new(s.dims, data, bounds).map_err(bad)?.into(),
+            SlotValues::Sparse(array) => {
+                with_voxels(&array, |v| SparseGrid::from_voxels(s.dims, bounds, v))?
+                    .map_err(bad)?
+                    .into()
+            }
         };
         match s.key {
             "density" => m.density = std::sync::Arc::new(grid),

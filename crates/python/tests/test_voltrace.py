@@ -172,6 +172,20 @@ def test06_side_grids_and_sparse_arrays():
     assert dense.layouts == ["dense"]
     a, b = voltrace.render(s), voltrace.render(dense)
     np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+    # Sparse bricks are read from the array in place, any dtype and order (a transposed
+    # view, float64, Fortran order, float16 through numpy): the same image
+    for same in (np.ascontiguousarray(rho.T).T, np.asfortranarray(rho.astype(np.float64))):
+        d["medium"][0]["density"]["data"] = same
+        assert np.array_equal(voltrace.render(voltrace.load_dict(d)), a)
+    steps = (rho * 8).round()
+    d["medium"][0]["density"]["data"] = steps.astype(np.float32)
+    want = voltrace.render(voltrace.load_dict(d))
+    for dtype in (np.uint8, np.int16, np.float16):
+        d["medium"][0]["density"]["data"] = steps.astype(dtype)
+        assert np.array_equal(voltrace.render(voltrace.load_dict(d)), want), dtype
+    d["medium"][0]["density"]["data"] = rho > 0.5
+    d["medium"][0]["kappa"] = 10.0
+    assert voltrace.render(voltrace.load_dict(d))[..., 3].max() > 0.5
     # The blackbody glow (1800 K at the core) reaches the image
     plain = voltrace.render(voltrace.load_dict(scene_dict(rho, albedo_grid=albedo)))
     assert a[..., 0].sum() > plain[..., 0].sum()

@@ -223,38 +223,60 @@ impl SparseGrid {
 
     /// The same values in bricks: bricks of `dense` that are all zero are not stored.
     pub fn from_dense(dense: &DenseGrid) -> Result<Self, GridError> {
-        let dims = dense.dims();
-        let mut b = SparseGridBuilder::new(dims, dense.bounds(), 0.0, [0; 3])?;
-        let bd = b.brick_dims();
+        let [nx, ny, _] = dense.dims();
         let data = dense.data();
-        for bz in 0..bd[2] {
+        Self::from_voxels(dense.dims(), dense.bounds(), |x, y, z| {
+            data[(z * ny + y) * nx + x]
+        })
+    }
+
+    /// A grid of `dims` voxels over `bounds` whose voxel `(x, y, z)` is
+    /// `voxel(x, y, z)`, read once each, in parallel by slabs of bricks along z:
+    /// bricks that are all zero are not stored, and no dense copy is made (a numpy
+    /// array, any dtype and order, becomes bricks directly).
+    pub fn from_voxels(
+        dims: [usize; 3],
+        bounds: Bounds3,
+        voxel: impl Fn(usize, usize, usize) -> f32 + Sync,
+    ) -> Result<Self, GridError> {
+        use rayon::prelude::*;
+        let mut b = SparseGridBuilder::new(dims, bounds, 0.0, [0; 3])?;
+        let bd = b.brick_dims();
+        // One slab of bricks: the bricks of row (by, bz) that hold something
+        let slab = |bz: usize| -> Vec<([usize; 3], Box<[f32; BRICK_VOXELS]>)> {
+            let mut out = Vec::new();
+            let (z0, z1) = (bz * 8, (bz * 8 + 8).min(dims[2]));
             for by in 0..bd[1] {
+                let (y0, y1) = (by * 8, (by * 8 + 8).min(dims[1]));
                 for bx in 0..bd[0] {
-                    let (x0, y0, z0) = (bx * 8, by * 8, bz * 8);
-                    let (x1, y1, z1) = (
-                        (x0 + 8).min(dims[0]),
-                        (y0 + 8).min(dims[1]),
-                        (z0 + 8).min(dims[2]),
-                    );
-                    let any = (z0..z1).any(|z| {
-                        (y0..y1).any(|y| {
-                            let row = (z * dims[1] + y) * dims[0];
-                            data[row + x0..row + x1].iter().any(|&v| v != 0.0)
-                        })
-                    });
-                    if !any {
-                        continue;
-                    }
-                    let brick = b.brick_mut([bx, by, bz])?;
+                    let (x0, x1) = (bx * 8, (bx * 8 + 8).min(dims[0]));
+                    let mut brick = Box::new([0.0f32; BRICK_VOXELS]);
+                    let mut any = false;
                     for z in z0..z1 {
                         for y in y0..y1 {
-                            let row = (z * dims[1] + y) * dims[0];
                             for x in x0..x1 {
-                                brick[brick_offset(x - x0, y - y0, z - z0)] = data[row + x];
+                                let v = voxel(x, y, z);
+                                any |= v != 0.0;
+                                brick[brick_offset(x - x0, y - y0, z - z0)] = v;
                             }
                         }
                     }
+                    if any {
+                        out.push(([bx, by, bz], brick));
+                    }
                 }
+            }
+            out
+        };
+        // Slabs in parallel, a few at a time, so that only the stored bricks are held
+        let batch = rayon::current_num_threads().max(1) * 2;
+        for first in (0..bd[2]).step_by(batch) {
+            let slabs: Vec<_> = (first..(first + batch).min(bd[2]))
+                .into_par_iter()
+                .map(slab)
+                .collect();
+            for (cell, brick) in slabs.into_iter().flatten() {
+                *b.brick_mut(cell)? = *brick;
             }
         }
         b.build()
@@ -602,6 +624,32 @@ mod tests {
             (0.6 - (p - c).length()).max(0.0) * (3.0 + (p.x * 9.0).sin())
         })
         .unwrap()
+    }
+
+    #[test]
+    fn voxels_from_a_function_are_read_once_and_only_occupied_bricks_stored() {
+        // A 40 x 20 x 70 box (bricks cut at every edge) with two occupied corners
+        let dims = [40, 20, 70];
+        let bounds = Bounds3::new(Vec3::ZERO, Vec3::new(4.0, 2.0, 7.0));
+        let value = |x: usize, y: usize, z: usize| {
+            if (x < 3 && z < 5) || (x > 36 && y > 17 && z > 66) {
+                (x + 2 * y + 3 * z) as f32
+            } else {
+                0.0
+            }
+        };
+        let reads = std::sync::atomic::AtomicUsize::new(0);
+        let g = SparseGrid::from_voxels(dims, bounds, |x, y, z| {
+            reads.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            value(x, y, z)
+        })
+        .unwrap();
+        assert_eq!(reads.into_inner(), 40 * 20 * 70);
+        // The near corner's three bricks along y (x 0..8, z 0..8), the far corner's one
+        assert_eq!(g.brick_count(), 3 + 1, "{g:?}");
+        for (x, y, z) in [(0, 0, 0), (2, 19, 4), (3, 0, 0), (39, 19, 69), (20, 10, 30)] {
+            assert_eq!(g.value(x, y, z), value(x, y, z), "{x} {y} {z}");
+        }
     }
 
     #[test]

@@ -28,14 +28,18 @@ Functions:
   sequences, particle frames), the camera follows its keyframes, and the seed is keyed
   by the frame. ``load_file``'s other keywords are the command line's overrides,
   applied before the scene is built (as ``--width`` and so on).
-- ``Scene.set(key, value)`` changes a parameter of a loaded scene for the renders that
-  follow, without loading it again: ``"render.width"``, ``"render.height"``,
-  ``"render.spp"``, ``"render.seed"``, ``"output.exposure"``, ``"output.tonemap"``,
-  and a grid medium's ``"medium[i].kappa"`` and ``"medium[i].albedo"``. A
-  ``single_scatter`` render keeps its light grids (pass 1) for the next one until a
-  medium changes; anything else (camera, lights, densities): change the dict or file
-  and load it again. In Jupyter a ``Scene`` shows as its picture (``_repr_png_``:
-  rendered with its own settings, tone-mapped as its PNG).
+- ``Scene.set(key, value)`` sets any key of a loaded scene, written as errors write it
+  (``"camera.position"``, ``"light[0].direction"``, ``"medium[0].phase.g"``), for the
+  renders that follow; the value is checked as loading checks it, and a rejected one
+  changes nothing. Only what the key touches is built again: ``camera``, ``render``
+  and ``output`` keys keep pass 1 (the light grids of ``single_scatter`` and ``p1``,
+  P1's solution) unless the integrator, step or light grid settings change; lights,
+  surfaces and the background build pass 1 again; a grid medium's ``kappa`` and
+  ``albedo`` change in place, other medium keys build the medium again (a dict whose
+  media hold numpy arrays takes only those two). ``Scene.to_toml()`` is the scene's
+  text with the values set (the file's comments and layout kept), which ``voltrace
+  render`` renders to the same image. In Jupyter a ``Scene`` shows as its picture
+  (``_repr_png_``: rendered with its own settings, tone-mapped as its PNG).
 - ``render(scene, integrator=None, spp=None, width=None, height=None, seed=None,
   max_depth=None, layers=None, window=None, tile=None, threads=None)`` -> RGBA float32
   ``(height, width, 4)`` (linear radiance; alpha = 1 - transmittance), or with
