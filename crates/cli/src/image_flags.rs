@@ -14,8 +14,9 @@ pub struct PngFlags {
     /// always linear and unscaled.
     #[arg(long, allow_hyphen_values = true, value_name = "EV|auto")]
     pub exposure: Option<Exposure>,
-    /// The PNG's tone curve: agx (Blender 4's AgX), filmic (ACES fit, hue kept) or
-    /// linear (clip at 1; `clamp` is the same). Overrides output.tonemap.
+    /// The PNG's tone curve: agx (Blender 4's AgX), agx_punchy (AgX with Blender's
+    /// Punchy look), filmic (ACES fit, hue kept) or linear (clip at 1; `clamp` is the
+    /// same). Overrides output.tonemap.
     #[arg(long, value_name = "CURVE")]
     pub tonemap: Option<ToneMap>,
     /// Round 8-bit PNGs without dither (bands in smooth gradients).

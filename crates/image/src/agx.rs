@@ -3,7 +3,9 @@
 //! iolite-engine.com/blog_posts/minimal_agx_implementation): the inset matrix, a log2
 //! encoding of [-12.47393, 4.026069] EV (mid grey 0.18 at 0.606), the sixth-order
 //! polynomial fit of the AgX base contrast sigmoid (mean squared error 3.7e-6), the
-//! outset matrix (the inset's inverse) and the sRGB-2.2 display decoding.
+//! outset matrix (the inset's inverse) and the sRGB-2.2 display decoding. The
+//! "Punchy" look (Blender's AgX Punchy) applies an ASC CDL power of 1.35 and a
+//! saturation of 1.4 to the sigmoid's display-encoded output, as Wrensch's `agxLook`.
 
 /// The AgX inset matrix (rows: output channel), Rec. 709 primaries.
 const INSET: [[f32; 3]; 3] = [
@@ -37,14 +39,34 @@ fn contrast(x: f32) -> f32 {
         - 0.00232
 }
 
-/// AgX of linear Rec. 709 RGB (>= 0, finite): display values in [0, 1], linear light.
-pub(crate) fn agx(rgb: [f32; 3]) -> [f32; 3] {
+/// The look applied to the sigmoid's output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Look {
+    /// None (AgX Base).
+    Base,
+    /// Power 1.35, saturation 1.4 (AgX Punchy).
+    Punchy,
+}
+
+/// The punchy look's ASC CDL power (slope 1, offset 0).
+const PUNCHY_POWER: f32 = 1.35;
+/// The punchy look's saturation about the Rec. 709 luma of the encoded values.
+const PUNCHY_SATURATION: f32 = 1.4;
+
+/// AgX of linear Rec. 709 RGB (>= 0, finite) with `look`: display values in [0, 1],
+/// linear light.
+pub(crate) fn agx(rgb: [f32; 3], look: Look) -> [f32; 3] {
     let inset = mul(&INSET, rgb);
     // Log2 encoding of each channel over the curve's range, then the sigmoid
-    let encoded = inset.map(|v| {
+    let mut encoded = inset.map(|v| {
         let ev = if v > 0.0 { v.log2() } else { MIN_EV };
         contrast((ev.clamp(MIN_EV, MAX_EV) - MIN_EV) / (MAX_EV - MIN_EV))
     });
+    if look == Look::Punchy {
+        let powered = encoded.map(|v| v.max(0.0).powf(PUNCHY_POWER));
+        let luma = crate::tonemap::luminance(powered);
+        encoded = powered.map(|v| luma + PUNCHY_SATURATION * (v - luma));
+    }
     // Back to Rec. 709, then the 2.2 display decoding to linear light
     mul(&OUTSET, encoded).map(|v| v.clamp(0.0, 1.0).powf(2.2))
 }
@@ -72,6 +94,7 @@ mod tests {
             assert!(y > last, "at {i}");
             last = y;
         }
-        assert_eq!(agx([0.0; 3]), [0.0; 3]);
+        assert_eq!(agx([0.0; 3], Look::Base), [0.0; 3]);
+        assert_eq!(agx([0.0; 3], Look::Punchy), [0.0; 3]);
     }
 }

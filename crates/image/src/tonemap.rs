@@ -14,9 +14,11 @@
 //!   blog): the AgX inset matrix, a log2 encoding over [-12.47, 4.03] EV around 0.18,
 //!   a 6th-order polynomial fit of the AgX base contrast sigmoid, the inverse (outset)
 //!   matrix, and the 2.2 display decoding. Bright saturated colours go to white
-//!   smoothly, per channel after the inset.
+//!   smoothly, per channel after the inset. `AgxPunchy` adds Blender's "Punchy" look
+//!   (power 1.35 and saturation 1.4 on the display-encoded values): deeper
+//!   midtones and colour, for skies and saturated light.
 
-use crate::agx::agx;
+use crate::agx::{agx, Look};
 use std::fmt;
 use std::str::FromStr;
 
@@ -31,10 +33,12 @@ pub enum ToneMap {
     /// AgX base contrast as in Blender 4 (Wrensch's polynomial fit) (`"agx"`).
     #[default]
     Agx,
+    /// AgX with Blender's "Punchy" look (`"agx_punchy"`).
+    AgxPunchy,
 }
 
 /// The names [`ToneMap`] parses from (`clamp` is `linear`'s older name).
-pub const TONEMAP_NAMES: [&str; 3] = ["linear", "filmic", "agx"];
+pub const TONEMAP_NAMES: [&str; 4] = ["linear", "filmic", "agx", "agx_punchy"];
 
 impl ToneMap {
     /// The curve's name, as parsed.
@@ -43,6 +47,7 @@ impl ToneMap {
             ToneMap::Linear => "linear",
             ToneMap::Filmic => "filmic",
             ToneMap::Agx => "agx",
+            ToneMap::AgxPunchy => "agx_punchy",
         }
     }
 }
@@ -55,7 +60,7 @@ impl fmt::Display for ToneMap {
 
 /// An unknown tone map name; the message lists the known ones.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown tone map \"{0}\": expected linear, filmic or agx (clamp is linear)")]
+#[error("unknown tone map \"{0}\": expected linear, filmic, agx or agx_punchy (clamp is linear)")]
 pub struct UnknownToneMap(pub String);
 
 impl FromStr for ToneMap {
@@ -66,6 +71,7 @@ impl FromStr for ToneMap {
             "linear" | "clamp" => Ok(ToneMap::Linear),
             "filmic" => Ok(ToneMap::Filmic),
             "agx" => Ok(ToneMap::Agx),
+            "agx_punchy" | "agx-punchy" => Ok(ToneMap::AgxPunchy),
             _ => Err(UnknownToneMap(s.to_owned())),
         }
     }
@@ -113,7 +119,8 @@ pub fn tone_curve(rgb: [f32; 3], curve: ToneMap) -> [f32; 3] {
     match curve {
         ToneMap::Linear => rgb.map(|v| v.min(1.0)),
         ToneMap::Filmic => filmic(rgb),
-        ToneMap::Agx => agx(rgb),
+        ToneMap::Agx => agx(rgb, Look::Base),
+        ToneMap::AgxPunchy => agx(rgb, Look::Punchy),
     }
 }
 
@@ -147,7 +154,12 @@ mod tests {
     use super::*;
 
     /// The curves, for loops.
-    const CURVES: [ToneMap; 3] = [ToneMap::Linear, ToneMap::Filmic, ToneMap::Agx];
+    const CURVES: [ToneMap; 4] = [
+        ToneMap::Linear,
+        ToneMap::Filmic,
+        ToneMap::Agx,
+        ToneMap::AgxPunchy,
+    ];
 
     /// The hue angle of linear RGB, in degrees (opponent axes of the chroma plane).
     fn hue(c: [f32; 3]) -> f32 {
@@ -209,6 +221,30 @@ mod tests {
     }
 
     #[test]
+    fn the_punchy_look_deepens_midtones_and_colour() {
+        // Mid grey: the display-encoded 0.5 of AgX base raised to 1.35 (0.39)
+        let base = tone_curve([0.18; 3], ToneMap::Agx)[0];
+        let punchy = tone_curve([0.18; 3], ToneMap::AgxPunchy)[0];
+        let encoded = base.powf(1.0 / 2.2);
+        assert!(
+            (punchy.powf(1.0 / 2.2) - encoded.powf(1.35)).abs() < 1e-3,
+            "{base} {punchy}"
+        );
+        // A sky blue: more chroma, about the same hue
+        let chroma = |c: [f32; 3]| {
+            let y = luminance(c);
+            c.iter().map(|v| (v - y).abs()).sum::<f32>() / y
+        };
+        let sky = [0.1, 0.2, 0.5];
+        let (b, p) = (
+            tone_curve(sky, ToneMap::Agx),
+            tone_curve(sky, ToneMap::AgxPunchy),
+        );
+        assert!(chroma(p) > 1.3 * chroma(b), "{b:?} {p:?}");
+        assert!((hue(p) - hue(b)).abs() < 5.0, "{} {}", hue(b), hue(p));
+    }
+
+    #[test]
     fn curves_are_monotonic() {
         for curve in CURVES {
             for colour in [[1.0, 1.0, 1.0], [1.0, 0.4, 0.1], [0.1, 0.3, 1.0]] {
@@ -222,7 +258,13 @@ mod tests {
                     // AgX near white: once one channel saturates, the outset
                     // matrix's negative terms lower luminance by up to 4e-5 as the
                     // others rise (a tenth of an 8-bit step)
-                    let slack = if curve == ToneMap::Agx { 1e-4 } else { 1e-6 };
+                    // (the punchy look's saturation, there, by up to 2e-4: a
+                    // twentieth of an 8-bit step at white)
+                    let slack = match curve {
+                        ToneMap::Agx => 1e-4,
+                        ToneMap::AgxPunchy => 3e-4,
+                        _ => 1e-6,
+                    };
                     assert!(
                         y >= last_y - slack,
                         "{curve} {colour:?} at {k}: {y} < {last_y}"
@@ -307,7 +349,7 @@ mod tests {
         let e = "reinhard".parse::<ToneMap>().unwrap_err().to_string();
         assert_eq!(
             e,
-            "unknown tone map \"reinhard\": expected linear, filmic or agx (clamp is linear)"
+            "unknown tone map \"reinhard\": expected linear, filmic, agx or agx_punchy (clamp is linear)"
         );
     }
 }

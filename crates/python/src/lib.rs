@@ -165,7 +165,7 @@ impl Scene {
         })
     }
 
-    /// `output.tonemap`: `"agx"`, `"filmic"` or `"linear"`.
+    /// `output.tonemap`: `"agx"`, `"agx_punchy"`, `"filmic"` or `"linear"`.
     #[getter]
     fn tonemap(&self) -> &'static str {
         self.job.loaded.output.tonemap.name()
@@ -1058,7 +1058,7 @@ fn pixels_of(rgba: &Bound<'_, PyAny>, backdrop_of: Option<&Scene>) -> PyResult<P
 /// linear) as an sRGB PNG, atomically, tone-mapped as the command line does: with
 /// `scene`'s `[output]` (without a scene, a scene file's defaults: exposure 0, agx,
 /// dithered 8-bit RGB), or `exposure` (stops, `"auto"` or `"auto+STOPS"`), `tonemap`
-/// (`"agx"`, `"filmic"` or `"linear"`), `dither`, `alpha` (RGBA with straight alpha;
+/// (`"agx"`, `"agx_punchy"`, `"filmic"` or `"linear"`), `dither`, `alpha` (RGBA with straight alpha;
 /// with `scene`, its constant backdrop taken out of the colour, as the command line
 /// does) and `bits` (8 or 16) given here.
 #[pyfunction]
@@ -1091,9 +1091,9 @@ fn write_png(
 /// display pixels as the PNG writer does, and returns them: uint8 `(height, width, 3)`
 /// (dithered unless `dither=False`), with `alpha=True` `(height, width, 4)` (straight
 /// alpha from `rgba`'s; with `scene`, its constant backdrop taken out of the colour),
-/// with `bits=16` uint16. `exposure` is stops, `"auto"` or
-/// `"auto+STOPS"`; `curve` is `"agx"`, `"filmic"` or `"linear"`; both default to
-/// `scene`'s `[output]` (without a scene: 0 and agx).
+/// with `bits=16` uint16. `exposure` is stops, `"auto"` or `"auto+STOPS"`; `curve` is
+/// `"agx"`, `"agx_punchy"`, `"filmic"` or `"linear"`; both default to `scene`'s
+/// `[output]` (without a scene: 0 and agx).
 #[pyfunction]
 #[pyo3(signature = (rgba, exposure=None, curve=None, scene=None, dither=true, alpha=false, bits=8))]
 #[allow(clippy::too_many_arguments)]

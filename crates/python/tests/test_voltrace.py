@@ -283,7 +283,7 @@ def test09_frames_tiles_and_writers_like_the_cli(tmp_path):
         voltrace.write_exr(tmp_path / "x.exr", np.zeros((4, 4)))
     with pytest.raises(OSError, match="no_such_dir"):
         voltrace.write_png(tmp_path / "no_such_dir" / "x.png", img)
-    with pytest.raises(ValueError, match=r'tonemap: unknown tone map "aces": expected linear, filmic or agx'):
+    with pytest.raises(ValueError, match=r'tonemap: unknown tone map "aces": expected linear, filmic, agx or agx_punchy'):
         voltrace.write_png(tmp_path / "x.png", img, tonemap="aces")
     # The PNG keywords override the scene's [output]: bit depth and colour type in the header
     assert (s4.dither, s4.alpha, s4.png_bits, s4.exr_half, s4.exr_compression) == (True, False, 8, False, "zip")

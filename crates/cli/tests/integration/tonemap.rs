@@ -192,7 +192,9 @@ fn exposure_round_trips_through_tonemap() {
         "--tonemap",
         "reinhard",
     ]);
-    assert!(!o.status.success() && stderr(&o).contains("expected linear, filmic or agx"));
+    assert!(
+        !o.status.success() && stderr(&o).contains("expected linear, filmic, agx or agx_punchy")
+    );
     let o = voltrace(&["tonemap", s(&d.join("full.exr")), "-o", s(&d.join("x.jpg"))]);
     assert!(
         !o.status.success()

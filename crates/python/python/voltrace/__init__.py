@@ -61,7 +61,7 @@ Functions:
 - ``tonemap(rgba, exposure=None, curve=None, scene=None, dither=True, alpha=False,
   bits=8)`` -> uint8 ``(height, width, 3)`` (``(..., 4)`` with ``alpha``, uint16 with
   ``bits=16``): the PNG writer's pixels. ``exposure`` is stops, ``"auto"`` or
-  ``"auto+STOPS"``; ``curve`` is ``"agx"``, ``"filmic"`` or ``"linear"``.
+  ``"auto+STOPS"``; ``curve`` is ``"agx"``, ``"agx_punchy"``, ``"filmic"`` or ``"linear"``.
 - ``noise(dims=(nx, ny, nz), beta=3.4, seed=0, ...)`` -> ``(nz, ny, nx)`` float32, the
   keys of ``density = { type = "noise" }``.
 - ``terrain(size=257, extent=(-1, -1, 1, 1), height=0.6, roughness=0.8, seed=0,

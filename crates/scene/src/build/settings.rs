@@ -283,6 +283,7 @@ mod tests {
             ("linear", ToneMap::Linear),
             ("filmic", ToneMap::Filmic),
             ("agx", ToneMap::Agx),
+            ("agx_punchy", ToneMap::AgxPunchy),
         ] {
             let t = format!("{MINIMAL}[output]\ntonemap = \"{name}\"\nexposure = -2\n");
             let o = output_settings(&desc_of(&t).output, &source(&t)).unwrap();
@@ -311,7 +312,7 @@ mod tests {
         let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();
         assert_eq!(
             e,
-            "s.toml:5: output.tonemap: unknown variant `aces`, expected one of `clamp`, `linear`, `filmic`, `agx`"
+            "s.toml:5: output.tonemap: unknown variant `aces`, expected one of `clamp`, `linear`, `filmic`, `agx`, `agx_punchy`"
         );
         let t = format!("{MINIMAL}[output]\nexposure = \"bright\"\n");
         let e = crate::parse(&t, "s.toml".as_ref()).unwrap_err().to_string();

@@ -149,8 +149,8 @@ enum FluxLimiterName {
     Sum,
 }
 
-/// The PNG display curve (`tonemap = "agx" | "filmic" | "linear"`; `"clamp"` is
-/// `"linear"`).
+/// The PNG display curve (`tonemap = "agx" | "agx_punchy" | "filmic" | "linear"`;
+/// `"clamp"` is `"linear"`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ToneCurve {
@@ -161,6 +161,8 @@ pub enum ToneCurve {
     Filmic,
     /// AgX base contrast (Blender 4).
     Agx,
+    /// AgX with Blender's "Punchy" look.
+    AgxPunchy,
 }
 
 impl From<ToneCurve> for ToneMap {
@@ -169,6 +171,7 @@ impl From<ToneCurve> for ToneMap {
             ToneCurve::Linear => ToneMap::Linear,
             ToneCurve::Filmic => ToneMap::Filmic,
             ToneCurve::Agx => ToneMap::Agx,
+            ToneCurve::AgxPunchy => ToneMap::AgxPunchy,
         }
     }
 }
