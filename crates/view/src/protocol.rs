@@ -131,6 +131,8 @@ impl IntegratorName {
 pub enum ToneName {
     /// AgX.
     Agx,
+    /// AgX with Blender's Punchy look.
+    AgxPunchy,
     /// ACES filmic.
     Filmic,
     /// Clip at 1.
@@ -142,6 +144,7 @@ impl ToneName {
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Agx => "agx",
+            Self::AgxPunchy => "agx_punchy",
             Self::Filmic => "filmic",
             Self::Linear => "linear",
         }

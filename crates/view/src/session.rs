@@ -16,7 +16,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use toml_edit::DocumentMut;
 use voltrace_render::{
-    Film, Integrator, LightPass, P1Solution, RenderError, RenderSettings, SingleScatter,
+    Film, Integrator, LightPass, Prepared, RenderError, RenderSettings, SingleScatter,
 };
 use voltrace_scene::{LoadedScene, SceneDesc};
 
@@ -64,8 +64,8 @@ pub struct Stage {
 /// built from.
 #[derive(Default)]
 struct Cache {
-    pass: Option<(String, Arc<LightPass>)>,
-    p1: Option<(String, Arc<LightPass>, Arc<P1Solution>)>,
+    /// Pass 1 of the integrator, with the key of what it was built from.
+    prepared: Option<(String, Arc<Prepared>)>,
     /// Milliseconds of the last pass 1 (with P1's solve for p1).
     pass_ms: Option<f64>,
     /// Milliseconds of the last full-size eye pass, by integrator name.
@@ -375,74 +375,42 @@ impl Session {
         ])
     }
 
-    /// Pass 1 for single scattering: kept, or built (and kept).
-    fn single_pass(
+    /// The key of what pass 1 of the current integrator depends on.
+    fn prepared_key(&self) -> String {
+        match &self.loaded.integrator {
+            Integrator::SingleScatter(_) => self.pass_key(true),
+            other => format!("{}|{other:?}", self.pass_key(false)),
+        }
+    }
+
+    /// Pass 1 (the light grids, P1's solution): kept, or built (and kept).
+    fn prepared(
         &mut self,
+        settings: &RenderSettings,
         cancel: &AtomicBool,
         reused: &mut Vec<String>,
         rebuilt: &mut Vec<String>,
-    ) -> Result<Arc<LightPass>, SessionError> {
-        let key = self.pass_key(true);
-        if let Some((k, p)) = &self.cache.pass {
-            if *k == key {
+    ) -> Result<Arc<Prepared>, SessionError> {
+        let key = self.prepared_key();
+        let (scene, integrator) = (&self.loaded.scene, &self.loaded.integrator);
+        if let Some((k, p)) = &self.cache.prepared {
+            if *k == key && integrator.fits(p, scene, settings) {
                 reused.push("light pass".into());
+                if matches!(integrator, Integrator::P1(_)) {
+                    reused.push("p1 solve".into());
+                }
                 return Ok(p.clone());
             }
         }
-        let t = Instant::now();
-        let scene = &self.loaded.scene;
-        let settings = &self.loaded.settings;
-        let h = voltrace_render::step_length(scene, settings);
-        let pass = Arc::new(LightPass::build_interruptible(
-            scene,
-            &settings.light_grid,
-            h,
-            cancel,
-        )?);
-        let took = ms(t);
-        rebuilt.push(format!("light pass {took:.0} ms"));
-        self.cache.pass_ms = Some(took);
-        self.cache.pass = Some((key, pass.clone()));
-        Ok(pass)
-    }
-
-    /// Pass 1 and the solve for P1: kept, or computed (and kept), as `P1::render` does.
-    fn p1_solution(
-        &mut self,
-        p1: &voltrace_render::P1,
-        cancel: &AtomicBool,
-        reused: &mut Vec<String>,
-        rebuilt: &mut Vec<String>,
-    ) -> Result<(Arc<LightPass>, Arc<P1Solution>), SessionError> {
-        let key = format!("{}|{:?}", self.pass_key(false), p1.options());
-        if let Some((k, p, s)) = &self.cache.p1 {
-            if *k == key {
-                reused.push("light pass".into());
-                reused.push("p1 solve".into());
-                return Ok((p.clone(), s.clone()));
-            }
-        }
-        let t = Instant::now();
-        let scene = &self.loaded.scene;
-        let settings = &self.loaded.settings;
-        let transport = p1.transport_scene(scene);
-        let h = voltrace_render::step_length(&transport, settings);
-        let pass = LightPass::build_interruptible(
-            &p1.lit_scene(&transport),
-            &settings.light_grid,
-            h,
-            cancel,
-        )?;
-        let pass_ms = ms(t);
-        let t = Instant::now();
-        let solution = p1.solve_interruptible(&transport, &pass, cancel)?;
-        let solve_ms = ms(t);
+        let p = Arc::new(integrator.prepare(scene, settings, cancel)?);
+        let (pass_ms, solve_ms) = (p.light_pass_seconds * 1e3, p.solve_seconds * 1e3);
         rebuilt.push(format!("light pass {pass_ms:.0} ms"));
-        rebuilt.push(format!("p1 solve {solve_ms:.0} ms"));
+        if matches!(integrator, Integrator::P1(_)) {
+            rebuilt.push(format!("p1 solve {solve_ms:.0} ms"));
+        }
         self.cache.pass_ms = Some(pass_ms + solve_ms);
-        let (pass, solution) = (Arc::new(pass), Arc::new(solution));
-        self.cache.p1 = Some((key, pass.clone(), solution.clone()));
-        Ok((pass, solution))
+        self.cache.prepared = Some((key, p.clone()));
+        Ok(p)
     }
 
     /// Renders one image of the current scene with `settings` (pass 1 and P1's
@@ -462,40 +430,25 @@ impl Session {
         let interrupted =
             |e: &SessionError| matches!(e, SessionError::Render(RenderError::Interrupted(_)));
         let (film, stats) = match &integrator {
-            Integrator::SingleScatter(_) => {
-                let pass = match self.single_pass(cancel, reused, rebuilt) {
-                    Err(e) if interrupted(&e) => return Ok(None),
-                    r => r?,
-                };
-                SingleScatter.eye_pass_with(
-                    &self.loaded.scene,
-                    settings,
-                    &pass,
-                    None,
-                    &|_| {},
-                    cancel,
-                )
-            }
-            Integrator::P1(p1) => {
-                let (pass, solution) = match self.p1_solution(p1, cancel, reused, rebuilt) {
-                    Err(e) if interrupted(&e) => return Ok(None),
-                    r => r?,
-                };
-                let transport = p1.transport_scene(&self.loaded.scene);
-                SingleScatter.eye_pass_with(
-                    &transport,
-                    settings,
-                    &pass,
-                    Some(&solution),
-                    &|_| {},
-                    cancel,
-                )
-            }
-            other => {
-                match other.render_interruptible(&self.loaded.scene, settings, &|_| {}, cancel) {
+            Integrator::Path(_) => {
+                match integrator.render_interruptible(&self.loaded.scene, settings, &|_| {}, cancel)
+                {
                     Err(RenderError::Interrupted(_)) => return Ok(None),
                     r => r?,
                 }
+            }
+            _ => {
+                let prepared = match self.prepared(settings, cancel, reused, rebuilt) {
+                    Err(e) if interrupted(&e) => return Ok(None),
+                    r => r?,
+                };
+                integrator.render_prepared(
+                    &prepared,
+                    &self.loaded.scene,
+                    settings,
+                    &|_| {},
+                    cancel,
+                )?
             }
         };
         Ok((!stats.interrupted).then_some(film))
@@ -503,17 +456,15 @@ impl Session {
 
     /// Whether pass 1 (and P1's solve) of the current scene is kept (`path` has none).
     fn pass_one_kept(&self) -> bool {
-        match &self.loaded.integrator {
-            Integrator::SingleScatter(_) => {
-                let key = self.pass_key(true);
-                self.cache.pass.as_ref().is_some_and(|(k, _)| *k == key)
-            }
-            Integrator::P1(p1) => {
-                let key = format!("{}|{:?}", self.pass_key(false), p1.options());
-                self.cache.p1.as_ref().is_some_and(|(k, _, _)| *k == key)
-            }
-            _ => true,
+        if matches!(self.loaded.integrator, Integrator::Path(_)) {
+            return true;
         }
+        let key = self.prepared_key();
+        let (scene, settings) = (&self.loaded.scene, &self.loaded.settings);
+        self.cache
+            .prepared
+            .as_ref()
+            .is_some_and(|(k, p)| *k == key && self.loaded.integrator.fits(p, scene, settings))
     }
 
     /// A coarse frame before pass 1 is built again: single scattering through light

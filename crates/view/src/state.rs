@@ -91,7 +91,7 @@ pub struct ViewState {
     pub exposure: f32,
     /// Whether the exposure is automatic (a fixed one replaces it once changed).
     pub exposure_auto: bool,
-    /// `agx`, `filmic` or `linear`.
+    /// `agx`, `agx_punchy`, `filmic` or `linear`.
     pub tonemap: String,
     /// The animation's frame range `[first, last]`, when it has keyframes or
     /// `{frame}` in its text.
@@ -201,6 +201,7 @@ impl ViewState {
         }
         let tonemap = match desc.output.tonemap {
             voltrace_scene::ToneCurve::Agx => "agx",
+            voltrace_scene::ToneCurve::AgxPunchy => "agx_punchy",
             voltrace_scene::ToneCurve::Filmic => "filmic",
             voltrace_scene::ToneCurve::Linear => "linear",
         };
