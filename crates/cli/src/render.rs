@@ -13,8 +13,12 @@ use voltrace_scene::LoadedScene;
 /// Render a scene file.
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
-    /// The scene file (TOML; see docs/SCENES.md).
+    /// The scene file (TOML, see docs/SCENES.md; or Mitsuba 3 XML, .xml, see
+    /// docs/MITSUBA.md).
     pub scene: PathBuf,
+    /// A Mitsuba scene's parameter: `-D spp=64` overrides `<default name="spp">`.
+    #[arg(short = 'D', value_name = "NAME=VALUE", value_parser = voltrace_mitsuba::parse_define)]
+    pub define: Vec<(String, String)>,
     /// Output image: writes OUT with extension .png (tone-mapped) and .exr (linear RGBA).
     #[arg(short, long, default_value = "out.png")]
     pub output: PathBuf,
@@ -287,7 +291,13 @@ pub fn run(a: RenderArgs) -> Result<()> {
     if a.denoise && a.frames.is_some() {
         anyhow::bail!("--denoise renders one image: it does not take --frames yet");
     }
+    if !a.define.is_empty() && !voltrace_mitsuba::is_mitsuba(&a.scene) {
+        anyhow::bail!("-D sets parameters of Mitsuba scenes (.xml) only");
+    }
     if let Some(range) = &a.frames {
+        if voltrace_mitsuba::is_mitsuba(&a.scene) {
+            anyhow::bail!("--frames animates TOML scenes only, not Mitsuba scenes (.xml)");
+        }
         let range = crate::frames::frame_range("--frames", range)?;
         return animate(&a, range);
     }
@@ -299,7 +309,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     if a.denoise && !cfg!(feature = "denoise") {
         crate::denoise::check("path")?;
     }
-    let mut loaded = load_scene(&a.scene, |d| o.apply(d))?;
+    let mut loaded = load_scene_with(&a.scene, &a.define, |d| o.apply(d))?;
     apply_output_flags(&a, &mut loaded);
     loaded.settings.window = window(&a, loaded.settings.width, loaded.settings.height)?;
     if a.denoise {
@@ -528,6 +538,19 @@ pub fn load_scene(
     path: &Path,
     tweak: impl FnOnce(&mut voltrace_scene::SceneDesc),
 ) -> Result<LoadedScene> {
+    load_scene_with(path, &[], tweak)
+}
+
+/// As [`load_scene`], with a Mitsuba scene's `-D` parameters: a `.xml` file is read as
+/// Mitsuba 3 XML (voltrace-mitsuba), anything else as TOML.
+pub fn load_scene_with(
+    path: &Path,
+    defines: &[(String, String)],
+    tweak: impl FnOnce(&mut voltrace_scene::SceneDesc),
+) -> Result<LoadedScene> {
+    if voltrace_mitsuba::is_mitsuba(path) {
+        return Ok(voltrace_mitsuba::load_with(path, defines, tweak)?);
+    }
     Ok(voltrace_scene::load_with(path, tweak)?)
 }
 

@@ -1,0 +1,155 @@
+//! `<sensor type="perspective">` with its `<film type="hdrfilm">` and `<sampler>`:
+//! voltrace's perspective camera, image size, samples per pixel and seed.
+
+use super::{f32x3, Mapper};
+use crate::error::MitsubaError;
+use crate::plugin::Plugin;
+use glam::{DMat4, DVec3};
+
+pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
+    let kind = p.kind()?;
+    if kind != "perspective" {
+        return Err(p.error(format!(
+            "sensor \"{kind}\" is not supported (supported: perspective)"
+        )));
+    }
+    let film = p.object("film")?;
+    let (width, height) = match film {
+        Some(f) => film_of(f)?,
+        None => return Err(p.error("the sensor has no <film>: give <film type=\"hdrfilm\"> with width, height and <rfilter type=\"box\"/>")),
+    };
+    m.desc.render.width = width;
+    m.desc.render.height = height;
+    match p.object("sampler")? {
+        Some(s) => sampler(s, m)?,
+        None => m.desc.render.spp = 4,
+    }
+    let aspect = width as f64 / height as f64;
+    let Some(fov) = p.float("fov")? else {
+        return Err(p.error(
+            "give the field of view as <float name=\"fov\"> (focal_length is not supported)",
+        ));
+    };
+    let axis = p.string("fov_axis")?.unwrap_or("x");
+    // tan of half the vertical field of view
+    let t = (fov.to_radians() / 2.0).tan();
+    let tan_y = match axis {
+        "x" => t / aspect,
+        "y" => t,
+        "diagonal" => t / (1.0 + aspect * aspect).sqrt(),
+        "smaller" if width < height => t / aspect,
+        "smaller" => t,
+        "larger" if width > height => t / aspect,
+        "larger" => t,
+        other => {
+            let e = p.prop_element("fov_axis").unwrap_or(p.el);
+            return Err(e.error(format!(
+                "fov_axis \"{other}\": expected x, y, diagonal, smaller or larger"
+            )));
+        }
+    };
+    // Clip planes are accepted and not applied (docs/MITSUBA.md): voltrace does not clip.
+    for clip in ["near_clip", "far_clip"] {
+        if let Some(v) = p.float(clip)? {
+            if v <= 0.0 {
+                return Err(p
+                    .prop_element(clip)
+                    .unwrap_or(p.el)
+                    .error(format!("{clip} must be > 0")));
+            }
+        }
+    }
+    let to_world = p.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+    let at = p.prop_element("to_world").unwrap_or(p.el);
+    let pos = to_world.transform_point3(DVec3::ZERO);
+    let dir = to_world.transform_vector3(DVec3::Z);
+    let up = to_world.transform_vector3(DVec3::Y);
+    let left = to_world.transform_vector3(DVec3::X);
+    let orthonormal = [dir, up, left]
+        .iter()
+        .all(|v| (v.length() - 1.0).abs() < 1e-4)
+        && dir.dot(up).abs() < 1e-4
+        && dir.dot(left).abs() < 1e-4
+        && up.dot(left).abs() < 1e-4;
+    if !orthonormal {
+        return Err(at.error(
+            "the sensor's to_world must be a rotation and translation (no scale or shear)",
+        ));
+    }
+    if up.cross(dir).dot(left) < 0.0 {
+        return Err(
+            at.error("the sensor's to_world mirrors the image, which voltrace's camera does not")
+        );
+    }
+    m.desc.camera.position = Some(f32x3(pos));
+    m.desc.camera.look_at = Some(f32x3(pos + dir));
+    m.desc.camera.up = f32x3(up);
+    m.desc.camera.fov = Some((2.0 * tan_y.atan()).to_degrees() as f32);
+    m.origins.add("camera", p.el);
+    p.finish()
+}
+
+/// `hdrfilm`: the size; a box reconstruction filter (voltrace's film averages the
+/// samples of each pixel).
+fn film_of(f: &Plugin) -> Result<(usize, usize), MitsubaError> {
+    let kind = f.kind()?;
+    if kind != "hdrfilm" {
+        return Err(f.error(format!(
+            "film \"{kind}\" is not supported (supported: hdrfilm)"
+        )));
+    }
+    let size = |name: &str, default: i64| -> Result<usize, MitsubaError> {
+        let v = f.integer(name)?.unwrap_or(default);
+        usize::try_from(v).ok().filter(|v| *v > 0).ok_or_else(|| {
+            f.prop_element(name)
+                .unwrap_or(f.el)
+                .error(format!("{name} must be > 0"))
+        })
+    };
+    let (w, h) = (size("width", 768)?, size("height", 576)?);
+    // Formats of the file Mitsuba would write: they do not change the image.
+    f.string("file_format")?;
+    f.string("pixel_format")?;
+    f.string("component_format")?;
+    match f.object("rfilter")? {
+        Some(r) if r.kind()? == "box" => r.finish()?,
+        Some(r) => {
+            return Err(r.error(format!(
+                "rfilter \"{}\" is not supported: voltrace's film is a box filter; give <rfilter type=\"box\"/>",
+                r.kind()?
+            )))
+        }
+        None => {
+            return Err(f.error(
+                "hdrfilm's default filter is a gaussian, which voltrace's film (a box filter) \
+                 does not have: give <rfilter type=\"box\"/>",
+            ))
+        }
+    }
+    f.finish()?;
+    Ok((w, h))
+}
+
+/// `independent` and `stratified` (and `multijitter`): voltrace's stratified samples.
+fn sampler(s: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
+    let kind = s.kind()?;
+    if !matches!(kind, "independent" | "stratified" | "multijitter") {
+        return Err(s.error(format!(
+            "sampler \"{kind}\" is not supported (supported: independent, stratified, multijitter)"
+        )));
+    }
+    let n = s.integer("sample_count")?.unwrap_or(4);
+    m.desc.render.spp = usize::try_from(n).ok().filter(|n| *n > 0).ok_or_else(|| {
+        s.prop_element("sample_count")
+            .unwrap_or(s.el)
+            .error("sample_count must be > 0")
+    })?;
+    if let Some(seed) = s.integer("seed")? {
+        m.desc.render.seed = seed as u64;
+    }
+    if kind != "independent" {
+        s.boolean("jitter")?;
+    }
+    m.origins.add("render", s.el);
+    s.finish()
+}

@@ -1,0 +1,171 @@
+//! Shapes: `sphere`, `rectangle`, `disk` and `cube` as voltrace's analytic surfaces,
+//! `obj` as a mesh; an `area` emitter inside one makes it emissive (one-sided, toward
+//! its normal, as Mitsuba's); an `interior` medium inside a cube fills the cube's box
+//! (media.rs).
+
+use super::bsdf::{bsdf, Bsdf};
+use super::{aligned_box, f32x3, transform_desc, Mapper};
+use crate::error::MitsubaError;
+use crate::plugin::Plugin;
+use glam::{DMat3, DMat4, DVec3};
+use voltrace_scene::desc::{MaterialDesc, Spectrum, SurfaceDesc};
+
+pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
+    let kind = p.kind()?;
+    let to_world = p.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+    let at = p.prop_element("to_world").unwrap_or(p.el);
+    if p.boolean("flip_normals")? == Some(true) {
+        return Err(p.error("flip_normals is not supported yet"));
+    }
+    let surface = match p.object("bsdf")? {
+        Some(b) => bsdf(b)?,
+        // Mitsuba's default BSDF
+        None => Bsdf::Surface {
+            material: MaterialDesc::Diffuse {
+                albedo: Some(Spectrum::Scalar(0.5)),
+            },
+            two_sided: false,
+        },
+    };
+    let emission = match p.object("emitter")? {
+        None => None,
+        Some(e) => {
+            if e.kind()? != "area" {
+                return Err(e.error("a shape holds an area emitter only"));
+            }
+            let c = e.rgb_or("radiance", [1.0; 3], true)?;
+            e.finish()?;
+            Some(Spectrum::Rgb(c))
+        }
+    };
+    if let Some(ext) = p.object_named("exterior") {
+        return Err(ext.used_at.error(
+            "exterior media are not supported yet: voltrace's media fill boxes of the world; \
+             give each medium as the interior of a cube",
+        ));
+    }
+    if let Some(interior) = p.object_named("interior") {
+        if kind != "cube" {
+            return Err(interior.used_at.error(format!(
+                "media bounded by a {kind} are not supported yet: only a cube's interior"
+            )));
+        }
+        if let Bsdf::Surface { material, .. } = &surface {
+            if !matches!(material, MaterialDesc::Glass { .. }) {
+                return Err(
+                    p.error("a shape with an interior medium must have a null or dielectric bsdf")
+                );
+            }
+        }
+        if emission.is_some() {
+            return Err(p.error("an emitting cube with an interior medium is not supported"));
+        }
+        super::medium::medium(interior, &to_world, at, m)?;
+        m.uses_media = true;
+    }
+    let Bsdf::Surface {
+        material,
+        two_sided,
+    } = surface
+    else {
+        if emission.is_some() {
+            return Err(p.error("an emitting shape with a null bsdf is not supported"));
+        }
+        // A null surface draws nothing: it bounds its medium (or nothing at all).
+        return p.finish();
+    };
+    let open = matches!(kind, "rectangle" | "disk");
+    if open && !two_sided && matches!(material, MaterialDesc::Diffuse { .. }) {
+        return Err(p.error(format!(
+            "a one-sided diffuse {kind}: Mitsuba's is black seen from behind, voltrace's \
+             diffuse is two-sided; wrap the bsdf in <bsdf type=\"twosided\">"
+        )));
+    }
+    let normal_of = |local: DVec3| {
+        let n = DMat3::from_mat4(to_world).inverse().transpose() * local;
+        n.normalize()
+    };
+    let desc = match kind {
+        "sphere" => {
+            let c = p.vector("center")?.unwrap_or(DVec3::ZERO);
+            let r = p.float_or("radius", 1.0)?;
+            let (s, _, _) = crate::transform::split_trs(&to_world)
+                .filter(|(s, _, _)| (s.abs().max_element() - s.abs().min_element()) < 1e-6 * s.abs().max_element())
+                .ok_or_else(|| at.error("a sphere's to_world must scale uniformly"))?;
+            SurfaceDesc::Sphere {
+                center: f32x3(to_world.transform_point3(c)),
+                radius: (r * s.x.abs()) as f32,
+                material,
+                emission,
+            }
+        }
+        "rectangle" | "disk" => {
+            let c = to_world.transform_point3(DVec3::ZERO);
+            let mut u = to_world.transform_vector3(DVec3::X);
+            let mut v = to_world.transform_vector3(DVec3::Y);
+            let n = normal_of(DVec3::Z);
+            if u.cross(v).dot(n) < 0.0 {
+                std::mem::swap(&mut u, &mut v);
+            }
+            if kind == "rectangle" {
+                SurfaceDesc::Rectangle {
+                    center: f32x3(c),
+                    u: f32x3(u),
+                    v: f32x3(v),
+                    material,
+                    emission,
+                    two_sided: false,
+                }
+            } else {
+                let (lu, lv) = (u.length(), v.length());
+                if (lu - lv).abs() > 1e-6 * lu || u.dot(v).abs() > 1e-6 * lu * lv {
+                    return Err(at.error("a disk's to_world must keep it circular (no elliptical disks)"));
+                }
+                SurfaceDesc::Disk {
+                    center: f32x3(c),
+                    normal: f32x3(n),
+                    radius: lu as f32,
+                    material,
+                    emission,
+                    two_sided: false,
+                }
+            }
+        }
+        "cube" => {
+            if emission.is_some() {
+                return Err(p.error("an emitting cube is not supported yet (voltrace's box does not emit)"));
+            }
+            let (lo, hi) = aligned_box(&to_world, DVec3::NEG_ONE, DVec3::ONE)
+                .ok_or_else(|| at.error("a cube surface must stay axis-aligned (rotated cubes are not supported yet)"))?;
+            SurfaceDesc::Box {
+                min: f32x3(lo),
+                max: f32x3(hi),
+                material,
+            }
+        }
+        "obj" => {
+            let file = p
+                .file("filename")?
+                .ok_or_else(|| p.error("obj needs <string name=\"filename\">"))?;
+            if p.boolean("face_normals")? == Some(true) {
+                return Err(p.error("face_normals is not supported yet (voltrace uses the file's normals when it has them)"));
+            }
+            SurfaceDesc::Mesh {
+                file: file.to_string_lossy().into_owned(),
+                transform: Some(transform_desc(&to_world, at)?),
+                material,
+                emission,
+                two_sided: false,
+            }
+        }
+        other => {
+            return Err(p.error(format!(
+                "shape \"{other}\" is not supported yet (supported: sphere, rectangle, disk, cube, obj)"
+            )))
+        }
+    };
+    m.origins
+        .add(format!("surface[{}]", m.desc.surfaces.len()), p.el);
+    m.desc.surfaces.push(desc);
+    p.finish()
+}

@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""Makes the Mitsuba 3 references of the scenes in crates/mitsuba/tests/data (and the
+grids and maps they read), for tests/references.rs.
+
+    python3 -m venv /tmp/mi-venv && /tmp/mi-venv/bin/pip install mitsuba numpy
+    /tmp/mi-venv/bin/python crates/mitsuba/tests/make_refs.py [--batches 32] [--spp 256]
+
+Each scene is rendered by Mitsuba 3 (variant scalar_rgb) as BATCHES independent images
+of SPP samples per pixel (seeds 0, 1, ...), at the scene's own size. The reference is
+their mean; its per-pixel variance is the variance of that mean estimated from the
+batches (sample variance over the batches / BATCHES, BATCHES - 1 degrees of freedom).
+Batches rather than the `moment` integrator: in the RGB variants `moment` records the
+moments of XYZ, not of the R, G and B channels the film develops. Writes
+data/NAME.ref.npy, float32 (2, height, width, 3): [0] the mean, [1] the variance of the
+mean; and data/NAME.ref.json with the settings and Mitsuba's timing. CI does not need
+Mitsuba: the outputs are committed.
+"""
+import argparse, json, os, struct, time
+import numpy as np
+import mitsuba as mi
+
+HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+SCENES = ["homogeneous_box", "heterogeneous_vol", "surfaces_area_envmap"]
+
+
+def write_vol(path, data, bbox=(0, 0, 0, 1, 1, 1)):
+    """A one-channel float32 .vol: data is (nz, ny, nx), x fastest in the file."""
+    nz, ny, nx = data.shape
+    with open(path, "wb") as f:
+        f.write(b"VOL" + bytes([3]))
+        f.write(struct.pack("<iiiii", 1, nx, ny, nz, 1))
+        f.write(struct.pack("<6f", *bbox))
+        f.write(np.ascontiguousarray(data, dtype="<f4").tobytes())
+
+
+def make_inputs():
+    nx, ny, nz = 24, 20, 16
+    z, y, x = np.meshgrid(*(((np.arange(n) + 0.5) / n) for n in (nz, ny, nx)), indexing="ij")
+    blob = lambda cx, cy, cz, r: np.exp(-((x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2) / (2 * r * r))
+    density = 0.9 * blob(0.4, 0.5, 0.45, 0.2) + 0.6 * blob(0.7, 0.35, 0.6, 0.12)
+    density[density < 0.05] = 0.0
+    write_vol(os.path.join(HERE, "blob_density.vol"), density.astype(np.float32))
+    albedo = 0.35 + 0.6 * x * (0.7 + 0.3 * z)
+    write_vol(os.path.join(HERE, "blob_albedo.vol"), albedo.astype(np.float32))
+    w, h = 128, 64
+    v, u = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w, indexing="ij")
+    sky = np.zeros((h, w, 3), np.float32)
+    sky[..., 0] = 0.4 + 0.6 * (1 - v)
+    sky[..., 1] = 0.5 + 0.5 * (1 - v)
+    sky[..., 2] = 0.7 + 0.8 * (1 - v) * (0.5 + 0.5 * np.cos(2 * np.pi * u))
+    sky[v > 0.5] *= 0.3  # dim ground (a step over one texel row)
+    # A soft bright patch (a smooth map: Mitsuba interpolates it, voltrace does not)
+    sun = np.exp(-(((u - 0.15) / 0.05) ** 2 + ((v - 0.22) / 0.06) ** 2))
+    sky += 12.0 * sun[..., None] * np.array([1.0, 0.9, 0.75], np.float32)
+    mi.Bitmap(sky).write(os.path.join(HERE, "sky_128x64.exr"))
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--batches", type=int, default=32)
+    p.add_argument("--spp", type=int, default=256, help="samples per pixel of each batch")
+    p.add_argument("--only", help="one scene")
+    a = p.parse_args()
+    mi.set_variant("scalar_rgb")
+    make_inputs()
+    for name in SCENES:
+        if a.only and name != a.only:
+            continue
+        path = os.path.join(HERE, name + ".xml")
+        scene = mi.load_file(path, spp=a.spp)
+        images = []
+        start = time.perf_counter()
+        for seed in range(a.batches):
+            img = np.array(mi.render(scene, seed=seed, spp=a.spp), dtype=np.float64)[..., :3]
+            images.append(img)
+        seconds = time.perf_counter() - start
+        images = np.stack(images)
+        mean = images.mean(axis=0)
+        var_of_mean = images.var(axis=0, ddof=1) / a.batches
+        np.save(os.path.join(HERE, name + ".ref.npy"), np.stack([mean, var_of_mean]).astype(np.float32))
+        h, w = mean.shape[:2]
+        info = {"scene": name + ".xml", "variant": "scalar_rgb", "mitsuba": mi.__version__,
+                "width": w, "height": h, "batches": a.batches, "spp_per_batch": a.spp,
+                "seconds": round(seconds, 2), "threads": os.cpu_count()}
+        with open(os.path.join(HERE, name + ".ref.json"), "w") as f:
+            json.dump(info, f, indent=1)
+            f.write("\n")
+        print(name, info, "mean", mean.mean(axis=(0, 1)))
+
+
+if __name__ == "__main__":
+    main()

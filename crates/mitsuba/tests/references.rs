@@ -1,0 +1,246 @@
+//! voltrace against Mitsuba 3: each scene of `data/` (Mitsuba XML) rendered by
+//! voltrace's path tracer and compared pixel by pixel with Mitsuba 3's reference
+//! (scalar_rgb, made by `make_refs.py`: the mean of 32 independent batches and the
+//! variance of that mean).
+//!
+//! The test per pixel and channel is Welch's t-test: t = (a - b) / sqrt(var_a + var_b)
+//! with the Welch-Satterthwaite degrees of freedom (voltrace: spp - 1, Mitsuba:
+//! batches - 1), two-sided p-values, and a false-positive rate of 1% for the whole
+//! image (Bonferroni: each of the N tests at 0.01 / N). voltrace's var_a is the larger
+//! of its own estimate and Mitsuba's per-sample variance over voltrace's spp (as
+//! Mitsuba's render tests take the reference's): on a silhouette pixel whose edge of
+//! medium only a few of voltrace's samples hit, or none, the sample variance says
+//! little or nothing. Pixels where both variances are zero (the background) must agree
+//! to 1e-4 relative. The image mean of each channel must lie within 1% of Mitsuba's,
+//! and within 3.29 standard errors of it (two-sided 0.1% per channel; the standard
+//! error from the same per-pixel variances, pixels being independent).
+
+use std::path::{Path, PathBuf};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// A float32 little-endian C-order .npy: its shape and values.
+fn read_npy(path: &Path) -> (Vec<usize>, Vec<f32>) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let (len, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        _ => (
+            u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize,
+            12,
+        ),
+    };
+    let header = std::str::from_utf8(&bytes[start..start + len]).unwrap();
+    assert!(
+        header.contains("'descr': '<f4'") && header.contains("'fortran_order': False"),
+        "{header}"
+    );
+    let shape = header
+        .split("'shape': (")
+        .nth(1)
+        .unwrap()
+        .split(')')
+        .next()
+        .unwrap();
+    let shape: Vec<usize> = shape
+        .split(',')
+        .filter_map(|s| s.trim().parse().ok())
+        .collect();
+    let values = bytes[start + len..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect::<Vec<_>>();
+    assert_eq!(values.len(), shape.iter().product::<usize>());
+    (shape, values)
+}
+
+/// ln Gamma(x), Lanczos (g = 7, 9 terms), for x > 0.
+fn ln_gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let s: f64 = C[0] + (1..9).map(|i| C[i] / (x + i as f64)).sum::<f64>();
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + s.ln()
+}
+
+/// The regularized incomplete beta function I_x(a, b) (Numerical Recipes' continued
+/// fraction).
+fn beta_inc(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    let front =
+        (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
+    if x > (a + 1.0) / (a + b + 2.0) {
+        return 1.0 - beta_inc(b, a, 1.0 - x);
+    }
+    let tiny = 1e-300;
+    let (mut c, mut d) = (1.0, 1.0 - (a + b) * x / (a + 1.0));
+    d = 1.0 / if d.abs() < tiny { tiny } else { d };
+    let mut f = d;
+    for m in 1..300 {
+        let m = m as f64;
+        for k in 0..2 {
+            let num = if k == 0 {
+                m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m))
+            } else {
+                -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0))
+            };
+            d = 1.0 + num * d;
+            d = 1.0 / if d.abs() < tiny { tiny } else { d };
+            c = 1.0 + num / c;
+            c = if c.abs() < tiny { tiny } else { c };
+            f *= c * d;
+        }
+        if (c * d - 1.0).abs() < 1e-15 {
+            break;
+        }
+    }
+    front * f / a
+}
+
+/// Two-sided p-value of Student's t with `dof` degrees of freedom.
+fn t_p_value(t: f64, dof: f64) -> f64 {
+    beta_inc(dof / 2.0, 0.5, dof / (dof + t * t))
+}
+
+#[test]
+fn the_t_distribution_is_right() {
+    // Tables: t = 2.228 at 10 dof is p = 0.05; t = 2.576 at infinite dof (normal) p = 0.01.
+    assert!((t_p_value(2.228, 10.0) - 0.05).abs() < 2e-4);
+    assert!((t_p_value(2.5758, 1e7) - 0.01).abs() < 1e-4);
+    assert!((t_p_value(0.0, 5.0) - 1.0).abs() < 1e-12);
+}
+
+/// Renders `name`.xml with voltrace at `spp` and compares it with the reference.
+fn compare(name: &str, spp: usize) {
+    let path = data(&format!("{name}.xml"));
+    let loaded = voltrace_mitsuba::load_with(&path, &[("spp".into(), spp.to_string())], |d| {
+        d.render.seed = 7
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let film = loaded
+        .integrator
+        .render(&loaded.scene, &loaded.settings, &|_| {})
+        .unwrap();
+    let variance = film
+        .variance
+        .as_ref()
+        .expect("the path tracer estimates variance");
+    let (shape, r) = read_npy(&data(&format!("{name}.ref.npy")));
+    assert_eq!(shape, [2, film.height, film.width, 3]);
+    let n = film.width * film.height;
+    let info = std::fs::read_to_string(data(&format!("{name}.ref.json"))).unwrap();
+    let field = |key: &str| -> f64 {
+        let after = info.split(&format!("\"{key}\": ")).nth(1).unwrap();
+        after
+            .split([',', '\n', '}'])
+            .next()
+            .unwrap()
+            .trim()
+            .parse()
+            .unwrap()
+    };
+    let batches = field("batches");
+    let ref_samples = batches * field("spp_per_batch");
+    let tests = (n * 3) as f64;
+    let alpha = 0.01;
+    let (mut worst_p, mut worst_at, mut worst_t) = (1.0f64, 0, 0.0f64);
+    let (mut sum_a, mut sum_b, mut sum_var) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
+    for i in 0..n {
+        for c in 0..3 {
+            let a = film.rgb[i][c] as f64;
+            let va = variance[i][c] as f64;
+            let b = r[i * 3 + c] as f64;
+            let vb = r[3 * n + i * 3 + c] as f64;
+            let va = va.max(vb * ref_samples / spp as f64);
+            sum_var[c] += va + vb;
+            sum_a[c] += a;
+            sum_b[c] += b;
+            if va + vb == 0.0 {
+                assert!(
+                    (a - b).abs() <= 1e-4 * a.abs().max(b.abs()),
+                    "{name}: pixel {} channel {c}: {a} vs Mitsuba {b}, both without variance",
+                    i
+                );
+                continue;
+            }
+            let t = (a - b) / (va + vb).sqrt();
+            let dof = (va + vb).powi(2)
+                / (va * va / (spp as f64 - 1.0) + vb * vb / (batches - 1.0)).max(1e-300);
+            let p = t_p_value(t.abs(), dof);
+            if p < worst_p {
+                (worst_p, worst_at, worst_t) = (p, i * 3 + c, t);
+            }
+        }
+    }
+    let mean_ratio: Vec<f64> = (0..3).map(|c| sum_a[c] / sum_b[c]).collect();
+    // The image means' difference over its standard error (pixels are independent).
+    let mean_z: Vec<f64> = (0..3)
+        .map(|c| (sum_a[c] - sum_b[c]) / sum_var[c].sqrt())
+        .collect();
+    let (x, y) = ((worst_at / 3) % film.width, (worst_at / 3) / film.width);
+    println!(
+        "{name}: {}x{} at {spp} spp: least p {worst_p:.3e} (t {worst_t:.2}) at pixel ({x}, {y}) channel {}, \
+         Bonferroni threshold {:.3e}; image mean / Mitsuba's {mean_ratio:.4?}, z {mean_z:.2?}",
+        film.width,
+        film.height,
+        worst_at % 3,
+        alpha / tests
+    );
+    assert!(
+        worst_p >= alpha / tests,
+        "{name}: pixel ({x}, {y}) channel {} differs from Mitsuba's: t = {worst_t:.2}, p = {worst_p:.3e} < {:.3e}",
+        worst_at % 3,
+        alpha / tests
+    );
+    for (c, z) in mean_z.iter().enumerate() {
+        // Two-sided 0.1% per channel.
+        assert!(
+            z.abs() < 3.29,
+            "{name}: channel {c}: the image means differ by {z:.2} standard errors"
+        );
+    }
+    for (c, q) in mean_ratio.iter().enumerate() {
+        assert!(
+            (q - 1.0).abs() < 0.01,
+            "{name}: channel {c}: image mean / Mitsuba's = {q:.4}, not within 1%"
+        );
+    }
+}
+
+#[test]
+fn homogeneous_box_under_sky_and_sun_matches_mitsuba() {
+    compare("homogeneous_box", 256);
+}
+
+#[test]
+fn heterogeneous_vol_grid_with_albedo_grid_matches_mitsuba() {
+    compare("heterogeneous_vol", 256);
+}
+
+#[test]
+fn surfaces_area_light_and_envmap_match_mitsuba() {
+    compare("surfaces_area_envmap", 256);
+}
