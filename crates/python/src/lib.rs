@@ -349,6 +349,30 @@ fn load_file(
     Ok(Scene::new(job))
 }
 
+/// Loads a Mitsuba 3 XML scene (docs/MITSUBA.md); each keyword argument sets one of its
+/// parameters, as `voltrace render scene.xml -D name=value` (`spp=64` overrides
+/// `<default name="spp">`; booleans are written `true` / `false`).
+#[pyfunction]
+#[pyo3(signature = (path, **params))]
+fn load_mitsuba(
+    py: Python<'_>,
+    path: PathBuf,
+    params: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Scene> {
+    let mut defines = Vec::new();
+    for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
+        let value = match v.extract::<bool>() {
+            Ok(b) if v.is_instance_of::<pyo3::types::PyBool>() => b.to_string(),
+            _ => v.str()?.to_string(),
+        };
+        defines.push((k.extract::<String>()?, value));
+    }
+    let loaded = py
+        .allow_threads(|| voltrace_mitsuba::load_with(&path, &defines, |_| {}))
+        .map_err(value_error)?;
+    at_frame(loaded, None, &path)
+}
+
 /// A scene built from a frame's text, at that frame (camera and seed), as
 /// `voltrace render --frames N`; `name` names it in errors.
 fn at_frame(loaded: LoadedScene, frame: Option<usize>, name: &Path) -> PyResult<Scene> {
@@ -1181,6 +1205,7 @@ fn _voltrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_file, m)?)?;
     m.add_function(wrap_pyfunction!(load_toml, m)?)?;
     m.add_function(wrap_pyfunction!(load_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(load_mitsuba, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(noise, m)?)?;
     m.add_function(wrap_pyfunction!(terrain, m)?)?;

@@ -381,3 +381,13 @@ def test12_repr_png_and_dict_errors():
     d["medium"][0]["phase"] = [1, 2]
     with pytest.raises(ValueError, match=r"medium\[0\]\.phase: invalid type: list, expected a dict") as e:
         voltrace.load_dict(d)
+
+
+def test_load_mitsuba_reads_xml_with_parameters():
+    xml = REPO / "crates" / "mitsuba" / "tests" / "data" / "homogeneous_box.xml"
+    scene = voltrace.load_mitsuba(xml, spp=4, res=16)
+    assert (scene.width, scene.height, scene.spp, scene.integrator) == (16, 16, 4, "path")
+    rgba = voltrace.render(scene)
+    assert rgba.shape == (16, 16, 4) and np.isfinite(rgba).all() and rgba[..., :3].mean() > 0.1
+    with pytest.raises(ValueError, match=r"parameter `nope` was given"):
+        voltrace.load_mitsuba(xml, nope=1)

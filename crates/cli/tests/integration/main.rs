@@ -12,6 +12,7 @@ mod exr_layers;
 mod fuzz_inputs;
 mod hardening;
 mod interrupt;
+mod mitsuba;
 mod particles;
 mod simulate;
 mod terrain;

@@ -28,6 +28,9 @@ Functions:
   sequences, particle frames), the camera follows its keyframes, and the seed is keyed
   by the frame. ``load_file``'s other keywords are the command line's overrides,
   applied before the scene is built (as ``--width`` and so on).
+- ``load_mitsuba(path, **params)`` -> ``Scene``: a Mitsuba 3 XML scene (the plugins of
+  docs/MITSUBA.md); each keyword sets one of its ``<default>`` parameters, as
+  ``voltrace render scene.xml -D spp=64``: ``load_mitsuba("s.xml", spp=64)``.
 - ``Scene.set(key, value)`` changes a parameter of a loaded scene for the renders that
   follow, without loading it again: ``"render.width"``, ``"render.height"``,
   ``"render.spp"``, ``"render.seed"``, ``"output.exposure"``, ``"output.tonemap"``,
@@ -89,6 +92,7 @@ from ._voltrace import (  # noqa: F401
     __version__,
     load_dict,
     load_file,
+    load_mitsuba,
     load_toml,
     noise,
     particles_frame,
@@ -104,6 +108,7 @@ __all__ = [
     "Scene",
     "load_dict",
     "load_file",
+    "load_mitsuba",
     "load_toml",
     "noise",
     "particles_frame",

@@ -1,0 +1,319 @@
+//! The mapping plugin by plugin: what each supported element becomes in voltrace's
+//! scene description, and the error, with file, line and element, for what is not
+//! supported.
+
+use voltrace_scene::desc::{
+    DensityDesc, LightDesc, MaterialDesc, PhaseDesc, Spectrum, SurfaceDesc,
+};
+
+const SENSOR: &str = r#"<sensor type="perspective">
+        <float name="fov" value="60"/>
+        <transform name="to_world"><lookat origin="0, -4, 0" target="0, 0, 0" up="0, 0, 1"/></transform>
+        <film type="hdrfilm"><integer name="width" value="64"/><integer name="height" value="32"/><rfilter type="box"/></film>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+    </sensor>"#;
+
+/// A scene of `body` after the standard sensor (lines 1-7), in a temporary folder
+/// with `files`.
+fn scene(body: &str, files: &[(&str, &[u8])]) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, bytes) in files {
+        std::fs::write(dir.path().join(name), bytes).unwrap();
+    }
+    let path = dir.path().join("s.xml");
+    std::fs::write(
+        &path,
+        format!("<scene version=\"3.0.0\">\n    {SENSOR}\n{body}\n</scene>\n"),
+    )
+    .unwrap();
+    (dir, path)
+}
+
+fn read(body: &str) -> Result<voltrace_mitsuba::Imported, String> {
+    let (_dir, path) = scene(body, &[]);
+    voltrace_mitsuba::read(&path, &[]).map_err(|e| e.to_string())
+}
+
+fn error(body: &str) -> String {
+    match read(body) {
+        Ok(_) => panic!("expected an error for\n{body}"),
+        Err(e) => e
+            .split_once("s.xml:")
+            .map(|(_, e)| e.to_owned())
+            .unwrap_or(e),
+    }
+}
+
+#[test]
+fn the_sensor_becomes_voltraces_camera() {
+    let d = read("").unwrap().desc;
+    assert_eq!(
+        (d.render.width, d.render.height, d.render.spp),
+        (64, 32, 16)
+    );
+    assert_eq!(d.camera.position, Some([0.0, -4.0, 0.0]));
+    let look = d.camera.look_at.unwrap();
+    assert!((look[1] + 3.0).abs() < 1e-6, "{look:?}");
+    assert_eq!(d.camera.up, [0.0, 0.0, 1.0]);
+    // fov_axis x (the default), aspect 2: tan(fy / 2) = tan(30 degrees) / 2
+    let fy = d.camera.fov.unwrap() as f64;
+    assert!(
+        ((fy.to_radians() / 2.0).tan() - 30f64.to_radians().tan() / 2.0).abs() < 1e-6,
+        "{fy}"
+    );
+    assert_eq!(d.render.integrator, "path");
+}
+
+#[test]
+fn emitters_become_voltraces_lights() {
+    let d = read(
+        r#"<emitter type="directional"><vector name="direction" value="0, 0, -2"/><rgb name="irradiance" value="1, 2, 3"/></emitter>
+<emitter type="point"><point name="position" x="1" y="2" z="3"/><float name="intensity" value="5"/></emitter>
+<emitter type="constant"><rgb name="radiance" value="0.5"/></emitter>"#,
+    )
+    .unwrap()
+    .desc;
+    assert_eq!(
+        d.lights[0],
+        LightDesc::Directional {
+            direction: [0.0, 0.0, 1.0],
+            irradiance: 1.0,
+            color: Spectrum::Rgb([1.0, 2.0, 3.0]),
+            temperature: None,
+            angle: 0.0
+        }
+    );
+    assert_eq!(
+        d.lights[1],
+        LightDesc::Point {
+            position: [1.0, 2.0, 3.0],
+            intensity: 1.0,
+            color: Spectrum::Rgb([5.0; 3]),
+            temperature: None
+        }
+    );
+    assert!(matches!(
+        d.lights[2],
+        LightDesc::Sky {
+            color: Spectrum::Rgb([0.5, 0.5, 0.5]),
+            ..
+        }
+    ));
+}
+
+#[test]
+fn an_envmap_keeps_its_frame() {
+    // Mitsuba's local +y rotated to world +z, then 30 degrees about z: voltrace's up
+    // [0, 0, 1] and a rotation about it.
+    let d = read(
+        r#"<emitter type="envmap"><string name="filename" value="sky.exr"/>
+<transform name="to_world"><rotate x="1" angle="90"/><rotate z="1" angle="30"/></transform></emitter>"#,
+    )
+    .unwrap()
+    .desc;
+    let LightDesc::Envmap { up, rotation, .. } = &d.lights[0] else {
+        panic!()
+    };
+    assert!((up[2] - 1.0).abs() < 1e-6, "{up:?}");
+    // About voltrace's up: rotation_y in the map's frame, whose +y is the world's +z.
+    assert!((rotation.abs() - 30.0).abs() < 1e-4, "{rotation}");
+}
+
+#[test]
+fn shapes_and_bsdfs_become_surfaces() {
+    let d = read(
+        r#"<shape type="sphere"><transform name="to_world"><scale value="2"/><translate x="1"/></transform>
+  <bsdf type="dielectric"><string name="int_ior" value="water"/></bsdf></shape>
+<shape type="rectangle"><transform name="to_world"><scale x="2" y="3"/></transform>
+  <bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="0.1, 0.2, 0.3"/></bsdf></bsdf></shape>
+<shape type="disk"><bsdf type="conductor"/><emitter type="area"><rgb name="radiance" value="4"/></emitter></shape>
+<shape type="cube"><transform name="to_world"><translate z="5"/></transform></shape>"#,
+    )
+    .unwrap()
+    .desc;
+    let SurfaceDesc::Sphere {
+        center,
+        radius,
+        material,
+        ..
+    } = &d.surfaces[0]
+    else {
+        panic!()
+    };
+    assert_eq!((*center, *radius), ([1.0, 0.0, 0.0], 2.0));
+    let MaterialDesc::Glass { ior: Some(ior), .. } = material else {
+        panic!()
+    };
+    assert!((ior - 1.333 / 1.000277).abs() < 1e-5);
+    let SurfaceDesc::Rectangle { u, v, material, .. } = &d.surfaces[1] else {
+        panic!()
+    };
+    assert_eq!((*u, *v), ([2.0, 0.0, 0.0], [0.0, 3.0, 0.0]));
+    assert_eq!(
+        material,
+        &MaterialDesc::Diffuse {
+            albedo: Some(Spectrum::Rgb([0.1, 0.2, 0.3]))
+        }
+    );
+    let SurfaceDesc::Disk {
+        normal,
+        emission,
+        material,
+        ..
+    } = &d.surfaces[2]
+    else {
+        panic!()
+    };
+    assert_eq!(
+        (*normal, *emission),
+        ([0.0, 0.0, 1.0], Some(Spectrum::Rgb([4.0; 3])))
+    );
+    assert_eq!(
+        material,
+        &MaterialDesc::Mirror {
+            albedo: Some(Spectrum::Rgb([1.0; 3]))
+        }
+    );
+    // Mitsuba's default BSDF: diffuse 0.5
+    let SurfaceDesc::Box { min, max, material } = &d.surfaces[3] else {
+        panic!()
+    };
+    assert_eq!((*min, *max), ([-1.0, -1.0, 4.0], [1.0, 1.0, 6.0]));
+    assert_eq!(
+        material,
+        &MaterialDesc::Diffuse {
+            albedo: Some(Spectrum::Scalar(0.5))
+        }
+    );
+}
+
+#[test]
+fn media_fill_their_cube() {
+    let d = read(
+        r#"<integrator type="volpath"><integer name="max_depth" value="3"/><integer name="rr_depth" value="9"/></integrator>
+<shape type="cube"><transform name="to_world"><scale x="2" y="1" z="0.5"/></transform><bsdf type="null"/>
+  <medium type="homogeneous" name="interior"><float name="sigma_t" value="3"/><float name="scale" value="2"/>
+    <rgb name="albedo" value="0.9, 0.8, 0.7"/><phase type="hg"><float name="g" value="-0.3"/></phase></medium></shape>
+<shape type="cube"><transform name="to_world"><rotate z="1" angle="45"/></transform><bsdf type="null"/>
+  <medium type="homogeneous" name="interior"/></shape>"#,
+    )
+    .unwrap()
+    .desc;
+    assert_eq!((d.render.max_depth, d.render.rr_depth), (2, 8));
+    let m = &d.media[0];
+    assert_eq!(
+        (m.kappa, m.albedo, &m.phase),
+        (
+            6.0,
+            Spectrum::Rgb([0.9, 0.8, 0.7]),
+            &PhaseDesc::Hg { g: -0.3 }
+        )
+    );
+    assert_eq!(m.density, DensityDesc::Homogeneous);
+    let b = m.bounds.unwrap();
+    assert_eq!((b.min, b.max), ([-2.0, -1.0, -0.5], [2.0, 1.0, 0.5]));
+    assert!(m.transform.is_none());
+    // Rotated: a constant grid over the local box, placed by a transform; Mitsuba's
+    // defaults sigma_t 1, albedo 0.75.
+    let m = &d.media[1];
+    assert!(matches!(m.density, DensityDesc::Constant { value, .. } if value == 1.0));
+    assert_eq!((m.kappa, m.albedo), (1.0, Spectrum::Rgb([0.75; 3])));
+    let r = m.transform.as_ref().unwrap().rotate.unwrap();
+    assert!(
+        (r.degrees - 45.0).abs() < 1e-4 && (r.axis[2] - 1.0).abs() < 1e-6,
+        "{r:?}"
+    );
+}
+
+#[test]
+fn ids_refs_and_parameters() {
+    let (_dir, path) = scene(
+        r#"<default name="g" value="0.2"/>
+<medium type="homogeneous" id="fog"><phase type="hg"><float name="g" value="$g"/></phase></medium>
+<shape type="cube"><bsdf type="null"/><ref name="interior" id="fog"/></shape>
+<integrator type="volpath"/>"#,
+        &[],
+    );
+    let d = voltrace_mitsuba::read(&path, &[("g".into(), "0.7".into())])
+        .unwrap()
+        .desc;
+    assert_eq!(d.media[0].phase, PhaseDesc::Hg { g: 0.7 });
+}
+
+#[test]
+fn what_is_not_supported_is_an_error_at_its_element() {
+    let cases = [
+        (r#"<shape type="ply"/>"#, r#"8: <shape type="ply">: shape "ply" is not supported yet"#),
+        (
+            r#"<shape type="sphere"><bsdf type="roughplastic"/></shape>"#,
+            r#"8: <bsdf type="roughplastic">: bsdf "roughplastic" is not supported yet"#,
+        ),
+        (
+            "<shape type=\"sphere\">\n<float name=\"radius\" value=\"1\"/>\n<float name=\"radiuss\" value=\"2\"/></shape>",
+            r#"10: <float name="radiuss">: <shape type="sphere"> has no parameter "radiuss" in voltrace (supported: to_world, flip_normals, <bsdf>, <emitter>, exterior, interior, center, radius)"#,
+        ),
+        (r#"<emitter type="area"/>"#, r#"8: <emitter type="area">: an area emitter belongs inside a <shape>"#),
+        (
+            r#"<shape type="rectangle"/>"#,
+            r#"8: <shape type="rectangle">: a one-sided diffuse rectangle"#,
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>"#,
+            r#"8: <medium type="homogeneous" name="interior">: media bounded by a sphere are not supported yet"#,
+        ),
+        (
+            r#"<shape type="cube"><bsdf type="null"/><medium type="homogeneous" name="interior"><rgb name="sigma_t" value="1, 2, 3"/></medium></shape>"#,
+            r#"8: <rgb name="sigma_t">: sigma_t [1.0, 2.0, 3.0]: voltrace's extinction is the same in every channel"#,
+        ),
+        (
+            r#"<shape type="cube"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>"#,
+            r#"1: <scene>: the scene has media but no <integrator>"#,
+        ),
+        (r#"<integrator type="bdpt"/>"#, r#"8: <integrator type="bdpt">: integrator "bdpt" is not supported"#),
+        (
+            r#"<shape type="sphere"><bsdf type="conductor"/></shape><integrator type="path"><integer name="max_depth" value="4"/></integrator>"#,
+            r#"8: <integer name="max_depth">: max_depth 4 with mirror or glass surfaces"#,
+        ),
+        (r#"<ref id="nothing"/>"#, "8: <ref id=\"nothing\">: no element has id \"nothing\""),
+        (
+            r#"<emitter type="spot"><float name="cutoff_angle" value="30"/></emitter>"#,
+            r#"8: <emitter type="spot">: a spot whose beam_width (22.5) is less than cutoff_angle (30)"#,
+        ),
+    ];
+    for (body, want) in cases {
+        let e = error(body);
+        assert!(e.starts_with(want), "got  {e}\nwant {want}...");
+    }
+}
+
+#[test]
+fn the_film_needs_a_box_filter() {
+    let body = SENSOR.replace("<rfilter type=\"box\"/>", "");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.xml");
+    std::fs::write(
+        &path,
+        format!("<scene version=\"3.0.0\">\n{body}\n</scene>"),
+    )
+    .unwrap();
+    let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("f.xml:5: <film type=\"hdrfilm\">: hdrfilm's default filter is a gaussian"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_build_error_names_the_element_it_came_from() {
+    // Albedo above 1 passes the mapping and fails voltrace's build, at the medium.
+    let (_dir, path) = scene(
+        r#"<integrator type="volpath"/>
+<shape type="cube"><bsdf type="null"/>
+<medium type="homogeneous" name="interior"><float name="albedo" value="1.5"/></medium></shape>"#,
+        &[],
+    );
+    let e = voltrace_mitsuba::load_with(&path, &[], |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("s.xml:10: <medium type=\"homogeneous\" name=\"interior\">: voltrace: medium[0].albedo: "), "{e}");
+}
