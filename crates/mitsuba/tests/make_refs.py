@@ -20,7 +20,7 @@ import numpy as np
 import mitsuba as mi
 
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
-SCENES = ["homogeneous_box", "heterogeneous_vol", "surfaces_area_envmap"]
+SCENES = ["homogeneous_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk"]
 
 
 def write_vol(path, data, bbox=(0, 0, 0, 1, 1, 1)):
@@ -53,6 +53,15 @@ def make_inputs():
     sun = np.exp(-(((u - 0.15) / 0.05) ** 2 + ((v - 0.22) / 0.06) ** 2))
     sky += 12.0 * sun[..., None] * np.array([1.0, 0.9, 0.75], np.float32)
     mi.Bitmap(sky).write(os.path.join(HERE, "sky_128x64.exr"))
+    # A closed block [-1, 1]^3, faces wound counter-clockwise seen from outside.
+    corners = [(x, y, z) for z in (-1, 1) for y in (-1, 1) for x in (-1, 1)]
+    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    with open(os.path.join(HERE, "block.obj"), "w") as f:
+        f.write("# a closed block, outward counter-clockwise faces (make_refs.py)\n")
+        for c in corners:
+            f.write("v %d %d %d\n" % c)
+        for a_, b, c, d in quads:
+            f.write(f"f {a_ + 1} {b + 1} {c + 1}\nf {a_ + 1} {c + 1} {d + 1}\n")
 
 
 def main():

@@ -287,6 +287,36 @@ fn what_is_not_supported_is_an_error_at_its_element() {
 }
 
 #[test]
+fn a_mesh_needs_normals_mitsuba_and_voltrace_agree_on() {
+    let tri = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    let (_dir, path) = scene(
+        r#"<shape type="obj"><string name="filename" value="t.obj"/></shape>"#,
+        &[("t.obj", tri)],
+    );
+    let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
+    assert!(e.contains("s.xml:8: <shape type=\"obj\">: a mesh without normals: Mitsuba shades it by vertex normals"), "{e}");
+    let (_dir, path) = scene(
+        r#"<shape type="obj"><string name="filename" value="t.obj"/><boolean name="face_normals" value="true"/></shape>"#,
+        &[("t.obj", tri)],
+    );
+    let d = voltrace_mitsuba::read(&path, &[]).unwrap().desc;
+    let SurfaceDesc::Mesh {
+        file, transform, ..
+    } = &d.surfaces[0]
+    else {
+        panic!()
+    };
+    assert!(
+        file.ends_with("t.obj") && std::path::Path::new(file).is_absolute(),
+        "{file}"
+    );
+    assert_eq!(
+        transform.as_ref().unwrap(),
+        &voltrace_scene::desc::TransformDesc::default()
+    );
+}
+
+#[test]
 fn the_film_needs_a_box_filter() {
     let body = SENSOR.replace("<rfilter type=\"box\"/>", "");
     let dir = tempfile::tempdir().unwrap();

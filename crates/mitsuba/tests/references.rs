@@ -244,3 +244,8 @@ fn heterogeneous_vol_grid_with_albedo_grid_matches_mitsuba() {
 fn surfaces_area_light_and_envmap_match_mitsuba() {
     compare("surfaces_area_envmap", 256);
 }
+
+#[test]
+fn mesh_spot_disk_light_and_constvolumes_match_mitsuba() {
+    compare("mesh_spot_disk", 256);
+}

@@ -147,8 +147,25 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             let file = p
                 .file("filename")?
                 .ok_or_else(|| p.error("obj needs <string name=\"filename\">"))?;
-            if p.boolean("face_normals")? == Some(true) {
-                return Err(p.error("face_normals is not supported yet (voltrace uses the file's normals when it has them)"));
+            // Mitsuba shades a mesh by the file's normals, or by vertex normals it
+            // computes where the file has none, unless face_normals; voltrace by the
+            // file's normals, or flat.
+            let face_normals = p.boolean("face_normals")?.unwrap_or(false);
+            let has_normals = std::fs::read_to_string(&file)
+                .map(|t| t.lines().any(|l| l.trim_start().starts_with("vn ")))
+                .unwrap_or(false);
+            if face_normals && has_normals {
+                return Err(p.error(
+                    "face_normals true on a mesh with normals: voltrace shades by the file's normals; \
+                     remove them from the file or set face_normals false",
+                ));
+            }
+            if !face_normals && !has_normals {
+                return Err(p.error(
+                    "a mesh without normals: Mitsuba shades it by vertex normals it computes, \
+                     voltrace flat; give <boolean name=\"face_normals\" value=\"true\"/> (flat \
+                     in both) or normals in the file",
+                ));
             }
             SurfaceDesc::Mesh {
                 file: file.to_string_lossy().into_owned(),
