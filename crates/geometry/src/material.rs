@@ -1,6 +1,9 @@
 //! Surface materials (paper §1: the density "seen in reflections and refractions"):
-//! Lambertian diffuse, perfect mirror, and glass, a smooth dielectric with exact
-//! Fresnel reflectance (pbrt-v4 §9.5). Directions point away from the surface; `n` is
+//! Lambertian diffuse, perfect mirror, glass, a smooth dielectric with exact Fresnel
+//! reflectance (pbrt-v4 §9.5), and thin glass, a pane of it with no thickness: the
+//! light that enters leaves undeflected, after the internal reflections between its two
+//! faces are summed (R' = R + T^2 R / (1 - R^2) = 2R / (1 + R), as Mitsuba's
+//! `thindielectric`). Directions point away from the surface; `n` is
 //! the shading normal as the shape gives it (either side).
 
 use glam::Vec3;
@@ -22,6 +25,14 @@ pub enum Material {
     /// A smooth dielectric: Fresnel reflection and refraction.
     Glass {
         /// Index of refraction inside (outside is 1).
+        ior: f32,
+        /// Transmission colour per channel, in [0, 1].
+        tint: Rgb,
+    },
+    /// A thin pane of dielectric: reflection with the summed reflectance of its two
+    /// faces, and undeflected transmission.
+    ThinGlass {
+        /// Index of refraction of the pane (outside is 1).
         ior: f32,
         /// Transmission colour per channel, in [0, 1].
         tint: Rgb,
@@ -139,11 +150,42 @@ impl Material {
                 });
                 [reflection, refraction]
             }
+            Material::ThinGlass { ior, tint } => {
+                let cos_i = wo.dot(n).abs();
+                let r = fresnel_dielectric(cos_i, 1.0, ior);
+                // The two faces' interreflections: R' = 2R / (1 + R).
+                let r = if r < 1.0 { 2.0 * r / (1.0 + r) } else { 1.0 };
+                let n_f = if wo.dot(n) >= 0.0 { n } else { -n };
+                let reflection = Some(BsdfSample {
+                    wi: reflect(wo, n_f),
+                    weight: Vec3::splat(r),
+                    specular: true,
+                });
+                let transmission = (r < 1.0).then_some(BsdfSample {
+                    wi: -wo,
+                    weight: tint * (1.0 - r),
+                    specular: true,
+                });
+                [reflection, transmission]
+            }
+        }
+    }
+
+    /// The undeflected transmission of thin glass for light along `d` through a pane
+    /// of normal `n` (either side): tint (1 - R'); zero for every other material.
+    pub fn thin_transmission(&self, d: Vec3, n: Vec3) -> Rgb {
+        match *self {
+            Material::ThinGlass { ior, tint } => {
+                let r = fresnel_dielectric(d.dot(n).abs(), 1.0, ior);
+                let r = if r < 1.0 { 2.0 * r / (1.0 + r) } else { 1.0 };
+                tint * (1.0 - r)
+            }
+            _ => Vec3::ZERO,
         }
     }
 
     /// Samples a direction: cosine-weighted for diffuse (on `wo`'s side), one lobe
-    /// chosen by its weight for glass. `u` is uniform in [0, 1)^3.
+    /// chosen by its weight for glass and thin glass. `u` is uniform in [0, 1)^3.
     pub fn sample(&self, wo: Vec3, n: Vec3, u: [f32; 3]) -> Option<BsdfSample> {
         match *self {
             Material::Diffuse { albedo } => {
@@ -160,7 +202,7 @@ impl Material {
                 })
             }
             Material::Mirror { .. } => self.specular_lobes(wo, n)[0],
-            Material::Glass { .. } => {
+            Material::Glass { .. } | Material::ThinGlass { .. } => {
                 let [r, t] = self.specular_lobes(wo, n);
                 let r = r?;
                 let Some(t) = t else { return Some(r) };
@@ -185,6 +227,30 @@ impl Material {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thin_glass_sums_its_faces_and_does_not_deflect() {
+        let pane = Material::ThinGlass {
+            ior: 1.5,
+            tint: Vec3::ONE,
+        };
+        let n = Vec3::Z;
+        // Normal incidence: R = 0.04 per face, R' = 2R / (1 + R) = 0.076923.
+        let [r, t] = pane.specular_lobes(Vec3::Z, n);
+        let (r, t) = (r.unwrap(), t.unwrap());
+        assert!((r.weight.x - 0.08 / 1.04).abs() < 1e-6, "{r:?}");
+        assert_eq!(t.wi, Vec3::NEG_Z);
+        assert_eq!(pane.thin_transmission(Vec3::NEG_Z, n), t.weight);
+        assert!((r.weight.x + t.weight.x - 1.0).abs() < 1e-6);
+        assert_eq!(pane.thin_transmission(Vec3::NEG_Z, n), t.weight);
+        // From the other side and obliquely: the same reflectance, straight through.
+        let wo = Vec3::new(0.6, 0.0, -0.8);
+        let [r2, t2] = pane.specular_lobes(wo, n);
+        let front = pane.specular_lobes(Vec3::new(0.6, 0.0, 0.8), n)[0].unwrap();
+        assert!((r2.unwrap().weight.x - front.weight.x).abs() < 1e-6);
+        assert_eq!(t2.unwrap().wi, -wo);
+        assert!((r2.unwrap().wi - Vec3::new(-0.6, 0.0, -0.8)).length() < 1e-6);
+    }
 
     #[test]
     fn fresnel_at_normal_incidence_and_total_internal_reflection() {

@@ -34,7 +34,7 @@
 //! </scene>"#))?;
 //! let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
 //! assert!(e.ends_with("s.xml:10: <bsdf type=\"plastic\">: bsdf \"plastic\" is not supported yet \
-//!     (supported: diffuse, twosided around diffuse, conductor with material none, dielectric, null)"), "{e}");
+//!     (supported: diffuse, twosided around diffuse, conductor with material none, dielectric, thindielectric, null)"), "{e}");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]

@@ -249,3 +249,8 @@ fn surfaces_area_light_and_envmap_match_mitsuba() {
 fn mesh_spot_disk_light_and_constvolumes_match_mitsuba() {
     compare("mesh_spot_disk", 256);
 }
+
+#[test]
+fn thin_glass_panes_before_fog_match_mitsuba() {
+    compare("thin_glass_fog", 256);
+}

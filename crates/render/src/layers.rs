@@ -364,7 +364,9 @@ pub fn guides(scene: &Scene, settings: &RenderSettings) -> (Vec<Rgb>, Vec<Rgb>) 
                     let colour = match scene.surfaces.materials.get(s.surface as usize) {
                         Some(Material::Diffuse { albedo }) => *albedo,
                         Some(Material::Mirror { reflectance }) => *reflectance,
-                        Some(Material::Glass { tint, .. }) => *tint,
+                        Some(Material::Glass { tint, .. } | Material::ThinGlass { tint, .. }) => {
+                            *tint
+                        }
                         _ => Rgb::ONE,
                     };
                     let facing = if s.shading_n.dot(ray.d) > 0.0 {

@@ -511,11 +511,14 @@ fn march_nodes(
             let p = world_from_grid.transform_point3(g.node(i, j, k));
             let ls = light.sample(p);
             let ray = Ray::new(p, ls.wi);
-            if scene.surfaces.geometry.occluded(&ray, ls.distance) {
+            // Thin glass panes pass light: their (grey) transmission as optical depth.
+            let through = scene.surfaces.transmittance(&ray, ls.distance);
+            if through == Vec3::ZERO {
                 return (OCCLUDED_TAU, 0);
             }
+            let panes = -(through.element_sum() / 3.0).ln();
             let t1 = ls.distance.min(far_distance(scene, &ray));
-            let tau = optical_depth(&scene.media, Media::Grids, &ray, 0.0, t1, h);
+            let tau = panes + optical_depth(&scene.media, Media::Grids, &ray, 0.0, t1, h);
             (tau, (t1 / h).ceil() as u64)
         })
         .collect();

@@ -1,7 +1,15 @@
 //! The surfaces of a scene (paper §1, §3.2: densities ray traced together with other
-//! objects): their geometry, one material each, and the specular recursion limit.
+//! objects): their geometry, one material each, and the specular recursion limit; and
+//! the transmittance of the surfaces along a shadow ray: 0 past an opaque surface or a
+//! glass interface, the undeflected transmission of each thin glass pane it crosses
+//! (Mitsuba treats a thin dielectric's transmission the same way, as a null
+//! interaction that shadow rays pass).
 
+use voltrace_core::{Ray, Rgb};
 use voltrace_geometry::{Geometry, Material};
+
+/// Most thin glass panes a shadow ray passes before it counts as blocked.
+const MAX_PANES: usize = 16;
 
 /// Surfaces and their materials; empty by default.
 #[derive(Clone, Debug, Default)]
@@ -16,5 +24,42 @@ impl Surfaces {
     /// Whether the scene has no surface.
     pub fn is_empty(&self) -> bool {
         self.geometry.is_empty()
+    }
+
+    /// Whether some surface is thin glass (shadow rays pass it).
+    pub fn has_thin_glass(&self) -> bool {
+        self.materials
+            .iter()
+            .any(|m| matches!(m, Material::ThinGlass { .. }))
+    }
+
+    /// The surfaces' transmittance along `ray` (unit direction) up to `t_max`: zero
+    /// past any surface but thin glass, the product of the panes' transmissions
+    /// otherwise (one past none).
+    pub fn transmittance(&self, ray: &Ray, t_max: f32) -> Rgb {
+        if !self.has_thin_glass() {
+            return if self.geometry.occluded(ray, t_max) {
+                Rgb::ZERO
+            } else {
+                Rgb::ONE
+            };
+        }
+        let mut t = Rgb::ONE;
+        let mut r = *ray;
+        let mut left = t_max;
+        for _ in 0..MAX_PANES {
+            let Some(hit) = self.geometry.intersect(&r, left) else {
+                return t;
+            };
+            match self.materials.get(hit.surface as usize) {
+                Some(m @ Material::ThinGlass { .. }) => {
+                    t *= m.thin_transmission(r.d, hit.shading_n)
+                }
+                _ => return Rgb::ZERO,
+            }
+            left -= hit.t;
+            r = Ray::new(hit.p, r.d);
+        }
+        Rgb::ZERO
     }
 }

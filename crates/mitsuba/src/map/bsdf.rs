@@ -1,6 +1,7 @@
 //! BSDFs as voltrace materials: `diffuse` (voltrace's Lambertian, which is two-sided;
 //! `twosided` around it), `conductor` with material `none` (a mirror), `dielectric`
-//! (glass, the ratio of the two indices, named ones from Mitsuba's table), and `null`
+//! (glass, the ratio of the two indices, named ones from Mitsuba's table),
+//! `thindielectric` (voltrace's thin glass, the same ratio), and `null`
 //! (no surface: the shape only bounds a medium).
 
 use crate::error::MitsubaError;
@@ -65,7 +66,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                 two_sided: true,
             }
         }
-        "dielectric" => {
+        "dielectric" | "thindielectric" => {
             let int = ior(p, "int_ior", 1.5046)?;
             let ext = ior(p, "ext_ior", 1.000277)?;
             for name in ["specular_reflectance", "specular_transmittance"] {
@@ -75,10 +76,12 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                     )));
                 }
             }
+            let ior = Some((int / ext) as f32);
             Bsdf::Surface {
-                material: MaterialDesc::Glass {
-                    ior: Some((int / ext) as f32),
-                    tint: None,
+                material: if kind == "dielectric" {
+                    MaterialDesc::Glass { ior, tint: None }
+                } else {
+                    MaterialDesc::ThinGlass { ior, tint: None }
                 },
                 two_sided: true,
             }
@@ -86,7 +89,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
         other => {
             return Err(p.error(format!(
                 "bsdf \"{other}\" is not supported yet (supported: diffuse, twosided around \
-                 diffuse, conductor with material none, dielectric, null)"
+                 diffuse, conductor with material none, dielectric, thindielectric, null)"
             )))
         }
     };

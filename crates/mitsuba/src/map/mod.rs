@@ -157,7 +157,12 @@ fn integrator_of(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             }
             let max_depth = p.integer("max_depth")?.unwrap_or(-1);
             let specular = m.desc.surfaces.iter().any(|s| {
-                matches!(s.material(), MaterialDesc::Mirror { .. } | MaterialDesc::Glass { .. })
+                matches!(
+                    s.material(),
+                    MaterialDesc::Mirror { .. }
+                        | MaterialDesc::Glass { .. }
+                        | MaterialDesc::ThinGlass { .. }
+                )
             });
             if max_depth != -1 && specular {
                 return Err(p.prop_element("max_depth").unwrap_or(p.el).error(format!(

@@ -42,6 +42,7 @@ use std::f32::consts::PI;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 use voltrace_core::{rng::Rng, PhaseFunction, Ray, Rgb};
+use voltrace_geometry::{BsdfSample, Material};
 use voltrace_media::{Light, LightSample};
 
 /// The most scattering events of a path when `max_depth` is unlimited (`None`): 65 536,
@@ -321,6 +322,10 @@ impl PathTracer {
         // The density of the current ray's direction at its last event (`None`: a
         // camera ray or a delta bounce, which light sampling cannot reach).
         let mut last_pdf: Option<f32> = None;
+        // Where that event was: a thin glass pane passed on the way is no event (its
+        // transmission is null, as for shadow rays), so an area light's density is
+        // taken from there.
+        let mut last_vertex = ray.o;
         loop {
             let surface = geometry.intersect(&ray, f32::INFINITY);
             let t_max = surface.map_or(f32::INFINITY, |h| h.t);
@@ -351,7 +356,7 @@ impl PathTracer {
                             let w = match last_pdf {
                                 None => 1.0,
                                 Some(pdf) => {
-                                    let pl = area.pdf(ray.o, h.p, h.n);
+                                    let pl = area.pdf(last_vertex, h.p, h.n);
                                     path_weight(self.strategy, pdf, pl)
                                 }
                             };
@@ -401,14 +406,33 @@ impl PathTracer {
                     lobe_w = w;
                     last_pdf = Some(pdf);
                     ray = Ray::new(p, wi);
+                    last_vertex = p;
                 }
                 Err(hit) => {
-                    // A surface's next-event term is not split: the next medium
-                    // vertex after it is not weighted either.
-                    lobe_w = 1.0;
                     let Some(material) = scene.surfaces.materials.get(hit.surface as usize) else {
                         break;
                     };
+                    // Thin glass: transmitted (with probability 1 - R') the path goes on
+                    // undeflected as if the pane were not there, keeping its last
+                    // event's density and weights, the estimator light sampling's
+                    // shadow rays use; reflected, it is a mirror bounce.
+                    if let Material::ThinGlass { .. } = material {
+                        let t = material.thin_transmission(ray.d, hit.shading_n);
+                        let pt = 1.0
+                            - material.specular_lobes(wo, hit.shading_n)[0]
+                                .map_or(0.0, |r| r.weight.x);
+                        if rng.gen::<f32>() < pt {
+                            beta *= t / pt;
+                            ray = Ray::new(p, ray.d);
+                            // The light-lobe flights stop at surfaces: the next medium
+                            // vertex's next-event term is not weighted against them.
+                            lobe_w = 1.0;
+                            continue;
+                        }
+                    }
+                    // A surface's next-event term is not split: the next medium
+                    // vertex after it is not weighted either.
+                    lobe_w = 1.0;
                     let n = hit.shading_n;
                     if material.is_specular() {
                         // Mirror and glass: follow the sampled lobe; not a scattering event.
@@ -430,7 +454,8 @@ impl PathTracer {
                                 continue;
                             }
                             let shadow = Ray::new(p, ls.wi);
-                            if geometry.occluded(&shadow, ls.distance) {
+                            let through = scene.surfaces.transmittance(&shadow, ls.distance);
+                            if through == Vec3::ZERO {
                                 continue;
                             }
                             let tr = ratio_track(
@@ -451,14 +476,24 @@ impl PathTracer {
                                 ls.pdf,
                                 material.pdf(wo, ls.wi, n),
                             );
-                            l += beta * f * ls.irradiance * (tr * w);
+                            l += beta * f * through * ls.irradiance * (tr * w);
                         }
                         let last = depth >= max_depth;
                         if (last && !environment) || !self.roulette(depth, &mut beta, rng) {
                             break;
                         }
                     }
-                    let Some(bs) = material.sample(wo, n, [rng.gen(), rng.gen(), rng.gen()]) else {
+                    let bs = match material {
+                        // The transmission was taken above: here the pane reflects.
+                        Material::ThinGlass { .. } => {
+                            material.specular_lobes(wo, n)[0].map(|r| BsdfSample {
+                                weight: Vec3::ONE,
+                                ..r
+                            })
+                        }
+                        _ => material.sample(wo, n, [rng.gen(), rng.gen(), rng.gen()]),
+                    };
+                    let Some(bs) = bs else {
                         break;
                     };
                     // Paths that leak through a surface (shading normals) end.
@@ -468,6 +503,7 @@ impl PathTracer {
                     beta *= bs.weight;
                     last_pdf = (!bs.specular).then(|| material.pdf(wo, bs.wi, n));
                     ray = Ray::new(p, bs.wi);
+                    last_vertex = p;
                 }
             }
         }
@@ -516,7 +552,8 @@ impl PathTracer {
                 continue;
             }
             let shadow = Ray::new(p, ls.wi);
-            if scene.surfaces.geometry.occluded(&shadow, ls.distance) {
+            let through = scene.surfaces.transmittance(&shadow, ls.distance);
+            if through == Vec3::ZERO {
                 continue;
             }
             c.shadow_rays += 1;
@@ -542,7 +579,7 @@ impl PathTracer {
             } else {
                 1.0
             };
-            l += ls.irradiance * (phase_value * tr * w / survival);
+            l += through * ls.irradiance * (phase_value * tr * w / survival);
         }
         l
     }

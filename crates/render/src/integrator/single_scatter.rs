@@ -307,11 +307,12 @@ impl<'a> EyeRays<'a> {
                 continue;
             }
             let shadow = Ray::new(hit.p, ls.wi);
-            if scene.surfaces.geometry.occluded(&shadow, ls.distance) {
+            let through = scene.surfaces.transmittance(&shadow, ls.distance);
+            if through == Vec3::ZERO {
                 continue;
             }
             let tau = self.tau_to_light(&shadow, ls.distance, li, counts);
-            l += f * ls.irradiance * (-tau).exp();
+            l += f * through * ls.irradiance * (-tau).exp();
         }
         l
     }

@@ -121,14 +121,15 @@ fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneE
         MaterialDesc::Mirror { albedo } => Ok(Material::Mirror {
             reflectance: unit("albedo", albedo, 1.0)?,
         }),
-        MaterialDesc::Glass { ior, tint } => {
+        MaterialDesc::Glass { ior, tint } | MaterialDesc::ThinGlass { ior, tint } => {
             let ior = ior.unwrap_or(1.5);
             if !(ior.is_finite() && (1.0..=4.0).contains(&ior)) {
                 return Err(src.error(&format!("{at}.ior"), format!("{ior}: must lie in [1, 4]")));
             }
-            Ok(Material::Glass {
-                ior,
-                tint: unit("tint", tint, 1.0)?,
+            let tint = unit("tint", tint, 1.0)?;
+            Ok(match m {
+                MaterialDesc::ThinGlass { .. } => Material::ThinGlass { ior, tint },
+                _ => Material::Glass { ior, tint },
             })
         }
     }
@@ -369,6 +370,30 @@ mod tests {
         .unwrap_err();
         assert!(
             e.starts_with("s.toml:8: surface[0].radius: 0: must be > 0"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn thin_glass_builds_and_checks_its_index() {
+        let s = surfaces_of(
+            "[[surface]]\ntype = \"rectangle\"\ncenter = [0, 0, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\n\
+             material = { type = \"thin_glass\", ior = 1.33, tint = [1, 0.9, 0.8] }",
+        )
+        .unwrap();
+        assert_eq!(
+            s.materials,
+            [Material::ThinGlass {
+                ior: 1.33,
+                tint: Vec3::new(1.0, 0.9, 0.8)
+            }]
+        );
+        let e = surfaces_of(
+            "[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nmaterial = { type = \"thin_glass\", ior = 0.5 }",
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("surface[0].material.ior: 0.5: must lie in [1, 4]"),
             "{e}"
         );
     }

@@ -157,6 +157,14 @@ pub enum MaterialDesc {
         /// Transmission colour in [0, 1]. Default 1.
         tint: Option<Spectrum>,
     },
+    /// `"thin_glass"`: a pane of dielectric with no thickness (undeflected
+    /// transmission, both faces' reflections summed).
+    ThinGlass {
+        /// Index of refraction in [1, 4]. Default 1.5.
+        ior: Option<f32>,
+        /// Transmission colour in [0, 1]. Default 1.
+        tint: Option<Spectrum>,
+    },
 }
 voltrace_toml::impl_by_type!(MaterialDesc);
 
