@@ -20,7 +20,7 @@ import mitsuba as mi
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "crates", "mitsuba", "tests", "data")
-SCENES = ["homogeneous_box", "heterogeneous_vol", "surfaces_area_envmap"]
+SCENES = ["homogeneous_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog"]
 
 p = argparse.ArgumentParser()
 p.add_argument("--spp", type=int, default=256)
@@ -47,11 +47,11 @@ with tempfile.TemporaryDirectory() as tmp:
         if a.images:
             side = np.concatenate([vt, img], axis=1)
             mi.util.write_bitmap(os.path.join(a.images, f"mitsuba_{name}.png"), side.astype(np.float32))
-        samples = a.res * a.res * a.spp
+        samples = vt.shape[0] * vt.shape[1] * a.spp
         rows.append((name, vt_s, mi_s, samples, vt.mean() / img.mean()))
         print(f"{name}: voltrace {vt_s:.2f} s, Mitsuba {mi_s:.2f} s", flush=True)
 print()
-print(f"{a.res}x{a.res}, {a.spp} spp, {os.cpu_count()} threads, Mitsuba {mi.__version__} {a.variant}")
+print(f"width {a.res} (mesh_spot_disk: height 40), {a.spp} spp, {os.cpu_count()} threads, Mitsuba {mi.__version__} {a.variant}")
 print()
 print("| scene | voltrace path (s) | Mitsuba (s) | Mitsuba / voltrace | voltrace Msamples/s | mean voltrace / Mitsuba |")
 print("| --- | --- | --- | --- | --- | --- |")
