@@ -254,3 +254,8 @@ fn mesh_spot_disk_light_and_constvolumes_match_mitsuba() {
 fn thin_glass_panes_before_fog_match_mitsuba() {
     compare("thin_glass_fog", 256);
 }
+
+#[test]
+fn a_medium_inside_a_dielectric_cube_matches_mitsuba() {
+    compare("glass_box_fog", 256);
+}
