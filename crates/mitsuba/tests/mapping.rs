@@ -276,6 +276,20 @@ fn what_is_not_supported_is_an_error_at_its_element() {
         ),
         (r#"<ref id="nothing"/>"#, "8: <ref id=\"nothing\">: no element has id \"nothing\""),
         (
+            r#"<medium type="homogeneous" id="m"/><shape type="sphere"><ref name="exterior" id="m"/></shape>"#,
+            r#"8: <ref name="exterior" id="m">: an exterior medium must be the interior of an axis-aligned cube"#,
+        ),
+        (
+            r#"<medium type="homogeneous" id="m"/><shape type="cube"><bsdf type="null"/><ref name="interior" id="m"/></shape>
+<shape type="sphere"><float name="radius" value="1.5"/><ref name="exterior" id="m"/></shape>"#,
+            r#"9: <ref name="exterior" id="m">: the shape reaches outside the cube whose interior is its exterior medium"#,
+        ),
+        (
+            r#"<medium type="homogeneous" id="m"/><shape type="cube"><bsdf type="null"/><ref name="interior" id="m"/></shape>
+<shape type="sphere"><bsdf type="dielectric"/><ref name="exterior" id="m"/></shape>"#,
+            r#"9: <ref name="exterior" id="m">: an exterior medium is supported around an opaque shape"#,
+        ),
+        (
             r#"<emitter type="spot"><float name="cutoff_angle" value="30"/></emitter>"#,
             r#"8: <emitter type="spot">: a spot whose beam_width (22.5) is less than cutoff_angle (30)"#,
         ),

@@ -259,3 +259,8 @@ fn thin_glass_panes_before_fog_match_mitsuba() {
 fn a_medium_inside_a_dielectric_cube_matches_mitsuba() {
     compare("glass_box_fog", 256);
 }
+
+#[test]
+fn an_opaque_sphere_in_fog_matches_mitsuba() {
+    compare("sphere_in_fog", 256);
+}

@@ -81,6 +81,7 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
         },
         origins: Origins::default(),
         uses_media: false,
+        interiors: Vec::new(),
     };
     // Declarations (an object with an id, used by <ref>) are mapped where used.
     for c in doc.root.children.iter() {
@@ -107,6 +108,17 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
     sensor::sensor(sensor, &mut m)?;
     for (i, e) in root.objects("emitter").enumerate() {
         emitter::emitter(e, &mut m, i)?;
+    }
+    // The media of null or dielectric cubes, with the cube's world box where it stays
+    // axis-aligned: an opaque shape inside one may name it as its exterior.
+    for s in root.objects("shape") {
+        if s.kind()? == "cube" {
+            if let Some(interior) = s.object_named("interior") {
+                let to_world = s.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+                let b = aligned_box(&to_world, DVec3::NEG_ONE, DVec3::ONE);
+                m.interiors.push((interior.el as *const Element, b));
+            }
+        }
     }
     for s in root.objects("shape") {
         shape::shape(s, &mut m)?;
@@ -136,6 +148,9 @@ pub(crate) struct Mapper {
     pub origins: Origins,
     /// Whether a shape holds a medium.
     pub uses_media: bool,
+    /// Each cube's interior medium element (for identity only) and the cube's world
+    /// box, when axis-aligned.
+    pub interiors: Vec<(*const Element, Option<(DVec3, DVec3)>)>,
 }
 
 /// `volpath`, `volpathmis`, `path` (and `moment` around one of them): voltrace's path

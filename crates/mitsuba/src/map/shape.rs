@@ -17,6 +17,7 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
     if p.boolean("flip_normals")? == Some(true) {
         return Err(p.error("flip_normals is not supported yet"));
     }
+    let mut exterior_box = None;
     let surface = match p.object("bsdf")? {
         Some(b) => bsdf(b)?,
         // Mitsuba's default BSDF
@@ -38,11 +39,33 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             Some(Spectrum::Rgb(c))
         }
     };
-    if let Some(ext) = p.object_named("exterior") {
-        return Err(ext.used_at.error(
-            "exterior media are not supported yet: voltrace's media fill boxes of the world; \
-             give each medium as the interior of a cube",
-        ));
+    let exterior = p.object_named("exterior");
+    if let Some(ext) = exterior {
+        let opaque = matches!(
+            &surface,
+            Bsdf::Surface {
+                material: MaterialDesc::Diffuse { .. } | MaterialDesc::Mirror { .. },
+                ..
+            }
+        );
+        if !opaque || p.object_named("interior").is_some() {
+            return Err(ext.used_at.error(
+                "an exterior medium is supported around an opaque shape (diffuse, conductor) \
+                 only: nested media and media around glass are not supported yet",
+            ));
+        }
+        let cube = m
+            .interiors
+            .iter()
+            .find(|(el, _)| std::ptr::eq(*el, ext.el))
+            .map(|(_, b)| *b);
+        let Some(Some((lo, hi))) = cube else {
+            return Err(ext.used_at.error(
+                "an exterior medium must be the interior of an axis-aligned cube of the scene \
+                 (voltrace's media fill boxes; the shape stands inside the box)",
+            ));
+        };
+        exterior_box = Some((lo, hi, ext.used_at));
     }
     if let Some(interior) = p.object_named("interior") {
         if kind != "cube" {
@@ -181,8 +204,41 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             )))
         }
     };
+    if let Some((lo, hi, at)) = exterior_box {
+        // The shape must stand inside the medium's box, as it does inside Mitsuba's.
+        let (a, b) = surface_bounds(&desc).ok_or_else(|| {
+            at.error(format!(
+                "an exterior medium around a {kind} is not supported yet"
+            ))
+        })?;
+        let eps = 1e-4 * (hi - lo).max_element();
+        if (a - lo).min_element() < -eps || (hi - b).min_element() < -eps {
+            return Err(at.error(
+                "the shape reaches outside the cube whose interior is its exterior medium",
+            ));
+        }
+    }
     m.origins
         .add(format!("surface[{}]", m.desc.surfaces.len()), p.el);
     m.desc.surfaces.push(desc);
     p.finish()
+}
+
+/// The world box of a sphere, rectangle, disk or box surface.
+fn surface_bounds(d: &SurfaceDesc) -> Option<(DVec3, DVec3)> {
+    let v = |a: &[f32; 3]| glam::Vec3::from(*a).as_dvec3();
+    match d {
+        SurfaceDesc::Sphere { center, radius, .. } | SurfaceDesc::Disk { center, radius, .. } => {
+            let (c, r) = (v(center), *radius as f64);
+            Some((c - r, c + r))
+        }
+        SurfaceDesc::Rectangle {
+            center, u, v: w, ..
+        } => {
+            let (c, ext) = (v(center), v(u).abs() + v(w).abs());
+            Some((c - ext, c + ext))
+        }
+        SurfaceDesc::Box { min, max, .. } => Some((v(min), v(max))),
+        _ => None,
+    }
 }
