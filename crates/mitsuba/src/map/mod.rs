@@ -82,6 +82,7 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
         origins: Origins::default(),
         uses_media: false,
         interiors: Vec::new(),
+        interior_at: Vec::new(),
     };
     // Declarations (an object with an id, used by <ref>) are mapped where used.
     for c in doc.root.children.iter() {
@@ -117,6 +118,10 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
                 let to_world = s.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
                 let b = aligned_box(&to_world, DVec3::NEG_ONE, DVec3::ONE);
                 m.interiors.push((interior.el as *const Element, b));
+                m.interior_at.push((
+                    interior.el as *const Element,
+                    format!("{} at line {}", interior.el.describe(), interior.el.at.line),
+                ));
             }
         }
     }
@@ -151,6 +156,8 @@ pub(crate) struct Mapper {
     /// Each cube's interior medium element (for identity only) and the cube's world
     /// box, when axis-aligned.
     pub interiors: Vec<(*const Element, Option<(DVec3, DVec3)>)>,
+    /// Each of those media described with its line, for messages.
+    pub interior_at: Vec<(*const Element, String)>,
 }
 
 /// `volpath`, `volpathmis`, `path` (and `moment` around one of them): voltrace's path

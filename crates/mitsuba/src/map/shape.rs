@@ -7,6 +7,7 @@ use super::bsdf::{bsdf, Bsdf};
 use super::{aligned_box, f32x3, transform_desc, Mapper};
 use crate::error::MitsubaError;
 use crate::plugin::Plugin;
+use crate::xml::Element;
 use glam::{DMat3, DMat4, DVec3};
 use voltrace_scene::desc::{MaterialDesc, Spectrum, SurfaceDesc};
 
@@ -218,10 +219,42 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             ));
         }
     }
+    // A surface in or on a medium's box that does not name the medium as its exterior:
+    // Mitsuba takes the rays that leave it to be outside the medium, voltrace inside.
+    if exterior.is_none() {
+        let own = p.object_named("interior").map(|i| i.el as *const Element);
+        if let Some((a, b)) = surface_bounds(&desc) {
+            for (el, bounds) in &m.interiors {
+                let Some((lo, hi)) = bounds else { continue };
+                if Some(*el) == own {
+                    continue;
+                }
+                let eps = 1e-6 * (*hi - *lo).max_element();
+                if (b - *lo).min_element() >= -eps && (*hi - a).min_element() >= -eps {
+                    return Err(p.error(format!(
+                        "the shape is in or touches the box of a medium (the interior of a cube, \
+                         {}) without naming it as its exterior: Mitsuba would take the rays \
+                         leaving the shape to be outside the medium, voltrace inside; give \
+                         <ref name=\"exterior\" id=\"...\"/> (an opaque shape inside), or move \
+                         the shape off the box",
+                        describe_at(*el, m)
+                    )));
+                }
+            }
+        }
+    }
     m.origins
         .add(format!("surface[{}]", m.desc.surfaces.len()), p.el);
     m.desc.surfaces.push(desc);
     p.finish()
+}
+
+/// Where the medium element of `m.interiors` is, for messages.
+fn describe_at(el: *const Element, m: &Mapper) -> String {
+    m.interior_at
+        .iter()
+        .find(|(e, _)| std::ptr::eq(*e, el))
+        .map_or_else(|| "a medium".to_owned(), |(_, d)| d.clone())
 }
 
 /// The world box of a sphere, rectangle, disk or box surface.
