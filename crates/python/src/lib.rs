@@ -40,8 +40,9 @@ struct Scene {
     /// The built scene and the animation frame it was loaded for (camera keyframes and
     /// `{frame}` applied, the seed keyed by the frame), as `voltrace render --frames N`.
     job: RenderJob,
-    /// The scene's text with what `set` changed, from which `set` builds it again.
-    source: EditableScene,
+    /// The scene's text with what `set` changed, from which `set` builds it again
+    /// (`None` for a Mitsuba scene, whose parameters `load_mitsuba` takes).
+    source: Option<EditableScene>,
     /// Whether numpy arrays stand for some of its grids (a dict's): its media cannot be
     /// built again from the text.
     arrays: bool,
@@ -52,7 +53,7 @@ struct Scene {
 }
 
 impl Scene {
-    fn new(source: EditableScene, job: RenderJob, arrays: bool) -> Self {
+    fn new(source: Option<EditableScene>, job: RenderJob, arrays: bool) -> Self {
         Scene {
             job,
             source,
@@ -96,7 +97,11 @@ impl Scene {
             (None, Some(a))
         };
         self.grid_medium(key, index)?;
-        self.source.record(key, toml).map_err(value_error)?;
+        self.source
+            .as_mut()
+            .ok_or_else(|| no_text(key))?
+            .record(key, toml)
+            .map_err(value_error)?;
         let m = self.grid_medium(key, index)?;
         if let Some(k) = kappa {
             m.kappa = k;
@@ -245,8 +250,9 @@ impl Scene {
     ///
     /// `to_toml()` gives the scene's text with the values set.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let arrays = self.arrays;
         let error = |e: voltrace_scene::job::JobError| {
-            if self.arrays {
+            if arrays {
                 dict_error(e)
             } else {
                 value_error(e)
@@ -273,7 +279,8 @@ impl Scene {
                 )));
             }
         }
-        let change = self.source.set(&mut self.job, key, toml).map_err(error)?;
+        let source = self.source.as_mut().ok_or_else(|| no_text(key))?;
+        let change = source.set(&mut self.job, key, toml).map_err(error)?;
         if change != voltrace_scene::edit::Change::View {
             self.lights_changed();
         }
@@ -282,8 +289,8 @@ impl Scene {
 
     /// The scene's TOML text with the values `set` changed: the file's comments and
     /// layout kept; `voltrace render` of it gives this scene's image.
-    fn to_toml(&self) -> String {
-        self.source.text()
+    fn to_toml(&self) -> PyResult<String> {
+        Ok(self.source.as_ref().ok_or_else(|| no_text("to_toml"))?.text())
     }
 
     /// The scene rendered with its own settings, tone-mapped as its PNG: Jupyter shows
@@ -327,6 +334,14 @@ impl Scene {
                 .map_or(String::new(), |f| format!(", frame {f}"))
         )
     }
+}
+
+/// The error of `set` and `to_toml` on a Mitsuba scene, which has no TOML text.
+fn no_text(what: &str) -> PyErr {
+    PyValueError::new_err(format!(
+        "{what}: a Mitsuba scene has no TOML text to change; give its parameters to \
+         load_mitsuba (its <default> names)"
+    ))
 }
 
 /// `medium[i].field` as (i, field).
@@ -410,7 +425,32 @@ fn load_file(
     let (source, job) = py
         .allow_threads(|| EditableScene::load(&path, frame, o))
         .map_err(value_error)?;
-    Ok(Scene::new(source, job, false))
+    Ok(Scene::new(Some(source), job, false))
+}
+
+/// Loads a Mitsuba 3 XML scene (docs/MITSUBA.md); each keyword argument sets one of its
+/// parameters, as `voltrace render scene.xml -D name=value` (`spp=64` overrides
+/// `<default name="spp">`; booleans are written `true` / `false`).
+#[pyfunction]
+#[pyo3(signature = (path, **params))]
+fn load_mitsuba(
+    py: Python<'_>,
+    path: PathBuf,
+    params: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Scene> {
+    let mut defines = Vec::new();
+    for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
+        let value = match v.extract::<bool>() {
+            Ok(b) if v.is_instance_of::<pyo3::types::PyBool>() => b.to_string(),
+            _ => v.str()?.to_string(),
+        };
+        defines.push((k.extract::<String>()?, value));
+    }
+    let loaded = py
+        .allow_threads(|| voltrace_mitsuba::load_with(&path, &defines, |_| {}))
+        .map_err(value_error)?;
+    let job = RenderJob::at_frame(loaded, None, &path).map_err(value_error)?;
+    Ok(Scene::new(None, job, false))
 }
 
 /// Builds a scene from TOML text; `name` names it in errors, relative paths are taken
@@ -421,7 +461,7 @@ fn load_toml(text: &str, base: PathBuf, name: String, frame: Option<usize>) -> P
     let (source, job) =
         EditableScene::from_text(text, Path::new(&name), &base, frame, Overrides::default())
             .map_err(value_error)?;
-    Ok(Scene::new(source, job, false))
+    Ok(Scene::new(Some(source), job, false))
 }
 
 /// A numpy density waiting for its medium.
@@ -770,7 +810,7 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
             },
         }
     }
-    Ok(Scene::new(source, job, arrays))
+    Ok(Scene::new(Some(source), job, arrays))
 }
 
 /// Renders `scene` with `o` and the `layers` (checked names), without the GIL. A
@@ -1325,6 +1365,7 @@ fn _voltrace(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_file, m)?)?;
     m.add_function(wrap_pyfunction!(load_toml, m)?)?;
     m.add_function(wrap_pyfunction!(load_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(load_mitsuba, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(noise, m)?)?;
     m.add_function(wrap_pyfunction!(terrain, m)?)?;

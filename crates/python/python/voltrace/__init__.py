@@ -28,6 +28,9 @@ Functions:
   sequences, particle frames), the camera follows its keyframes, and the seed is keyed
   by the frame. ``load_file``'s other keywords are the command line's overrides,
   applied before the scene is built (as ``--width`` and so on).
+- ``load_mitsuba(path, **params)`` -> ``Scene``: a Mitsuba 3 XML scene (the plugins of
+  docs/MITSUBA.md); each keyword sets one of its ``<default>`` parameters, as
+  ``voltrace render scene.xml -D spp=64``: ``load_mitsuba("s.xml", spp=64)``.
 - ``Scene.set(key, value)`` sets any key of a loaded scene, written as errors write it
   (``"camera.position"``, ``"light[0].direction"``, ``"medium[0].phase.g"``), for the
   renders that follow; the value is checked as loading checks it, and a rejected one
@@ -38,7 +41,8 @@ Functions:
   ``albedo`` change in place, other medium keys build the medium again (a dict whose
   media hold numpy arrays takes only those two). ``Scene.to_toml()`` is the scene's
   text with the values set (the file's comments and layout kept), which ``voltrace
-  render`` renders to the same image. In Jupyter a ``Scene`` shows as its picture
+  render`` renders to the same image (a Mitsuba scene has no such text: give its
+  parameters to ``load_mitsuba``). In Jupyter a ``Scene`` shows as its picture
   (``_repr_png_``: rendered with its own settings, tone-mapped as its PNG).
 - ``render(scene, integrator=None, spp=None, width=None, height=None, seed=None,
   max_depth=None, layers=None, window=None, tile=None, threads=None)`` -> RGBA float32
@@ -93,6 +97,7 @@ from ._voltrace import (  # noqa: F401
     __version__,
     load_dict,
     load_file,
+    load_mitsuba,
     load_toml,
     noise,
     particles_frame,
@@ -108,6 +113,7 @@ __all__ = [
     "Scene",
     "load_dict",
     "load_file",
+    "load_mitsuba",
     "load_toml",
     "noise",
     "particles_frame",

@@ -1,0 +1,277 @@
+//! Shapes: `sphere`, `rectangle`, `disk` and `cube` as voltrace's analytic surfaces,
+//! `obj` as a mesh; an `area` emitter inside one makes it emissive (one-sided, toward
+//! its normal, as Mitsuba's); an `interior` medium inside a cube fills the cube's box
+//! (media.rs).
+
+use super::bsdf::{bsdf, Bsdf};
+use super::{aligned_box, f32x3, transform_desc, Mapper};
+use crate::error::MitsubaError;
+use crate::plugin::Plugin;
+use crate::xml::Element;
+use glam::{DMat3, DMat4, DVec3};
+use voltrace_scene::desc::{MaterialDesc, Spectrum, SurfaceDesc};
+
+pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
+    let kind = p.kind()?;
+    let to_world = p.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+    let at = p.prop_element("to_world").unwrap_or(p.el);
+    if p.boolean("flip_normals")? == Some(true) {
+        return Err(p.error("flip_normals is not supported yet"));
+    }
+    let mut exterior_box = None;
+    let surface = match p.object("bsdf")? {
+        Some(b) => bsdf(b)?,
+        // Mitsuba's default BSDF
+        None => Bsdf::Surface {
+            material: MaterialDesc::Diffuse {
+                albedo: Some(Spectrum::Scalar(0.5)),
+            },
+            two_sided: false,
+        },
+    };
+    let emission = match p.object("emitter")? {
+        None => None,
+        Some(e) => {
+            if e.kind()? != "area" {
+                return Err(e.error("a shape holds an area emitter only"));
+            }
+            let c = e.rgb_or("radiance", [1.0; 3], true)?;
+            e.finish()?;
+            Some(Spectrum::Rgb(c))
+        }
+    };
+    let exterior = p.object_named("exterior");
+    if let Some(ext) = exterior {
+        let opaque = matches!(
+            &surface,
+            Bsdf::Surface {
+                material: MaterialDesc::Diffuse { .. } | MaterialDesc::Mirror { .. },
+                ..
+            }
+        );
+        if !opaque || p.object_named("interior").is_some() {
+            return Err(ext.used_at.error(
+                "an exterior medium is supported around an opaque shape (diffuse, conductor) \
+                 only: nested media and media around glass are not supported yet",
+            ));
+        }
+        let cube = m
+            .interiors
+            .iter()
+            .find(|(el, _)| std::ptr::eq(*el, ext.el))
+            .map(|(_, b)| *b);
+        let Some(Some((lo, hi))) = cube else {
+            return Err(ext.used_at.error(
+                "an exterior medium must be the interior of an axis-aligned cube of the scene \
+                 (voltrace's media fill boxes; the shape stands inside the box)",
+            ));
+        };
+        exterior_box = Some((lo, hi, ext.used_at));
+    }
+    if let Some(interior) = p.object_named("interior") {
+        if kind != "cube" {
+            return Err(interior.used_at.error(format!(
+                "media bounded by a {kind} are not supported yet: only a cube's interior"
+            )));
+        }
+        if let Bsdf::Surface { material, .. } = &surface {
+            if !matches!(material, MaterialDesc::Glass { .. }) {
+                return Err(
+                    p.error("a shape with an interior medium must have a null or dielectric bsdf")
+                );
+            }
+        }
+        if emission.is_some() {
+            return Err(p.error("an emitting cube with an interior medium is not supported"));
+        }
+        super::medium::medium(interior, &to_world, at, m)?;
+        m.uses_media = true;
+    }
+    let Bsdf::Surface {
+        material,
+        two_sided,
+    } = surface
+    else {
+        if emission.is_some() {
+            return Err(p.error("an emitting shape with a null bsdf is not supported"));
+        }
+        // A null surface draws nothing: it bounds its medium (or nothing at all).
+        return p.finish();
+    };
+    let open = matches!(kind, "rectangle" | "disk");
+    if open && !two_sided && matches!(material, MaterialDesc::Diffuse { .. }) {
+        return Err(p.error(format!(
+            "a one-sided diffuse {kind}: Mitsuba's is black seen from behind, voltrace's \
+             diffuse is two-sided; wrap the bsdf in <bsdf type=\"twosided\">"
+        )));
+    }
+    let normal_of = |local: DVec3| {
+        let n = DMat3::from_mat4(to_world).inverse().transpose() * local;
+        n.normalize()
+    };
+    let desc = match kind {
+        "sphere" => {
+            let c = p.vector("center")?.unwrap_or(DVec3::ZERO);
+            let r = p.float_or("radius", 1.0)?;
+            let (s, _, _) = crate::transform::split_trs(&to_world)
+                .filter(|(s, _, _)| (s.abs().max_element() - s.abs().min_element()) < 1e-6 * s.abs().max_element())
+                .ok_or_else(|| at.error("a sphere's to_world must scale uniformly"))?;
+            SurfaceDesc::Sphere {
+                center: f32x3(to_world.transform_point3(c)),
+                radius: (r * s.x.abs()) as f32,
+                material,
+                emission,
+            }
+        }
+        "rectangle" | "disk" => {
+            let c = to_world.transform_point3(DVec3::ZERO);
+            let mut u = to_world.transform_vector3(DVec3::X);
+            let mut v = to_world.transform_vector3(DVec3::Y);
+            let n = normal_of(DVec3::Z);
+            if u.cross(v).dot(n) < 0.0 {
+                std::mem::swap(&mut u, &mut v);
+            }
+            if kind == "rectangle" {
+                SurfaceDesc::Rectangle {
+                    center: f32x3(c),
+                    u: f32x3(u),
+                    v: f32x3(v),
+                    material,
+                    emission,
+                    two_sided: false,
+                }
+            } else {
+                let (lu, lv) = (u.length(), v.length());
+                if (lu - lv).abs() > 1e-6 * lu || u.dot(v).abs() > 1e-6 * lu * lv {
+                    return Err(at.error("a disk's to_world must keep it circular (no elliptical disks)"));
+                }
+                SurfaceDesc::Disk {
+                    center: f32x3(c),
+                    normal: f32x3(n),
+                    radius: lu as f32,
+                    material,
+                    emission,
+                    two_sided: false,
+                }
+            }
+        }
+        "cube" => {
+            if emission.is_some() {
+                return Err(p.error("an emitting cube is not supported yet (voltrace's box does not emit)"));
+            }
+            let (lo, hi) = aligned_box(&to_world, DVec3::NEG_ONE, DVec3::ONE)
+                .ok_or_else(|| at.error("a cube surface must stay axis-aligned (rotated cubes are not supported yet)"))?;
+            SurfaceDesc::Box {
+                min: f32x3(lo),
+                max: f32x3(hi),
+                material,
+            }
+        }
+        "obj" => {
+            let file = p
+                .file("filename")?
+                .ok_or_else(|| p.error("obj needs <string name=\"filename\">"))?;
+            // Mitsuba shades a mesh by the file's normals, or by vertex normals it
+            // computes where the file has none, unless face_normals; voltrace by the
+            // file's normals, or flat.
+            let face_normals = p.boolean("face_normals")?.unwrap_or(false);
+            let has_normals = std::fs::read_to_string(&file)
+                .map(|t| t.lines().any(|l| l.trim_start().starts_with("vn ")))
+                .unwrap_or(false);
+            if face_normals && has_normals {
+                return Err(p.error(
+                    "face_normals true on a mesh with normals: voltrace shades by the file's normals; \
+                     remove them from the file or set face_normals false",
+                ));
+            }
+            if !face_normals && !has_normals {
+                return Err(p.error(
+                    "a mesh without normals: Mitsuba shades it by vertex normals it computes, \
+                     voltrace flat; give <boolean name=\"face_normals\" value=\"true\"/> (flat \
+                     in both) or normals in the file",
+                ));
+            }
+            SurfaceDesc::Mesh {
+                file: file.to_string_lossy().into_owned(),
+                transform: Some(transform_desc(&to_world, at)?),
+                material,
+                emission,
+                two_sided: false,
+            }
+        }
+        other => {
+            return Err(p.error(format!(
+                "shape \"{other}\" is not supported yet (supported: sphere, rectangle, disk, cube, obj)"
+            )))
+        }
+    };
+    if let Some((lo, hi, at)) = exterior_box {
+        // The shape must stand inside the medium's box, as it does inside Mitsuba's.
+        let (a, b) = surface_bounds(&desc).ok_or_else(|| {
+            at.error(format!(
+                "an exterior medium around a {kind} is not supported yet"
+            ))
+        })?;
+        let eps = 1e-4 * (hi - lo).max_element();
+        if (a - lo).min_element() < -eps || (hi - b).min_element() < -eps {
+            return Err(at.error(
+                "the shape reaches outside the cube whose interior is its exterior medium",
+            ));
+        }
+    }
+    // A surface in or on a medium's box that does not name the medium as its exterior:
+    // Mitsuba takes the rays that leave it to be outside the medium, voltrace inside.
+    if exterior.is_none() {
+        let own = p.object_named("interior").map(|i| i.el as *const Element);
+        if let Some((a, b)) = surface_bounds(&desc) {
+            for (el, bounds) in &m.interiors {
+                let Some((lo, hi)) = bounds else { continue };
+                if Some(*el) == own {
+                    continue;
+                }
+                let eps = 1e-6 * (*hi - *lo).max_element();
+                if (b - *lo).min_element() >= -eps && (*hi - a).min_element() >= -eps {
+                    return Err(p.error(format!(
+                        "the shape is in or touches the box of a medium (the interior of a cube, \
+                         {}) without naming it as its exterior: Mitsuba would take the rays \
+                         leaving the shape to be outside the medium, voltrace inside; give \
+                         <ref name=\"exterior\" id=\"...\"/> (an opaque shape inside), or move \
+                         the shape off the box",
+                        describe_at(*el, m)
+                    )));
+                }
+            }
+        }
+    }
+    m.origins
+        .add(format!("surface[{}]", m.desc.surfaces.len()), p.el);
+    m.desc.surfaces.push(desc);
+    p.finish()
+}
+
+/// Where the medium element of `m.interiors` is, for messages.
+fn describe_at(el: *const Element, m: &Mapper) -> String {
+    m.interior_at
+        .iter()
+        .find(|(e, _)| std::ptr::eq(*e, el))
+        .map_or_else(|| "a medium".to_owned(), |(_, d)| d.clone())
+}
+
+/// The world box of a sphere, rectangle, disk or box surface.
+fn surface_bounds(d: &SurfaceDesc) -> Option<(DVec3, DVec3)> {
+    let v = |a: &[f32; 3]| glam::Vec3::from(*a).as_dvec3();
+    match d {
+        SurfaceDesc::Sphere { center, radius, .. } | SurfaceDesc::Disk { center, radius, .. } => {
+            let (c, r) = (v(center), *radius as f64);
+            Some((c - r, c + r))
+        }
+        SurfaceDesc::Rectangle {
+            center, u, v: w, ..
+        } => {
+            let (c, ext) = (v(center), v(u).abs() + v(w).abs());
+            Some((c - ext, c + ext))
+        }
+        SurfaceDesc::Box { min, max, .. } => Some((v(min), v(max))),
+        _ => None,
+    }
+}
