@@ -237,11 +237,11 @@ fn write_outputs(files: &[PathBuf], film: &Film, loaded: &LoadedScene) -> Result
     for f in files {
         if crate::output::extension(f) == "png" {
             staged.write(f, |t| {
-                stops.set(Some(write_png(t, film, loaded)?));
+                stops.set(Some(loaded.write_png(t, film)?));
                 Ok(())
             })?;
         } else {
-            staged.write(f, |t| write_exr_of(t, film, loaded))?;
+            staged.write(f, |t| Ok(loaded.write_exr(t, film)?))?;
         }
     }
     staged.commit()?;
@@ -698,73 +698,4 @@ pub fn render_complete(loaded: &LoadedScene, quiet: bool) -> Result<(Film, Rende
         return Err(crate::Interrupted("interrupted".into()).into());
     }
     Ok(out)
-}
-
-/// The linear EXR: RGBA, plus the variance layer when the integrator estimated one and
-/// the film's optional layers, as `[output]` says (half, compression), the film's
-/// window placed in the whole image (the data window of a `--window` or `--tile`
-/// render).
-fn write_exr_of(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<()> {
-    let [x0, y0, _, _] = loaded.settings.pixel_window();
-    let options = voltrace_image::ExrOptions {
-        position: [x0, y0],
-        display: Some([loaded.settings.width, loaded.settings.height]),
-        ..loaded.output.exr_options()
-    };
-    write_exr_with(path, film, &options)
-}
-
-/// The EXR of `film` with `options`.
-fn write_exr_with(path: &Path, film: &Film, options: &voltrace_image::ExrOptions) -> Result<()> {
-    let mut variance: Vec<(String, Vec<f32>)> = Vec::new();
-    if let Some(v) = &film.variance {
-        for (c, name) in ["variance.R", "variance.G", "variance.B"]
-            .iter()
-            .enumerate()
-        {
-            variance.push((name.to_string(), v.iter().map(|p| p[c]).collect()));
-        }
-    }
-    let channels: Vec<(&str, &[f32])> = variance
-        .iter()
-        .chain(&film.layers)
-        .map(|(n, v)| (n.as_str(), v.as_slice()))
-        .collect();
-    voltrace_image::write_exr_with(
-        path,
-        film.width,
-        film.height,
-        &film.to_rgba(),
-        &channels,
-        options,
-    )?;
-    Ok(())
-}
-
-/// The PNG, as `[output]` says; returns the exposure applied, in stops. With alpha, a
-/// constant backdrop (no sky, no surfaces) is taken out of the colour, so that the
-/// media alone are over a transparent background.
-fn write_png(path: &Path, film: &Film, loaded: &LoadedScene) -> Result<f32> {
-    let [x0, y0, _, _] = loaded.settings.pixel_window();
-    let options = voltrace_image::DisplayOptions {
-        origin: [x0, y0],
-        ..loaded.output.display_options()
-    };
-    let rgb: Vec<[f32; 3]> = film
-        .rgb
-        .iter()
-        .zip(&film.alpha)
-        .map(|(c, a)| match options.alpha {
-            true => loaded.scene.without_backdrop(*c, *a).to_array(),
-            false => c.to_array(),
-        })
-        .collect();
-    Ok(voltrace_image::write_png_with(
-        path,
-        film.width,
-        film.height,
-        &rgb,
-        Some(&film.alpha),
-        &options,
-    )?)
 }

@@ -39,6 +39,7 @@ mod checks;
 pub mod desc;
 pub mod edit;
 mod error;
+mod images;
 pub mod job;
 pub mod particles;
 

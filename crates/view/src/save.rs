@@ -42,8 +42,8 @@ pub fn save(
         err(&toml, &e)
     })?;
     let loaded = session.loaded();
-    write_png(&png, film, loaded).map_err(|e| err(&png, &e))?;
-    write_exr(&exr, film, loaded).map_err(|e| err(&exr, &e))?;
+    loaded.write_png(&png, film).map_err(|e| err(&png, &e))?;
+    loaded.write_exr(&exr, film).map_err(|e| err(&exr, &e))?;
     let mut command = format!("voltrace render {} -o {}", toml.display(), png.display());
     let size = session.size();
     if let Some(w) = size.width {
@@ -56,72 +56,4 @@ pub fn save(
         command.push_str(&format!(" --frames {f}"));
     }
     Ok((vec![toml, png, exr], command))
-}
-
-/// The PNG as `voltrace render` writes it: the scene's `[output]`, and with alpha a
-/// constant backdrop taken out of the colour.
-fn write_png(
-    path: &Path,
-    film: &Film,
-    loaded: &voltrace_scene::LoadedScene,
-) -> Result<(), voltrace_image::ImageError> {
-    let options = loaded.output.display_options();
-    let scene = &loaded.scene;
-    let backdrop_only = !scene.has_environment() && scene.surfaces.is_empty();
-    let rgb: Vec<[f32; 3]> = if options.alpha && backdrop_only {
-        film.rgb
-            .iter()
-            .zip(&film.alpha)
-            .map(|(c, a)| {
-                (*c - scene.background * (1.0 - a))
-                    .max(voltrace_core::Rgb::ZERO)
-                    .to_array()
-            })
-            .collect()
-    } else {
-        film.rgb.iter().map(|c| c.to_array()).collect()
-    };
-    voltrace_image::write_png_with(
-        path,
-        film.width,
-        film.height,
-        &rgb,
-        Some(&film.alpha),
-        &options,
-    )
-    .map(|_| ())
-}
-
-/// The EXR as `voltrace render` writes it: RGBA and the variance when estimated.
-fn write_exr(
-    path: &Path,
-    film: &Film,
-    loaded: &voltrace_scene::LoadedScene,
-) -> Result<(), voltrace_image::ImageError> {
-    let options = voltrace_image::ExrOptions {
-        position: [0, 0],
-        display: Some([loaded.settings.width, loaded.settings.height]),
-        ..loaded.output.exr_options()
-    };
-    let mut variance: Vec<(String, Vec<f32>)> = Vec::new();
-    if let Some(v) = &film.variance {
-        for (c, name) in ["variance.R", "variance.G", "variance.B"]
-            .iter()
-            .enumerate()
-        {
-            variance.push((name.to_string(), v.iter().map(|p| p[c]).collect()));
-        }
-    }
-    let channels: Vec<(&str, &[f32])> = variance
-        .iter()
-        .map(|(n, v)| (n.as_str(), v.as_slice()))
-        .collect();
-    voltrace_image::write_exr_with(
-        path,
-        film.width,
-        film.height,
-        &film.to_rgba(),
-        &channels,
-        &options,
-    )
 }
