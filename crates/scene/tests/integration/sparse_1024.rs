@@ -55,8 +55,38 @@ irradiance = 4.0
 density = { type = "constant" }
 "#;
 
+/// Set in the child process that runs a memory test alone.
+const ALONE: &str = "VOLTRACE_MEMORY_TEST_ALONE";
+
+/// Whether this process runs the test `name` alone (the resident memory is the whole
+/// process's: a memory test measures in a process of its own, not beside the other
+/// tests of this binary running at the same time). In the test harness's own process it
+/// runs `name` alone in a child, checks that it passed, and returns false.
+pub(crate) fn alone(name: &str) -> bool {
+    if std::env::var_os(ALONE).is_some() {
+        return true;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([name, "--exact", "--nocapture", "--test-threads=1"])
+        .env(ALONE, "1")
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    eprintln!("{text}");
+    assert!(out.status.success(), "{name} alone failed:\n{text}");
+    assert!(
+        text.contains("1 passed"),
+        "{name} did not run alone:\n{text}"
+    );
+    false
+}
+
 #[test]
 fn a_1024_cubed_grid_with_two_percent_active_renders_in_little_memory() {
+    if !alone("sparse_1024::a_1024_cubed_grid_with_two_percent_active_renders_in_little_memory") {
+        return;
+    }
     let before = rss();
     let start = Instant::now();
     // Bricks that touch a sphere, voxel values at the cell centres (in voxel units)

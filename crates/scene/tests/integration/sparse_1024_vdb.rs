@@ -24,6 +24,11 @@ fn rss() -> Option<u64> {
 
 #[test]
 fn a_1024_cubed_vdb_with_two_percent_active_loads_sparse_and_renders() {
+    if !crate::sparse_1024::alone(
+        "sparse_1024_vdb::a_1024_cubed_vdb_with_two_percent_active_loads_sparse_and_renders",
+    ) {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("spheres.vdb");
     // Leaves touching a sphere; voxel centres at integer index points
