@@ -220,18 +220,21 @@ impl EditableScene {
             let loaded = build_without_media(&desc, &src, &self.base)?;
             Ok::<_, SceneError>((desc, loaded))
         })();
-        let (desc, mut loaded) = match built {
+        let (desc, loaded) = match built {
             Ok(b) => b,
             Err(e) => return Err((e.into(), media)),
         };
-        loaded.scene.media = match media {
+        // The frame's camera and seed first (they do not depend on the media), so that
+        // an error there still gives the kept media back
+        let mut job = match RenderJob::at_frame(loaded, self.frame, &self.file) {
+            Ok(job) => job,
+            Err(e) => return Err((e, media)),
+        };
+        job.loaded.scene.media = match media {
             Some(m) => m,
             None => build_media(&desc, &src, &self.base).map_err(|e| (e.into(), None))?,
         };
-        match RenderJob::at_frame(loaded, self.frame, &self.file) {
-            Ok(job) => Ok(job),
-            Err(e) => Err((e, None)),
-        }
+        Ok(job)
     }
 }
 
