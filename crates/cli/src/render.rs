@@ -267,7 +267,7 @@ fn image_warnings(film: &Film, loaded: &LoadedScene) -> Vec<String> {
         );
     }
     let scene = &loaded.scene;
-    if loaded.output.alpha && (scene.has_environment() || !scene.surfaces.is_empty()) {
+    if loaded.output.alpha && scene.constant_backdrop().is_none() {
         out.push(
             "PNG alpha covers the media only: the sky or environment and the surfaces \
              stay in the colour, and a surface seen without a medium in front is \
