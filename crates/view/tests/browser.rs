@@ -45,6 +45,25 @@ fn free_port() -> u16 {
         .port()
 }
 
+/// A headless Chromium session through a chromedriver of its own (kept running by the
+/// returned guard), with a window of `size` ("W,H").
+async fn session(exe: &Path, size: &str) -> (Driver, fantoccini::Client) {
+    let (driver, port) = start_driver(exe);
+    let mut caps = serde_json::Map::new();
+    caps.insert(
+        "goog:chromeOptions".into(),
+        serde_json::json!({"args": ["--headless=new", "--no-sandbox", "--disable-gpu",
+            "--disable-dev-shm-usage", format!("--window-size={size}")]}),
+    );
+    let http = hyper_util::client::legacy::connect::HttpConnector::new();
+    let c = ClientBuilder::new(http)
+        .capabilities(caps)
+        .connect(&format!("http://127.0.0.1:{port}"))
+        .await
+        .expect("a WebDriver session");
+    (driver, c)
+}
+
 /// Starts chromedriver and waits until it accepts connections.
 fn start_driver(exe: &Path) -> (Driver, u16) {
     let port = free_port();
@@ -175,19 +194,7 @@ async fn the_page_renders_orbits_moves_the_sun_and_saves() {
         },
     })
     .unwrap();
-    let (_driver, port) = start_driver(&exe);
-    let mut caps = serde_json::Map::new();
-    caps.insert(
-        "goog:chromeOptions".into(),
-        serde_json::json!({"args": ["--headless=new", "--no-sandbox", "--disable-gpu",
-            "--disable-dev-shm-usage", "--window-size=900,640"]}),
-    );
-    let http = hyper_util::client::legacy::connect::HttpConnector::new();
-    let c = ClientBuilder::new(http)
-        .capabilities(caps)
-        .connect(&format!("http://127.0.0.1:{port}"))
-        .await
-        .expect("a WebDriver session");
+    let (_driver, c) = session(&exe, "900,640").await;
     c.goto(&server.url()).await.unwrap();
 
     // The image appears: not black
@@ -337,19 +344,7 @@ async fn guide_screenshot() {
         },
     })
     .unwrap();
-    let (_driver, port) = start_driver(&exe);
-    let mut caps = serde_json::Map::new();
-    caps.insert(
-        "goog:chromeOptions".into(),
-        serde_json::json!({"args": ["--headless=new", "--no-sandbox", "--disable-gpu",
-            "--disable-dev-shm-usage", "--window-size=840,560"]}),
-    );
-    let http = hyper_util::client::legacy::connect::HttpConnector::new();
-    let c = ClientBuilder::new(http)
-        .capabilities(caps)
-        .connect(&format!("http://127.0.0.1:{port}"))
-        .await
-        .expect("a WebDriver session");
+    let (_driver, c) = session(&exe, "840,560").await;
     c.goto(&server.url()).await.unwrap();
     wait_done(&c, 0).await;
     screenshot(&c, &artefacts, "guide.png").await;
