@@ -44,12 +44,17 @@ struct Sums {
 /// `cancel` becomes true, rows not yet started are skipped and a row in progress drops
 /// the pass it was in (checked between pixels); the film then holds, in each row, the
 /// mean of the whole passes that row received (none: zero radiance, alpha 0).
+/// `on_pass` is called after each pass but the last, unless interrupted, with the image
+/// of the samples done and their number: the image a render of that many samples gives
+/// only when they are all of `spp`, since the sub-pixel strata are spread over `spp`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>(
     camera: &Camera,
     settings: &RenderSettings,
     variance: bool,
     progress: &(dyn Fn(usize) + Sync),
     cancel: &AtomicBool,
+    on_pass: &mut dyn FnMut(&Film, usize),
     sample: impl Fn(&Ray, &mut rng::Rng, &mut S, &mut C) -> (Rgb, f32) + Sync,
 ) -> (Film, C, Completion) {
     // The image is w x h; the film is the window [x0, x1) x [y0, y1) of it.
@@ -116,12 +121,26 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
         if cancel.load(Ordering::Relaxed) {
             break;
         }
+        if pass + 1 < passes {
+            on_pass(&film_of(&sums, &row_samples, fw, variance), k1);
+        }
     }
     let samples = row_samples.iter().copied().min().unwrap_or(0);
     let completion = Completion {
         samples,
         interrupted: samples < spp,
     };
+    (
+        film_of(&sums, &row_samples, fw, variance),
+        total,
+        completion,
+    )
+}
+
+/// The film of the sums so far: each pixel's mean over its row's samples, with the
+/// variance of that mean when `variance` is asked for.
+fn film_of(sums: &[Sums], row_samples: &[usize], fw: usize, variance: bool) -> Film {
+    let fh = row_samples.len();
     let mut rgb = vec![Vec3::ZERO; fw * fh];
     let mut alpha = vec![0.0f32; fw * fh];
     // The variance is always estimated (it is cheap) and kept only when asked for.
@@ -144,19 +163,14 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
         };
         var[i] = Vec3::new(v(0), v(1), v(2));
     }
-    let variance = variance.then_some(var);
-    (
-        Film {
-            width: fw,
-            height: fh,
-            rgb,
-            alpha,
-            variance,
-            layers: Vec::new(),
-        },
-        total,
-        completion,
-    )
+    Film {
+        width: fw,
+        height: fh,
+        rgb,
+        alpha,
+        variance: variance.then_some(var),
+        layers: Vec::new(),
+    }
 }
 
 /// Sub-pixel offsets for one pixel: the centre for one sample, otherwise N-rooks
@@ -204,6 +218,7 @@ mod tests {
             true,
             &|_| {},
             &cancel,
+            &mut |_, _| {},
             |_, _, _: &mut (), _: &mut u64| {
                 if calls.fetch_add(1, Ordering::Relaxed) == 10 {
                     cancel.store(true, Ordering::Relaxed);
@@ -220,5 +235,67 @@ mod tests {
         assert_eq!((done.samples, done.interrupted), (0, true));
         assert!(film.rgb.iter().all(|&c| c == Vec3::ZERO));
         assert!(film.alpha.iter().all(|&a| a == 0.0));
+    }
+
+    /// After each pass but the last the hook gets the mean of each pixel's first k
+    /// samples (sample k draws from the stream keyed by (seed, x, y, k)), and the last
+    /// pass's film is the whole render's.
+    #[test]
+    fn each_pass_shows_the_mean_of_the_samples_done() {
+        let camera = crate::scene::test_scene::camera();
+        let settings = RenderSettings {
+            width: 5,
+            height: 3,
+            spp: 8,
+            ..RenderSettings::default()
+        };
+        let draw = |_: &Ray, rng: &mut rng::Rng, _: &mut (), _: &mut u64| {
+            (Rgb::splat(rng.gen::<f32>()), 0.0)
+        };
+        let mut seen = Vec::new();
+        let never = AtomicBool::new(false);
+        let (film, _, done) = render_pixels(
+            &camera,
+            &settings,
+            true,
+            &|_| {},
+            &never,
+            &mut |f, k| seen.push((k, f.clone())),
+            draw,
+        );
+        assert_eq!(done.samples, 8);
+        assert_eq!(
+            seen.iter().map(|(k, _)| *k).collect::<Vec<_>>(),
+            (1..8).collect::<Vec<_>>()
+        );
+        let mean = |x: usize, y: usize, k: usize| {
+            let sum: f64 = (0..k)
+                .map(|s| {
+                    rng::stream(settings.seed, &[x as u64, y as u64, s as u64]).gen::<f32>() as f64
+                })
+                .sum();
+            (sum / k as f64) as f32
+        };
+        for (k, f) in seen.iter().chain([(8, film.clone())].iter()) {
+            for (y, x) in [(0, 0), (1, 3), (2, 4)] {
+                assert_eq!(
+                    f.pixel(x, y)[0],
+                    mean(x, y, *k),
+                    "pixel ({x}, {y}) at {k} samples"
+                );
+            }
+            assert!(f.variance.as_ref().is_some_and(|v| *k == 1 || v[0].x > 0.0));
+        }
+        // The same render without a hook gives the same last film
+        let (bare, _, _) = render_pixels(
+            &camera,
+            &settings,
+            true,
+            &|_| {},
+            &never,
+            &mut |_, _| {},
+            draw,
+        );
+        assert_eq!(bare.rgb, film.rgb);
     }
 }

@@ -26,10 +26,11 @@ use std::time::Instant;
 /// The most sockets open at once; more are refused (503).
 pub const MAX_CLIENTS: usize = 32;
 
-/// The largest WebSocket message read at all (1 MiB); longer ones close the socket
-/// (close code 1009). Messages over [`protocol::MAX_MESSAGE_BYTES`] up to this get an
+/// The largest WebSocket message read at all (16 MiB, 0.5 GiB over [`MAX_CLIENTS`]);
+/// longer ones close the socket (close code 1009), since a message is read whole before
+/// it can be refused. Messages over [`protocol::MAX_MESSAGE_BYTES`] up to this get an
 /// error reply and the socket stays open.
-pub const MAX_FRAME_BYTES: usize = 1 << 20;
+pub const MAX_FRAME_BYTES: usize = 16 << 20;
 
 /// The page, with `{{TOKEN}}` where the run's token goes.
 const PAGE: &str = include_str!("page.html");

@@ -413,6 +413,30 @@ impl Session {
         Ok(p)
     }
 
+    /// Pass 1 for `settings`, or `None` when `cancel` stopped it; `path` has none.
+    fn prepared_for(
+        &mut self,
+        settings: &RenderSettings,
+        cancel: &AtomicBool,
+        reused: &mut Vec<String>,
+        rebuilt: &mut Vec<String>,
+    ) -> Result<Option<Arc<Prepared>>, SessionError> {
+        settings.validate()?;
+        let integrator = &self.loaded.integrator;
+        let p = if matches!(integrator, Integrator::Path(_)) {
+            integrator
+                .prepare(&self.loaded.scene, settings, cancel)
+                .map(Arc::new)?
+        } else {
+            voltrace_render::check_step_length(&self.loaded.scene, settings)?;
+            match self.prepared(settings, cancel, reused, rebuilt) {
+                Err(SessionError::Render(RenderError::Interrupted(_))) => return Ok(None),
+                r => r?,
+            }
+        };
+        Ok(Some(p))
+    }
+
     /// Renders one image of the current scene with `settings` (pass 1 and P1's
     /// solution from the cache where they are still valid). `None`: cancelled.
     fn render_with(
@@ -422,35 +446,16 @@ impl Session {
         reused: &mut Vec<String>,
         rebuilt: &mut Vec<String>,
     ) -> Result<Option<Film>, SessionError> {
-        settings.validate()?;
-        let integrator = self.loaded.integrator.clone();
-        if !matches!(integrator, Integrator::Path(_)) {
-            voltrace_render::check_step_length(&self.loaded.scene, settings)?;
-        }
-        let interrupted =
-            |e: &SessionError| matches!(e, SessionError::Render(RenderError::Interrupted(_)));
-        let (film, stats) = match &integrator {
-            Integrator::Path(_) => {
-                match integrator.render_interruptible(&self.loaded.scene, settings, &|_| {}, cancel)
-                {
-                    Err(RenderError::Interrupted(_)) => return Ok(None),
-                    r => r?,
-                }
-            }
-            _ => {
-                let prepared = match self.prepared(settings, cancel, reused, rebuilt) {
-                    Err(e) if interrupted(&e) => return Ok(None),
-                    r => r?,
-                };
-                integrator.render_prepared(
-                    &prepared,
-                    &self.loaded.scene,
-                    settings,
-                    &|_| {},
-                    cancel,
-                )?
-            }
+        let Some(prepared) = self.prepared_for(settings, cancel, reused, rebuilt)? else {
+            return Ok(None);
         };
+        let (film, stats) = self.loaded.integrator.render_prepared(
+            &prepared,
+            &self.loaded.scene,
+            settings,
+            &|_| {},
+            cancel,
+        )?;
         Ok((!stats.interrupted).then_some(film))
     }
 
@@ -495,8 +500,15 @@ impl Session {
         if matches!(self.loaded.integrator, Integrator::P1(_)) {
             rebuilt.push("single scattering only".into());
         }
-        let (film, stats) =
-            SingleScatter.eye_pass_with(scene, settings, &pass, None, &|_| {}, cancel);
+        let (film, stats) = SingleScatter.eye_pass_with(
+            scene,
+            settings,
+            &pass,
+            None,
+            &|_| {},
+            cancel,
+            &mut |_, _| {},
+        );
         Ok((!stats.interrupted).then_some(film))
     }
 
@@ -548,50 +560,65 @@ impl Session {
                 return Ok(false);
             }
         }
-        let rounds: Vec<usize> = if is_path {
-            let t = full.spp;
-            let mut r = vec![(t / 16).max(1), (t / 4).max(1), t];
-            r.dedup();
-            r
-        } else {
-            vec![full.spp]
+        // The full frame, shown after its first pass of samples and again each time
+        // the samples done reach 4 times those last shown (or 2 s after them): for
+        // `path` about 1/16, 1/4 and all of `spp`, accumulated in one render.
+        let (mut reused, mut rebuilt) = (Vec::new(), Vec::new());
+        let t = Instant::now();
+        let Some(prepared) = self.prepared_for(&full, cancel, &mut reused, &mut rebuilt)? else {
+            return Ok(false);
         };
-        for (i, &spp) in rounds.iter().enumerate() {
-            let settings = RenderSettings { spp, ..full };
-            let (mut reused, mut rebuilt) = (Vec::new(), Vec::new());
-            let t = Instant::now();
-            let Some(film) = self.render_with(&settings, cancel, &mut reused, &mut rebuilt)? else {
-                return Ok(false);
-            };
-            let took = ms(t);
-            let last = i + 1 == rounds.len();
-            let eye_only = rebuilt.is_empty();
-            // What an earlier stage of this update computed was not kept for it
-            reused.retain(|r| !update_rebuilt.iter().any(|b| b.starts_with(r.as_str())));
-            update_rebuilt.append(&mut rebuilt);
-            if last {
-                let name = self.loaded.integrator.name();
-                let pass_ms = self.cache.pass_ms.filter(|_| !eye_only).unwrap_or(0.0);
-                self.cache.eye_ms.retain(|(n, _)| *n != name);
-                self.cache.eye_ms.push((name, (took - pass_ms).max(0.0)));
-                self.finished = Some(film.clone());
+        let eye_only = rebuilt.is_empty();
+        // What an earlier stage of this update computed was not kept for it
+        reused.retain(|r| !update_rebuilt.iter().any(|b| b.starts_with(r.as_str())));
+        update_rebuilt.append(&mut rebuilt);
+        let (mut shown, mut shown_at, mut stopped) = (0usize, Instant::now(), false);
+        let mut on_pass = |film: &Film, samples: usize| {
+            let due = shown == 0 || samples >= 4 * shown || shown_at.elapsed().as_secs_f64() >= 2.0;
+            if stopped || !due {
+                return;
             }
-            let stage = if i == 0 { "full" } else { "refine" };
+            let stage = if shown == 0 { "full" } else { "refine" };
+            let settings = RenderSettings {
+                spp: samples,
+                ..full
+            };
             let info = self.info(
                 stage,
                 &settings,
-                &film,
-                took,
-                reused,
+                film,
+                ms(t),
+                reused.clone(),
                 update_rebuilt.clone(),
-                last,
+                false,
             );
-            let png = self.png(&film);
-            if !emit(Stage { png, info }) {
-                return Ok(false);
-            }
+            (shown, shown_at) = (samples, Instant::now());
+            stopped = !emit(Stage {
+                png: self.png(film),
+                info,
+            });
+        };
+        let (film, stats) = self.loaded.integrator.render_prepared_progressive(
+            &prepared,
+            &self.loaded.scene,
+            &full,
+            &|_| {},
+            cancel,
+            &mut on_pass,
+        )?;
+        if stopped || stats.interrupted {
+            return Ok(false);
         }
-        Ok(true)
+        let took = ms(t);
+        let name = self.loaded.integrator.name();
+        let pass_ms = self.cache.pass_ms.filter(|_| !eye_only).unwrap_or(0.0);
+        self.cache.eye_ms.retain(|(n, _)| *n != name);
+        self.cache.eye_ms.push((name, (took - pass_ms).max(0.0)));
+        self.finished = Some(film.clone());
+        let stage = if shown == 0 { "full" } else { "refine" };
+        let info = self.info(stage, &full, &film, took, reused, update_rebuilt, true);
+        let png = self.png(&film);
+        Ok(emit(Stage { png, info }))
     }
 
     /// The header of an image.
@@ -750,6 +777,45 @@ bounds = { min = [0.0, 0.0, 0.0], max = [1.0, 1.0, 0.5] }
             .iter()
             .any(|r| r.starts_with("light pass")));
         assert!(stages[1].done && !stages[0].done);
+    }
+
+    /// `path` shows its samples as they accumulate in one render: the images come at
+    /// 1, 4 and 16 of 16 samples, and the last is the whole render's bit for bit.
+    #[test]
+    fn path_accumulates_its_samples_into_the_whole_render() {
+        let (_dir, mut s) = open();
+        let op = Op::Integrator {
+            name: crate::protocol::IntegratorName::Path,
+            spp: Some(16),
+        };
+        s.apply(&op).unwrap();
+        let mut stages = Vec::new();
+        s.render(&AtomicBool::new(false), &mut |stage| {
+            stages.push(stage.info);
+            true
+        })
+        .unwrap();
+        let got: Vec<(&str, usize, usize)> = stages
+            .iter()
+            .map(|i| (i.stage.as_str(), i.width, i.spp))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                ("coarse", 4, 1),
+                ("full", 16, 1),
+                ("refine", 16, 4),
+                ("refine", 16, 16)
+            ]
+        );
+        let shown = s.final_film().unwrap();
+        let whole = s
+            .loaded
+            .integrator
+            .render(&s.loaded.scene, &s.loaded.settings, &|_| {})
+            .unwrap();
+        assert_eq!(shown.rgb, whole.rgb);
+        assert_eq!(shown.variance, whole.variance);
     }
 
     #[test]

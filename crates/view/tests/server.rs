@@ -139,6 +139,8 @@ fn malformed_and_oversized_messages_get_errors_and_the_socket_stays_open() {
     assert!(error(&mut c).starts_with("malformed message"));
     c.send_text(&"x".repeat(100_000)).unwrap();
     assert!(error(&mut c).contains("at most 8192"), "oversized");
+    c.send_text(&"x".repeat(3 << 20)).unwrap();
+    assert!(error(&mut c).contains("at most 8192"), "3 MiB");
     c.send_binary(vec![0u8; 1000]).unwrap();
     assert!(error(&mut c).starts_with("binary messages are not accepted"));
     c.send_text(r#"{"op": {"type": "medium", "medium": 0, "kappa": -1}}"#)

@@ -115,7 +115,7 @@ impl Integrator {
         }
         match self {
             Integrator::SingleScatter(i) => i.render(scene, settings, progress, cancel),
-            Integrator::Path(i) => Ok(i.render(scene, settings, progress, cancel)),
+            Integrator::Path(i) => Ok(i.render(scene, settings, progress, cancel, &mut |_, _| {})),
             Integrator::P1(p1) => p1.render(scene, settings, progress, cancel),
         }
     }

@@ -260,12 +260,15 @@ impl std::ops::AddAssign for Counts {
 }
 
 impl PathTracer {
+    /// Renders `scene`, calling `on_pass` with the image of the samples done after
+    /// each pass but the last (see [`Integrator::render_prepared_progressive`]).
     pub(crate) fn render(
         &self,
         scene: &Scene,
         settings: &RenderSettings,
         progress: &(dyn Fn(usize) + Sync),
         cancel: &AtomicBool,
+        on_pass: &mut dyn FnMut(&Film, usize),
     ) -> (Film, RenderStats) {
         let start = Instant::now();
         let (film, counts, done) = render_pixels(
@@ -274,6 +277,7 @@ impl PathTracer {
             true,
             progress,
             cancel,
+            on_pass,
             |ray, rng, s: &mut Scratch, c| self.li(scene, settings.specular_depth, ray, rng, s, c),
         );
         let stats = RenderStats {
@@ -1014,8 +1018,8 @@ mod tests {
         for (w, tau) in HIGH_ALBEDO {
             let scene = sun_slab(tau, w, MU0);
             let pt = PathTracer::default();
-            let (a, _) = pt.render(&scene, &settings(21), &|_| {}, &cancel);
-            let (b, _) = pt.render(&scene, &settings(22), &|_| {}, &cancel);
+            let (a, _) = pt.render(&scene, &settings(21), &|_| {}, &cancel, &mut |_, _| {});
+            let (b, _) = pt.render(&scene, &settings(22), &|_| {}, &cancel, &mut |_, _| {});
             let (va, vb) = (a.variance.unwrap(), b.variance.unwrap());
             let z: Vec<f64> = (0..a.rgb.len())
                 .map(|i| (a.rgb[i].x - b.rgb[i].x) as f64 / ((va[i].x + vb[i].x) as f64).sqrt())

@@ -100,6 +100,31 @@ impl Integrator {
         progress: &(dyn Fn(usize) + Sync),
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
+        self.render_prepared_progressive(
+            prepared,
+            scene,
+            settings,
+            progress,
+            cancel,
+            &mut |_, _| {},
+        )
+    }
+
+    /// As [`Integrator::render_prepared`], calling `on_pass` after each pass of samples
+    /// but the last (up to 16 passes, each a share of `spp` for every pixel) with the
+    /// image of the samples done and their number: a progressive render whose last
+    /// image is the whole render's. An intermediate image is unbiased but not the image
+    /// a render of that many samples gives (its sub-pixel strata are spread over
+    /// `spp`).
+    pub fn render_prepared_progressive(
+        &self,
+        prepared: &Prepared,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: &(dyn Fn(usize) + Sync),
+        cancel: &AtomicBool,
+        on_pass: &mut dyn FnMut(&Film, usize),
+    ) -> Result<(Film, RenderStats), RenderError> {
         settings.validate()?;
         if !self.fits(prepared, scene, settings) {
             return Err(RenderError::Settings {
@@ -110,9 +135,11 @@ impl Integrator {
             });
         }
         let (film, stats) = match (&prepared.work, self) {
-            (Work::Nothing, Integrator::Path(i)) => i.render(scene, settings, progress, cancel),
+            (Work::Nothing, Integrator::Path(i)) => {
+                i.render(scene, settings, progress, cancel, on_pass)
+            }
             (Work::SingleScatter(pass), Integrator::SingleScatter(i)) => {
-                i.eye_pass_with(scene, settings, pass, None, progress, cancel)
+                i.eye_pass_with(scene, settings, pass, None, progress, cancel, on_pass)
             }
             (
                 Work::P1 {
@@ -140,6 +167,7 @@ impl Integrator {
                     Some(solution),
                     progress,
                     cancel,
+                    on_pass,
                 );
                 let stats = RenderStats {
                     p1_dims: Some(solution.dims()),

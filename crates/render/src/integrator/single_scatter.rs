@@ -70,7 +70,15 @@ impl SingleScatter {
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
         let (pass, light_pass_seconds) = timed_light_pass(scene, settings, cancel)?;
-        let (film, stats) = self.eye_pass_with(scene, settings, &pass, None, progress, cancel);
+        let (film, stats) = self.eye_pass_with(
+            scene,
+            settings,
+            &pass,
+            None,
+            progress,
+            cancel,
+            &mut |_, _| {},
+        );
         Ok((
             film,
             RenderStats {
@@ -97,11 +105,14 @@ impl SingleScatter {
             None,
             progress,
             &AtomicBool::new(false),
+            &mut |_, _| {},
         )
     }
 
     /// Pass 2, adding the multiply-scattered light of a P1 solution when given; stops
-    /// early (keeping the samples done) once `cancel` is set.
+    /// early (keeping the samples done) once `cancel` is set. `on_pass` gets the image
+    /// of the samples done after each pass but the last.
+    #[allow(clippy::too_many_arguments)]
     pub fn eye_pass_with(
         &self,
         scene: &Scene,
@@ -110,6 +121,7 @@ impl SingleScatter {
         p1: Option<&P1Solution>,
         progress: &(dyn Fn(usize) + Sync),
         cancel: &AtomicBool,
+        on_pass: &mut dyn FnMut(&Film, usize),
     ) -> (Film, RenderStats) {
         let start = Instant::now();
         // P1 lights the medium without a uniform sky it takes as ambient light.
@@ -128,6 +140,7 @@ impl SingleScatter {
             false,
             progress,
             cancel,
+            on_pass,
             |ray, _rng, scratch: &mut Scratch, c: &mut Counts| eye.li(ray, 0, scratch, c),
         );
         let stats = RenderStats {

@@ -355,8 +355,15 @@ impl P1 {
         let start = Instant::now();
         let solution = self.solve_interruptible(scene, &pass, cancel)?;
         let solve_seconds = start.elapsed().as_secs_f64();
-        let (film, stats) =
-            SingleScatter.eye_pass_with(scene, settings, &pass, Some(&solution), progress, cancel);
+        let (film, stats) = SingleScatter.eye_pass_with(
+            scene,
+            settings,
+            &pass,
+            Some(&solution),
+            progress,
+            cancel,
+            &mut |_, _| {},
+        );
         let solver = Some((solution.iterations, solution.residual));
         Ok((
             film,
