@@ -39,6 +39,19 @@ impl MajorantGrid {
         block: usize,
         bounds: Bounds3,
     ) -> Result<Self, GridError> {
+        Self::build_with_apron(dims, data, block, bounds, 1)
+    }
+
+    /// [`MajorantGrid::build`] for a field whose value at a point weights the samples up
+    /// to `apron` voxels beyond its cell's lower corner (1 for trilinear, 2 for a cubic
+    /// B-spline), each block's maximum taken over that many voxels around it.
+    pub fn build_with_apron(
+        dims: [usize; 3],
+        data: &[f32],
+        block: usize,
+        bounds: Bounds3,
+        apron: usize,
+    ) -> Result<Self, GridError> {
         super::check_len(dims, data.len())?;
         if block == 0 {
             return Err(GridError::MajorantBlock { block });
@@ -46,8 +59,8 @@ impl MajorantGrid {
         let bdims = dims.map(|n| n.div_ceil(block));
         let mut max = vec![0.0f32; bdims[0] * bdims[1] * bdims[2]];
         let range = |b: usize, n: usize| {
-            let lo = (b * block).saturating_sub(1);
-            let hi = ((b + 1) * block).min(n - 1);
+            let lo = (b * block).saturating_sub(apron);
+            let hi = ((b + 1) * block + apron - 1).min(n - 1);
             lo..=hi
         };
         // One plane of blocks per task (a maximum does not depend on the order).
@@ -87,6 +100,15 @@ impl MajorantGrid {
     pub(crate) fn rebound(&mut self, bounds: Bounds3) {
         self.cell *= bounds.extent() / self.bounds.extent();
         self.bounds = bounds;
+    }
+
+    /// The same blocks with every maximum times `factor` (>= 1): the majorant of the
+    /// field multiplied by a factor of at most that.
+    pub fn scaled(mut self, factor: f32) -> Self {
+        for m in &mut self.max {
+            *m *= factor;
+        }
+        self
     }
 
     /// Bytes held by the block maxima.

@@ -12,12 +12,14 @@ mod dense;
 mod lattice;
 mod majorant;
 pub mod npy;
+pub mod refined;
 pub mod sparse;
 pub mod vol;
 
 pub use dense::DenseGrid;
 pub use lattice::trilinear_chunk;
 pub use majorant::{MajorantGrid, MajorantSegment};
+pub use refined::{DetailNoise, Reconstruction, RefinedGrid};
 pub use sparse::{SparseGrid, SparseGridBuilder};
 
 use crate::math::Bounds3;
@@ -207,6 +209,14 @@ pub enum GridError {
         /// The error.
         source: std::io::Error,
     },
+    /// A parameter of a grid's lookup is out of its range.
+    #[error("{name} = {message}")]
+    Parameter {
+        /// The parameter.
+        name: &'static str,
+        /// Its value and what is wrong.
+        message: String,
+    },
     /// A file is not in the format expected.
     #[error("{}: {message}", path.display())]
     Format {
@@ -224,6 +234,8 @@ pub enum DensityGrid {
     Dense(DenseGrid),
     /// 8³ bricks where there is something, one background brick elsewhere.
     Sparse(SparseGrid),
+    /// A dense or sparse grid seen through a tricubic lookup and/or detail noise.
+    Refined(Box<RefinedGrid>),
 }
 
 impl DensityGrid {
@@ -233,15 +245,61 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.sample(p),
             DensityGrid::Sparse(g) => g.sample(p),
+            DensityGrid::Refined(g) => g.sample(p),
         }
+    }
+
+    /// The density at lattice coordinate `u` (cell centres at integers; see
+    /// [`DensityGrid::lattice_from_medium`]): [`DensityGrid::sample`] without the map.
+    #[inline]
+    pub fn sample_lattice(&self, u: Vec3) -> f32 {
+        match self {
+            DensityGrid::Dense(g) => g.sample_lattice(u),
+            DensityGrid::Sparse(g) => g.sample_lattice(u),
+            DensityGrid::Refined(g) => g.sample_lattice(u),
+        }
+    }
+
+    /// The map from medium space to lattice coordinates, `u = p * scale + offset`, as
+    /// `(scale, offset)`.
+    pub fn lattice_from_medium(&self) -> (Vec3, Vec3) {
+        match self {
+            DensityGrid::Dense(g) => g.lattice_from_medium(),
+            DensityGrid::Sparse(g) => g.lattice_from_medium(),
+            DensityGrid::Refined(g) => g.base().lattice_from_medium(),
+        }
+    }
+
+    /// This grid seen through `reconstruction` and `detail` (itself when trilinear
+    /// without detail).
+    pub fn refined(
+        self,
+        reconstruction: Reconstruction,
+        detail: Option<DetailNoise>,
+    ) -> Result<Self, GridError> {
+        if reconstruction == Reconstruction::Trilinear && detail.is_none() {
+            return Ok(match self {
+                DensityGrid::Refined(r) => r.base().clone(),
+                g => g,
+            });
+        }
+        Ok(DensityGrid::Refined(Box::new(RefinedGrid::new(
+            self,
+            reconstruction,
+            detail,
+        )?)))
     }
 
     /// The same voxels over the box `bounds`: the grid stretched per axis (a scale
     /// folded into the medium space, so that its transform is rigid).
     pub fn with_bounds(mut self, bounds: Bounds3) -> Result<Self, GridError> {
+        if let DensityGrid::Refined(g) = self {
+            return Ok(DensityGrid::Refined(Box::new(g.with_bounds(bounds)?)));
+        }
         let (lattice, majorant) = match &mut self {
             DensityGrid::Dense(g) => g.parts_mut(),
             DensityGrid::Sparse(g) => g.parts_mut(),
+            DensityGrid::Refined(_) => unreachable!("refined grids return above"),
         };
         *lattice = Lattice::new(lattice.dims, bounds)?;
         majorant.rebound(bounds);
@@ -253,6 +311,7 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.bounds(),
             DensityGrid::Sparse(g) => g.bounds(),
+            DensityGrid::Refined(g) => g.base().bounds(),
         }
     }
 
@@ -261,6 +320,7 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.dims(),
             DensityGrid::Sparse(g) => g.dims(),
+            DensityGrid::Refined(g) => g.base().dims(),
         }
     }
 
@@ -269,6 +329,7 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.voxel_size(),
             DensityGrid::Sparse(g) => g.voxel_size(),
+            DensityGrid::Refined(g) => g.base().voxel_size(),
         }
     }
 
@@ -277,6 +338,7 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.max_value(),
             DensityGrid::Sparse(g) => g.max_value(),
+            DensityGrid::Refined(g) => g.max_value(),
         }
     }
 
@@ -285,6 +347,7 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.majorant(),
             DensityGrid::Sparse(g) => g.majorant(),
+            DensityGrid::Refined(g) => g.majorant(),
         }
     }
 
@@ -293,6 +356,7 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.value(x, y, z),
             DensityGrid::Sparse(g) => g.value(x, y, z),
+            DensityGrid::Refined(g) => g.base().value(x, y, z),
         }
     }
 
@@ -301,14 +365,16 @@ impl DensityGrid {
         match self {
             DensityGrid::Dense(g) => g.memory_bytes(),
             DensityGrid::Sparse(g) => g.memory_bytes(),
+            DensityGrid::Refined(g) => g.memory_bytes(),
         }
     }
 
-    /// `"dense"` or `"sparse"`.
+    /// `"dense"` or `"sparse"` (of a refined grid, its base's).
     pub fn layout(&self) -> &'static str {
         match self {
             DensityGrid::Dense(_) => "dense",
             DensityGrid::Sparse(_) => "sparse",
+            DensityGrid::Refined(g) => g.base().layout(),
         }
     }
 }

@@ -171,6 +171,8 @@ fn placed(
         blackbody_scale: None,
         bounds: Some(bounds),
         transform,
+        interpolation: Default::default(),
+        detail: None,
     })
 }
 

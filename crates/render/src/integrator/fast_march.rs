@@ -81,10 +81,7 @@ impl<'a> FastMarch<'a> {
         if medium.emits() || medium.albedo_grid.is_some() || scene.lights.len() > MAX_FAST_LIGHTS {
             return None;
         }
-        let (scale, offset) = match &*medium.density {
-            DensityGrid::Dense(g) => g.lattice_from_medium(),
-            DensityGrid::Sparse(g) => g.lattice_from_medium(),
-        };
+        let (scale, offset) = medium.density.lattice_from_medium();
         let lattice_from_world = Affine3A::from_translation(offset)
             * Affine3A::from_scale(scale)
             * *medium.medium_from_world();
@@ -171,7 +168,7 @@ impl<'a> FastMarch<'a> {
                 let marched = march(runs, step, min_transmittance, &mut samples);
                 (marched, samples.density_lookups, samples.light_lookups)
             }
-            DensityGrid::Sparse(g) => {
+            g => {
                 let density = |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| {
                     for (i, out) in out.iter_mut().enumerate() {
                         *out = g.sample_lattice(Vec3::new(u[0][i], u[1][i], u[2][i]));

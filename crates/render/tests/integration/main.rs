@@ -14,6 +14,7 @@ mod p1;
 mod p1_forward;
 mod path;
 mod properties;
+mod refined;
 mod robustness;
 mod sky;
 mod surfaces;

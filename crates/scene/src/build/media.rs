@@ -4,12 +4,13 @@
 use super::density::{density, Fill, GridSource};
 use super::transform::{split_scale, transform};
 use crate::checks::{colour, non_negative, vec3};
-use crate::desc::{BoundsDesc, DensityDesc, MediumDesc, PhaseDesc, Spectrum};
+use crate::desc::{BoundsDesc, DensityDesc, InterpolationDesc, MediumDesc, PhaseDesc, Spectrum};
 use crate::error::{SceneError, Source};
 use glam::Vec3;
 use std::path::Path;
+use voltrace_core::grid::{DetailNoise, Reconstruction};
 use voltrace_core::phase::TwoLobeError;
-use voltrace_core::{Bounds3, DensityGrid, PhaseFunction};
+use voltrace_core::{Bounds3, DensityGrid, GridError, PhaseFunction};
 use voltrace_media::{AnalyticMedium, GridMedium, Medium, MediumError, Profile};
 
 /// The medium `m`, whose table is at `at` (`medium[1]`); files are read from `base`.
@@ -68,6 +69,7 @@ pub(crate) fn medium(
         }
         None => (grid, transform),
     };
+    let grid = refine(grid, m, src, at)?;
     // Per-voxel albedo and emission grids fill the density's box
     let b = grid.bounds();
     let box_desc = BoundsDesc {
@@ -122,6 +124,32 @@ pub(crate) fn medium(
     Ok(Medium::Grid(medium))
 }
 
+/// The density seen through the medium's `interpolation` and `detail`.
+fn refine(
+    grid: DensityGrid,
+    m: &MediumDesc,
+    src: &Source,
+    at: &str,
+) -> Result<DensityGrid, SceneError> {
+    let reconstruction = match m.interpolation {
+        InterpolationDesc::Trilinear => Reconstruction::Trilinear,
+        InterpolationDesc::Tricubic => Reconstruction::Tricubic,
+    };
+    let detail = m
+        .detail
+        .map(|d| {
+            DetailNoise::new(d.amplitude, d.size, d.octaves, d.seed).map_err(|e| match e {
+                GridError::Parameter { name, .. } => {
+                    src.error(&format!("{at}.detail.{name}"), e.to_string())
+                }
+                e => src.error(&format!("{at}.detail"), e.to_string()),
+            })
+        })
+        .transpose()?;
+    grid.refined(reconstruction, detail)
+        .map_err(|e| src.error(&format!("{at}.interpolation"), e.to_string()))
+}
+
 /// The phase function of `phase = { type, ... }` at `at`; a table file is read from
 /// `base`. Errors name the key at fault (`{at}.g1`, `{at}.diameter`, `{at}.file`, ...);
 /// a bad table's message names the table file and its line.
@@ -165,6 +193,11 @@ fn analytic(
         ("temperature_grid", m.temperature_grid.is_some()),
         ("blackbody_scale", m.blackbody_scale.is_some()),
         ("transform", m.transform.is_some()),
+        (
+            "interpolation",
+            m.interpolation != InterpolationDesc::Trilinear,
+        ),
+        ("detail", m.detail.is_some()),
     ];
     if let Some((key, _)) = grid_only.iter().find(|(_, p)| *p) {
         return Err(src.error(

@@ -33,6 +33,43 @@ pub struct MediumDesc {
     pub bounds: Option<BoundsDesc>,
     /// Placement in the world.
     pub transform: Option<TransformDesc>,
+    /// The density between voxel centres: `"trilinear"` (default) or `"tricubic"`.
+    #[serde(default)]
+    pub interpolation: InterpolationDesc,
+    /// Procedural detail multiplying the density.
+    pub detail: Option<DetailDesc>,
+}
+
+/// `interpolation = "trilinear" | "tricubic"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterpolationDesc {
+    /// Trilinear between the 2 x 2 x 2 nearest voxel centres.
+    #[default]
+    Trilinear,
+    /// The interpolating cubic B-spline over the 4 x 4 x 4 nearest.
+    Tricubic,
+}
+
+/// `detail = { amplitude = 0.5, size = 0.02, octaves = 4, seed = 0 }`: the density
+/// times `max(0, 1 + amplitude n)`, `n` an fBm of Perlin noise in [-1, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetailDesc {
+    /// Strength, in (0, 4].
+    pub amplitude: f32,
+    /// Feature size of the coarsest octave, scene units (> 0).
+    pub size: f32,
+    /// Octaves, 1 to 8. Default 4.
+    #[serde(default = "four")]
+    pub octaves: u32,
+    /// Seed. Default 0.
+    #[serde(default)]
+    pub seed: u32,
+}
+
+fn four() -> u32 {
+    4
 }
 
 fn albedo() -> Spectrum {

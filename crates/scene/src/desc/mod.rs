@@ -17,7 +17,7 @@ mod surfaces;
 pub use camera::{CameraDesc, CameraType, KeyframeDesc};
 pub use density::{DensityDesc, EnvelopeDesc, FileDensity, Layout, NoiseDesc, ParticleField};
 pub use lights::LightDesc;
-pub use media::{MediumDesc, PhaseDesc};
+pub use media::{DetailDesc, InterpolationDesc, MediumDesc, PhaseDesc};
 pub use render::{OutputDesc, RenderDesc, ToneCurve};
 pub use surfaces::{MaterialDesc, SurfaceDesc, TerrainDesc};
 
