@@ -1,5 +1,5 @@
 //! A grid's density seen through a finer lookup than trilinear interpolation, for
-//! detail below the voxel (docs/THEORY.md §3, "Density lookups"):
+//! detail below the voxel (docs/THEORY.md §2.2, "Finer lookups"):
 //!
 //! - **Tricubic reconstruction**: the interpolating cubic B-spline through the voxel
 //!   values (Unser 1999, "Splines: a perfect fit for signal and image processing";
