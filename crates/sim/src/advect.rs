@@ -201,6 +201,46 @@ impl Lattices {
             trilinear(w, nx, ny, c[0], c[1], f[2]),
         ]
     }
+
+    /// Where the flow that reaches `p` after `dt` started (midpoint rule), m.
+    #[inline(always)]
+    fn backtrace(&self, u: &[f64], v: &[f64], w: &[f64], p: [f64; 3], dt: f64) -> [f64; 3] {
+        let v1 = self.velocity(u, v, w, p);
+        let mid = [0, 1, 2].map(|a| p[a] - 0.5 * dt * v1[a]);
+        let v2 = self.velocity(u, v, w, mid);
+        [0, 1, 2].map(|a| p[a] - dt * v2[a])
+    }
+}
+
+/// Where the flow that reaches sample `c` of the faces normal to axis `a` started, m:
+/// the face moves back by the mean displacement (`disp`, one per axis, cell-centred)
+/// of the two cells beside it, the one cell at a wall (`periodic`: axis `a` wraps).
+#[inline(always)]
+fn face_departure(
+    n: [usize; 3],
+    h: f64,
+    periodic: bool,
+    disp: [&[f64]; 3],
+    a: usize,
+    c: [usize; 3],
+) -> [f64; 3] {
+    let [nx, ny, _] = n;
+    let na = n[a];
+    // The cells below and above the face along a
+    let (lo, hi) = match c[a] {
+        0 if periodic => (na - 1, 0),
+        0 => (0, 0),
+        x if x == na => (na - 1, na - 1),
+        x => (x - 1, x),
+    };
+    let (mut cl, mut ch) = (c, c);
+    cl[a] = lo;
+    ch[a] = hi;
+    let il = (cl[2] * ny + cl[1]) * nx + cl[0];
+    let ih = (ch[2] * ny + ch[1]) * nx + ch[0];
+    let mut p = c.map(|x| x as f64 + 0.5);
+    p[a] -= 0.5;
+    [0, 1, 2].map(|b| p[b] * h - 0.5 * (disp[b][il] + disp[b][ih]))
 }
 
 /// [`semi_lagrangian`] into `outs` (fields of the same shape as `sources`, whose
@@ -243,11 +283,7 @@ pub fn semi_lagrangian_into(
                 let row = j * nx;
                 for i in 0..nx {
                     let p = [(i as f64 + off[0]) * h, y, z];
-                    // Midpoint (RK2) backtrace
-                    let v1 = lat.velocity(u, v, w, p);
-                    let mid = [0, 1, 2].map(|a| p[a] - 0.5 * dt * v1[a]);
-                    let v2 = lat.velocity(u, v, w, mid);
-                    let x = [0, 1, 2].map(|a| p[a] - dt * v2[a]);
+                    let x = lat.backtrace(u, v, w, p, dt);
                     let (f, c) = lat.weights(x);
                     let [wx, wy, wz] = Lattices::pick(face, &f, &c);
                     for (o, src) in layer.iter_mut().zip(&srcs) {
@@ -275,6 +311,24 @@ pub fn semi_lagrangian_mac(
     dt: f64,
     centred: &[&Field],
     centred_out: &mut [&mut Field],
+    wind_out: [&mut Field; 3],
+    disp: &mut [Field; 3],
+) {
+    let wind = [vel.u, vel.v, vel.w];
+    semi_lagrangian_mac_of(domain, vel, dt, centred, centred_out, wind, wind_out, disp);
+}
+
+/// [`semi_lagrangian_mac`] carrying the face fields `wind` (one per axis, on its faces)
+/// by `vel`, which need not be the same wind (MacCormack's backward step carries the
+/// forward step's result by the old wind).
+#[allow(clippy::too_many_arguments)]
+fn semi_lagrangian_mac_of(
+    domain: &Domain,
+    vel: &Velocity<'_>,
+    dt: f64,
+    centred: &[&Field],
+    centred_out: &mut [&mut Field],
+    wind: [&Field; 3],
     wind_out: [&mut Field; 3],
     disp: &mut [Field; 3],
 ) {
@@ -350,11 +404,10 @@ pub fn semi_lagrangian_mac(
     // The faces: the mean displacement of their two cells, one lookup each
     let dd = [&disp[0].data[..], &disp[1].data[..], &disp[2].data[..]];
     for (a, out) in wind_out.into_iter().enumerate() {
-        let src = [&vel.u, &vel.v, &vel.w][a];
+        let src = wind[a];
         assert!(out.dims == src.dims && src.face == Some(a));
         let [fx, fy, _] = out.dims;
         let periodic = lat.periodic[a];
-        let na = domain.n[a];
         let sd = &src.data[..];
         out.data
             .par_chunks_mut(fx * fy)
@@ -363,28 +416,188 @@ pub fn semi_lagrangian_mac(
             .for_each(|(k, os)| {
                 for j in 0..fy {
                     for i in 0..fx {
-                        let c = [i, j, k];
-                        // The cells below and above the face along a
-                        let (lo, hi) = match c[a] {
-                            0 if periodic => (na - 1, 0),
-                            0 => (0, 0),
-                            x if x == na => (na - 1, na - 1),
-                            x => (x - 1, x),
-                        };
-                        let (mut cl, mut ch) = (c, c);
-                        cl[a] = lo;
-                        ch[a] = hi;
-                        let il = (cl[2] * ny + cl[1]) * nx + cl[0];
-                        let ih = (ch[2] * ny + ch[1]) * nx + ch[0];
-                        let mut p = [i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5];
-                        p[a] -= 0.5;
-                        let x = [0, 1, 2].map(|b| p[b] * h - 0.5 * (dd[b][il] + dd[b][ih]));
+                        let x = face_departure(domain.n, h, periodic, dd, a, [i, j, k]);
                         let (f, cw) = lat.weights(x);
                         let [wx, wy, wz] = Lattices::pick(Some(a), &f, &cw);
                         os[j * fx + i] = trilinear(sd, fx, fy, wx, wy, wz);
                     }
                 }
             });
+    }
+}
+
+/// The range `(min, max)` of the eight samples of `d` that [`trilinear`] with these
+/// weights reads: the values an interpolation there can take.
+#[inline(always)]
+fn stencil_range(d: &[f64], nx: usize, ny: usize, x: Axis, y: Axis, z: Axis) -> (f64, f64) {
+    let rows = [(z.i0, y.i0), (z.i0, y.i1), (z.i1, y.i0), (z.i1, y.i1)];
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (k, j) in rows {
+        let r = (k * ny + j) * nx;
+        for v in [d[r + x.i0], d[r + x.i1]] {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    (lo, hi)
+}
+
+/// MacCormack's correction with its limiter, in place: every sample of `outs` (which
+/// holds the forward semi-Lagrangian step of `sources`) becomes
+/// `forward + (source - backward) / 2`, where `backward` is the forward result carried
+/// back over the step, clamped to the range of the `source` samples around the sample's
+/// departure point (`departure(i, j, k)`, m). The clamp keeps the result inside the
+/// values the semi-Lagrangian step interpolates between, so it makes no new extrema
+/// and stays stable at any `dt`.
+fn correct_and_limit(
+    domain: &Domain,
+    sources: &[&Field],
+    backward: &[&Field],
+    outs: &mut [&mut Field],
+    departure: impl Fn(usize, usize, usize) -> [f64; 3] + Sync,
+) {
+    let first = sources[0];
+    let (dims, face) = (first.dims, first.face);
+    let same = |f: &Field| f.dims == dims && f.face == face;
+    assert!(sources.iter().all(|f| same(f)) && backward.iter().all(|f| same(f)));
+    assert!(backward.len() == sources.len() && outs.len() == sources.len());
+    assert!(outs.iter().all(|f| same(f)));
+    let [nx, ny, nz] = dims;
+    let slab = nx * ny;
+    let lat = Lattices::new(domain);
+    let srcs: Vec<&[f64]> = sources.iter().map(|f| &f.data[..]).collect();
+    let backs: Vec<&[f64]> = backward.iter().map(|f| &f.data[..]).collect();
+    // Layers as units of work: layer k of every output together
+    let mut work: Vec<Vec<&mut [f64]>> = (0..nz).map(|_| Vec::new()).collect();
+    for o in outs.iter_mut() {
+        for (k, s) in o.data.chunks_mut(slab).enumerate() {
+            work[k].push(s);
+        }
+    }
+    work.into_par_iter()
+        .with_min_len(min_layers(slab))
+        .enumerate()
+        .for_each(|(k, mut layer)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let (f, c) = lat.weights(departure(i, j, k));
+                    let [wx, wy, wz] = Lattices::pick(face, &f, &c);
+                    let at = (k * ny + j) * nx + i;
+                    for ((o, src), back) in layer.iter_mut().zip(&srcs).zip(&backs) {
+                        let (lo, hi) = stencil_range(src, nx, ny, wx, wy, wz);
+                        let forward = o[j * nx + i];
+                        let corrected = forward + 0.5 * (src[at] - back[at]);
+                        o[j * nx + i] = corrected.clamp(lo, hi);
+                    }
+                }
+            }
+        });
+}
+
+/// MacCormack advection (Selle, Fedkiw, Kim, Liu & Rossignac 2008) of `sources`, all
+/// sampled at the same points, by `vel` over `dt`: a [`semi_lagrangian`] step forward,
+/// its result carried back by another (`-dt`), and half the difference between that
+/// and the start added to the forward result, which cancels the leading error of the
+/// interpolation (second order in space and time where the field is smooth); the
+/// limiter of [`correct_and_limit`] keeps every value within the eight samples the
+/// forward step interpolated. Two traces and a third pass over the samples.
+pub fn maccormack(domain: &Domain, vel: &Velocity<'_>, sources: &[&Field], dt: f64) -> Vec<Field> {
+    let mut out = semi_lagrangian(domain, vel, sources, dt);
+    let forward: Vec<&Field> = out.iter().collect();
+    let backward = semi_lagrangian(domain, vel, &forward, -dt);
+    let backward: Vec<&Field> = backward.iter().collect();
+    let probe = sources[0];
+    let lat = Lattices::new(domain);
+    let (u, v, w) = (&vel.u.data[..], &vel.v.data[..], &vel.w.data[..]);
+    // The forward step's departure points, traced again
+    let departure = |i, j, k| lat.backtrace(u, v, w, probe.position(domain.h, i, j, k), dt);
+    let mut refs: Vec<&mut Field> = out.iter_mut().collect();
+    correct_and_limit(domain, sources, &backward, &mut refs, departure);
+    out
+}
+
+/// The work fields of [`maccormack_mac`] for a domain and a number of centred fields:
+/// the backward step's results and displacements, made once and reused.
+#[derive(Clone, Debug)]
+pub struct MacCormackWork {
+    /// The forward results carried back, one per centred field.
+    centred: Vec<Field>,
+    /// The forward wind carried back, one per axis on its faces.
+    wind: [Field; 3],
+    /// The displacements of the backward trace, m.
+    disp: [Field; 3],
+}
+
+impl MacCormackWork {
+    /// Work fields for `centred` cell-centred fields on `domain`.
+    pub fn new(domain: &Domain, centred: usize) -> Self {
+        Self {
+            centred: (0..centred).map(|_| Field::zeros(domain, None)).collect(),
+            wind: [0, 1, 2].map(|a| Field::zeros(domain, Some(a))),
+            disp: [0, 1, 2].map(|_| Field::zeros(domain, None)),
+        }
+    }
+}
+
+/// MacCormack advection ([`maccormack`]) of a whole MAC state, built on
+/// [`semi_lagrangian_mac`]: the forward step (one trace per cell, the faces moved by
+/// the mean displacement of their cells) into `centred_out` and `wind_out` with its
+/// displacements in `disp`, the backward step of those results into `work`, then the
+/// correction, each sample limited to the samples around its forward departure point
+/// (found again from `disp`, no new trace).
+#[allow(clippy::too_many_arguments)]
+pub fn maccormack_mac(
+    domain: &Domain,
+    vel: &Velocity<'_>,
+    dt: f64,
+    centred: &[&Field],
+    centred_out: &mut [&mut Field],
+    wind_out: [&mut Field; 3],
+    disp: &mut [Field; 3],
+    work: &mut MacCormackWork,
+) {
+    assert!(work.centred.len() == centred.len());
+    let [ou, ov, ow] = wind_out;
+    // Forward
+    semi_lagrangian_mac(
+        domain,
+        vel,
+        dt,
+        centred,
+        centred_out,
+        [&mut *ou, &mut *ov, &mut *ow],
+        disp,
+    );
+    // Backward: the forward results carried back by the same wind
+    let forward: Vec<&Field> = centred_out.iter().map(|f| &**f).collect();
+    let mut backward: Vec<&mut Field> = work.centred.iter_mut().collect();
+    let [bu, bv, bw] = &mut work.wind;
+    semi_lagrangian_mac_of(
+        domain,
+        vel,
+        -dt,
+        &forward,
+        &mut backward,
+        [&*ou, &*ov, &*ow],
+        [bu, bv, bw],
+        &mut work.disp,
+    );
+    // Correct and limit, at the forward departure points
+    let h = domain.h;
+    let dd = [&disp[0].data[..], &disp[1].data[..], &disp[2].data[..]];
+    let [nx, ny, _] = domain.n;
+    let centre_departure = |i: usize, j: usize, k: usize| {
+        let c = (k * ny + j) * nx + i;
+        let p = [i, j, k].map(|x| (x as f64 + 0.5) * h);
+        [0, 1, 2].map(|b| p[b] - dd[b][c])
+    };
+    let backward: Vec<&Field> = work.centred.iter().collect();
+    correct_and_limit(domain, centred, &backward, centred_out, centre_departure);
+    let wind = [vel.u, vel.v, vel.w];
+    for (a, out) in [ou, ov, ow].into_iter().enumerate() {
+        let periodic = domain.periodic_axis(a);
+        let departure = |i, j, k| face_departure(domain.n, h, periodic, dd, a, [i, j, k]);
+        correct_and_limit(domain, &[wind[a]], &[&work.wind[a]], &mut [out], departure);
     }
 }
 

@@ -29,7 +29,7 @@
 //! friction_time = 600.0        # s (t_f)
 //!
 //! [numerics]
-//! advection = "upwind"         # or "semi_lagrangian" (the default)
+//! advection = "upwind"         # "semi_lagrangian" (the default) or "maccormack"
 //!
 //! [output]
 //! frame_every = 10
@@ -253,6 +253,24 @@ pub enum Advection {
     /// The paper's forward differencing: first-order upwind differences, forward
     /// Euler in time. Stable only below the CFL limit, which is checked every step.
     Upwind,
+    /// MacCormack (Selle et al. 2008) on the semi-Lagrangian step: forward, back, and
+    /// half the difference from the start added, limited to the samples the forward
+    /// step interpolated (no new extrema). Far less numerical diffusion than
+    /// `semi_lagrangian` for about 2.3 times its cost; unconditionally stable.
+    #[serde(rename = "maccormack")]
+    MacCormack,
+}
+
+impl Advection {
+    /// Extra memory the scheme needs per grid cell beyond [`SIM_BYTES_PER_CELL`], bytes:
+    /// MacCormack's backward step keeps three centred fields, three wind components
+    /// and three displacements (nine f64 fields, counted, not measured).
+    pub fn extra_bytes_per_cell(self) -> u64 {
+        match self {
+            Advection::MacCormack => 9 * 8,
+            Advection::SemiLagrangian | Advection::Upwind => 0,
+        }
+    }
 }
 
 /// Pressure solver.
@@ -270,7 +288,7 @@ pub enum PressureSolver {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct NumericsConfig {
-    /// `"semi_lagrangian"` (default) or `"upwind"`.
+    /// `"semi_lagrangian"` (default), `"maccormack"` or `"upwind"`.
     pub advection: Advection,
     /// `"multigrid"` (default) or `"jacobi"`.
     pub pressure_solver: PressureSolver,
@@ -397,9 +415,10 @@ impl SimConfig {
             Ok(cells) => cells as u64,
             Err(e) => return bad("grid.dims", e.to_string()),
         };
+        let per_cell = SIM_BYTES_PER_CELL + self.numerics.advection.extra_bytes_per_cell();
         if let Err(e) = voltrace_core::limits::check_memory(
-            || format!("{cells} cells with their fields at {SIM_BYTES_PER_CELL} bytes a cell"),
-            voltrace_core::limits::bytes_of(cells, SIM_BYTES_PER_CELL),
+            || format!("{cells} cells with their fields at {per_cell} bytes a cell"),
+            voltrace_core::limits::bytes_of(cells, per_cell),
         ) {
             return bad("grid.dims", e.to_string());
         }

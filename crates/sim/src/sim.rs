@@ -7,8 +7,9 @@
 //! next solve). The cloud is diagnosed, `q_l = max(q - q_s(z), 0)`. A step of `dt`:
 //!
 //! 1. (upwind only) check `dt` against the CFL limit of the current wind;
-//! 2. advect `u, v, w, theta, q` and the old `q_l` by `V` (`-V . grad`); optionally
-//!    rescale `q` to the total it had (semi-Lagrangian advection is not conservative);
+//! 2. advect `u, v, w, theta, q` and the old `q_l` by `V` (`-V . grad`; semi-Lagrangian,
+//!    MacCormack or upwind, `numerics.advection`); optionally rescale `q` to the total
+//!    it had (the Lagrangian schemes are not conservative);
 //! 3. heat the base layer, `theta += Q dt` (and moisten it, `q += M dt`, if asked);
 //! 4. condense: `q_l' = max(q - q_s, 0)`, and `theta += (L / c_p) (q_l' - q_l)` where
 //!    `q_l` is the advected old cloud water: the water condensed along the way heats,
@@ -25,7 +26,8 @@
 //! state and the heat pattern, drawn from streams keyed by seed and cell, so the step
 //! count is the whole of the random state.
 
-use crate::advect::{cfl_limit, semi_lagrangian_mac, upwind, Velocity};
+use crate::advect::{cfl_limit, maccormack_mac, semi_lagrangian_mac, upwind};
+use crate::advect::{MacCormackWork, Velocity};
 use crate::atmosphere::{cloud_water, initial_theta, HeatPattern, Profile, Saturation};
 use crate::config::{Advection, Lateral, SimConfig};
 use crate::error::SimError;
@@ -126,6 +128,8 @@ pub struct Simulation {
     scratch: Scratch,
     /// The vorticity confinement's work fields, made at its first use.
     confinement: Option<crate::vorticity::Confinement>,
+    /// MacCormack advection's work fields, made at its first use.
+    maccormack: Option<MacCormackWork>,
 }
 
 /// Work fields of a step, kept to avoid allocating them every step: the advected
@@ -278,6 +282,7 @@ impl Simulation {
             state,
             scratch: Scratch::new(&domain),
             confinement: None,
+            maccormack: None,
         })
     }
 
@@ -334,8 +339,9 @@ impl Simulation {
 
     /// Advances one time step of `dt`:
     /// 1. (upwind only) check `dt` against the CFL limit of the current wind;
-    /// 2. advect `u, v, w, theta, q` and the old `q_l` by `V` (`-V . grad`); optionally
-    ///    rescale `q` to the total it had (semi-Lagrangian advection is not conservative);
+    /// 2. advect `u, v, w, theta, q` and the old `q_l` by `V` (`-V . grad`; semi-Lagrangian,
+    ///    MacCormack or upwind, `numerics.advection`); optionally rescale `q` to the total
+    ///    it had (the Lagrangian schemes are not conservative);
     /// 3. heat the base layer, `theta += Q dt` (and moisten it, `q += M dt`, if asked);
     /// 4. condense: `q_l' = max(q - q_s, 0)`, and `theta += (L / c_p) (q_l' - q_l)` where
     ///    `q_l` is the advected old cloud water: the water condensed along the way heats,
@@ -395,6 +401,20 @@ impl Simulation {
                     &mut [&mut sc.theta, &mut sc.q, &mut sc.q_l_adv],
                     [&mut sc.u, &mut sc.v, &mut sc.w],
                     &mut sc.disp,
+                );
+            }
+            Advection::MacCormack => {
+                let centred = [&s.theta, &s.q, &sc.q_l_old];
+                maccormack_mac(
+                    &d,
+                    &vel,
+                    dt,
+                    &centred,
+                    &mut [&mut sc.theta, &mut sc.q, &mut sc.q_l_adv],
+                    [&mut sc.u, &mut sc.v, &mut sc.w],
+                    &mut sc.disp,
+                    self.maccormack
+                        .get_or_insert_with(|| MacCormackWork::new(&d, centred.len())),
                 );
             }
             Advection::Upwind => {

@@ -1,9 +1,12 @@
 //! Advection: a smooth blob in a uniform wind moves by `V t` under both schemes and
 //! keeps its mass; the upwind scheme refuses a step past its CFL limit with an error
 //! naming dt and the limit; in a closed box the semi-Lagrangian scheme's water drift
-//! per step is small and measured, and the conservation fix removes it.
+//! per step is small and measured, and the conservation fix removes it. Dissipation:
+//! carried once round a solid-body rotation, a blob keeps most of its peak under
+//! MacCormack and loses most of it under upwind and semi-Lagrangian advection; the
+//! MacCormack limiter makes no new extrema.
 
-use voltrace_sim::advect::{cfl_limit, semi_lagrangian, upwind, Velocity};
+use voltrace_sim::advect::{cfl_limit, maccormack, semi_lagrangian, upwind, Velocity};
 use voltrace_sim::{Advection, Domain, Field, HeatSourceKind, SimConfig, SimError, Simulation};
 
 fn blob(d: &Domain, centre: [f64; 3], sigma: f64) -> Field {
@@ -172,4 +175,175 @@ fn water_in_a_closed_box_is_kept() {
             assert!(change.abs() > 0.0);
         }
     }
+}
+
+/// A solid-body rotation about the vertical line through `centre` (x, y m) at `omega`
+/// rad/s on the faces of `d`: `u = -omega (y - cy)`, `v = omega (x - cx)`, `w = 0`.
+/// Each component is constant along its own axis, so the discrete divergence is zero.
+fn rotation(d: &Domain, centre: [f64; 2], omega: f64) -> [Field; 3] {
+    let u = Field::from_fn(d, Some(0), |_, j, _| {
+        -omega * ((j as f64 + 0.5) * d.h - centre[1])
+    });
+    let v = Field::from_fn(d, Some(1), |i, _, _| {
+        omega * ((i as f64 + 0.5) * d.h - centre[0])
+    });
+    [u, v, Field::zeros(d, Some(2))]
+}
+
+/// `f` carried `steps` steps of `dt` by `wind` with `scheme`.
+fn carry(
+    scheme: Advection,
+    d: &Domain,
+    wind: &Velocity,
+    f: &Field,
+    dt: f64,
+    steps: usize,
+) -> Field {
+    let mut f = f.clone();
+    for _ in 0..steps {
+        f = match scheme {
+            Advection::Upwind => upwind(d, wind, &f, dt),
+            Advection::SemiLagrangian => semi_lagrangian(d, wind, &[&f], dt).remove(0),
+            Advection::MacCormack => maccormack(d, wind, &[&f], dt).remove(0),
+        };
+    }
+    f
+}
+
+/// The smallest and largest sample.
+fn min_max(f: &Field) -> (f64, f64) {
+    f.data
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
+}
+
+fn sum_of_squares(f: &Field) -> f64 {
+    f.data.iter().map(|x| x * x).sum()
+}
+
+/// The turning test's grid: 64 x 64 cells of 1 m, two layers (nothing varies along
+/// z), walls; and its wind, a solid-body rotation about the middle once round in
+/// `steps` steps of `dt`.
+fn turntable(dt: f64, steps: usize) -> (Domain, [Field; 3]) {
+    let d = Domain {
+        n: [64, 64, 2],
+        h: 1.0,
+        periodic: false,
+    };
+    let omega = 2.0 * std::f64::consts::PI / (dt * steps as f64);
+    let wind = rotation(&d, [32.0, 32.0], omega);
+    (d, wind)
+}
+
+#[test]
+fn maccormack_keeps_a_blob_through_a_turn_that_the_others_smear() {
+    // A Gaussian blob (sigma 4 cells) 16 cells from the axis, once round in 480 steps
+    // of 1 s: 100 cells of travel, Courant 0.21 at the blob, 0.83 by the upwind limit's
+    // sum over the whole grid, so all three schemes run at the same dt
+    let (dt, steps) = (1.0, 480);
+    let (d, [u, v, w]) = turntable(dt, steps);
+    let wind = Velocity {
+        u: &u,
+        v: &v,
+        w: &w,
+    };
+    assert!(dt <= cfl_limit(&d, &wind));
+    let sigma = 4.0;
+    let f0 = blob(&d, [48.0, 32.0, 1.0], sigma);
+    let (_, peak0) = min_max(&f0);
+    let (m0, l0) = (f0.sum(), sum_of_squares(&f0));
+    let mut kept = Vec::new();
+    for scheme in [
+        Advection::Upwind,
+        Advection::SemiLagrangian,
+        Advection::MacCormack,
+    ] {
+        let f = carry(scheme, &d, &wind, &f0, dt, steps);
+        let (lo, hi) = min_max(&f);
+        let (peak, integral, squares) = (hi / peak0, f.sum() / m0, sum_of_squares(&f) / l0);
+        eprintln!(
+            "{scheme:?}: peak {peak:.4}, integral {integral:.4}, sum of squares {squares:.4}, min {lo:.1e}"
+        );
+        kept.push((scheme, peak, integral, squares));
+    }
+    // Measured (peak, integral, sum of squares, each over its start): upwind 0.2374,
+    // 1.0102, 0.2299; semi-Lagrangian 0.2428, 1.0157, 0.2368; MacCormack 0.8643,
+    // 1.0502, 0.9477 (docs/CUMULUS.md). The bounds on peak and sum of squares leave
+    // 0.06-0.07 beside what was measured (changing the trace or the interpolation
+    // moves these by about 0.01) and lie far from where the schemes are apart: a
+    // MacCormack without its correction (plain semi-Lagrangian) fails them
+    for (scheme, peak, integral, squares) in kept {
+        match scheme {
+            Advection::MacCormack => {
+                assert!(peak > 0.80, "{scheme:?}: peak kept {peak:.4}");
+                assert!(
+                    squares > 0.88,
+                    "{scheme:?}: sum of squares kept {squares:.4}"
+                );
+                // The limiter lifts the correction's undershoots around the blob to
+                // the stencil's minimum, which adds a little: the integral is not
+                // better than the others' (measured +5.0%); bounded at 8%
+                assert!(
+                    (integral - 1.0).abs() < 0.08,
+                    "{scheme:?}: integral {integral:.4}"
+                );
+            }
+            _ => {
+                // Both smear the blob to less than a third of its peak; they keep the
+                // integral to 1.6% (measured), bounded at 2.5%
+                assert!(peak < 0.30, "{scheme:?}: peak kept {peak:.4}");
+                assert!(
+                    squares < 0.30,
+                    "{scheme:?}: sum of squares kept {squares:.4}"
+                );
+                assert!(
+                    (integral - 1.0).abs() < 0.025,
+                    "{scheme:?}: integral {integral:.4}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn maccormack_makes_no_new_extrema() {
+    // A square of 1 in 0 (12 x 12 cells, sharp edges) a quarter turn round
+    let (dt, steps) = (1.0, 480);
+    let (d, [u, v, w]) = turntable(dt, steps);
+    let wind = Velocity {
+        u: &u,
+        v: &v,
+        w: &w,
+    };
+    let f0 = Field::from_fn(&d, None, |i, j, _| {
+        let inside = (42..54).contains(&i) && (26..38).contains(&j);
+        if inside {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let quarter = steps / 4;
+    let f = carry(Advection::MacCormack, &d, &wind, &f0, dt, quarter);
+    let (lo, hi) = min_max(&f);
+    eprintln!("limited: min {lo:.3e}, max {hi:.6}");
+    assert!(lo >= 0.0 && hi <= 1.0, "new extrema: [{lo}, {hi}]");
+    // ... where the correction without its limiter leaves [0, 1] (measured -0.314 and
+    // 1.360)
+    let mut g = f0.clone();
+    for _ in 0..quarter {
+        let forward = semi_lagrangian(&d, &wind, &[&g], dt).remove(0);
+        let back = semi_lagrangian(&d, &wind, &[&forward], -dt).remove(0);
+        g = Field {
+            data: (0..g.data.len())
+                .map(|i| forward.data[i] + 0.5 * (g.data[i] - back.data[i]))
+                .collect(),
+            ..forward
+        };
+    }
+    let (glo, ghi) = min_max(&g);
+    eprintln!("unlimited: min {glo:.3e}, max {ghi:.6}");
+    assert!(glo < -0.1 && ghi > 1.1, "[{glo}, {ghi}]");
 }

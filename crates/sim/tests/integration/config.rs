@@ -43,7 +43,7 @@ fn mistakes_are_located() {
         ),
         (
             "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[numerics]\nadvection = \"forward\"\n",
-            "set.toml:5: numerics.advection: unknown variant `forward`, expected `semi_lagrangian` or `upwind`",
+            "set.toml:5: numerics.advection: unknown variant `forward`, expected one of `semi_lagrangian`, `upwind`, `maccormack`",
         ),
         // Bad values
         (
