@@ -678,8 +678,111 @@ mod tests {
         let g = &semi_lagrangian(&d, &vel, &[&f], 2.0)[0];
         // Away from the upstream wall, the field moved by u dt = 1 cell
         assert!((g.get(4, 3, 3) - 3.0).abs() < 1e-12);
+        let g = &maccormack(&d, &vel, &[&f], 2.0)[0];
+        assert!((g.get(4, 3, 3) - 3.0).abs() < 1e-12);
         let g = upwind(&d, &vel, &f, 1.0);
         assert!((g.get(4, 3, 3) - 3.5).abs() < 1e-12);
         assert!((cfl_limit(&d, &vel) - 2.0).abs() < 1e-12);
+    }
+
+    /// A swirling, sheared wind with sharp steps in it.
+    fn rough_wind(d: &Domain) -> [Field; 3] {
+        let step = |i: usize, j: usize, k: usize| f64::from((i + 2 * j + 3 * k) % 7 < 3);
+        [
+            Field::from_fn(d, Some(0), |i, j, k| {
+                1.5 * (j as f64 * 0.7).sin() + step(i, j, k)
+            }),
+            Field::from_fn(d, Some(1), |i, j, k| {
+                -1.2 * (k as f64 * 0.5).cos() - step(j, k, i)
+            }),
+            Field::from_fn(d, Some(2), |i, j, k| {
+                0.8 * (i as f64 * 0.9).sin() + step(k, i, j)
+            }),
+        ]
+    }
+
+    /// The smallest and largest sample.
+    fn range(f: &Field) -> (f64, f64) {
+        f.data
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            })
+    }
+
+    #[test]
+    fn maccormack_mac_agrees_with_maccormack_at_the_centres_and_limits_the_wind() {
+        for periodic in [false, true] {
+            let d = Domain {
+                n: [9, 7, 6],
+                h: 10.0,
+                periodic,
+            };
+            // Courant numbers up to about 1.3 per axis
+            let dt = 5.0;
+            let wind = rough_wind(&d);
+            let vel = Velocity {
+                u: &wind[0],
+                v: &wind[1],
+                w: &wind[2],
+            };
+            let theta = Field::from_fn(&d, None, |i, j, k| 300.0 + ((i * j + k) % 5) as f64);
+            let q = Field::from_fn(&d, None, |i, j, k| 0.01 * ((i + j * k) as f64 * 0.3).sin());
+            let mut out = [theta.clone(), q.clone()];
+            let mut wind_out = wind.clone();
+            let mut disp = [0, 1, 2].map(|_| Field::zeros(&d, None));
+            let mut work = MacCormackWork::new(&d, 2);
+            let [o0, o1] = &mut out;
+            let [ou, ov, ow] = &mut wind_out;
+            maccormack_mac(
+                &d,
+                &vel,
+                dt,
+                &[&theta, &q],
+                &mut [o0, o1],
+                [ou, ov, ow],
+                &mut disp,
+                &mut work,
+            );
+            // The centres: the trace is the same (the centre velocity is the mean of
+            // the two faces either way), so the same values up to rounding
+            let each = maccormack(&d, &vel, &[&theta, &q], dt);
+            for (a, b) in out.iter().zip(&each) {
+                let worst = a
+                    .data
+                    .iter()
+                    .zip(&b.data)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
+                assert!(worst < 1e-9, "periodic {periodic}: differs by {worst:.2e}");
+            }
+            // The wind: kept within what it was (the correction alone overshoots the
+            // steps in it: measured [-1.55, 2.60] from [-1.31, 2.48] for u on walls)
+            for (a, (new, old)) in wind_out.iter().zip(&wind).enumerate() {
+                let ((lo, hi), (lo0, hi0)) = (range(new), range(old));
+                assert!(
+                    lo >= lo0 && hi <= hi0,
+                    "periodic {periodic}, axis {a}: [{lo}, {hi}] outside [{lo0}, {hi0}]"
+                );
+                assert!(new != old, "axis {a} did not move");
+            }
+        }
+    }
+
+    #[test]
+    fn the_stencil_range_is_that_of_the_eight_samples_read() {
+        let d: Vec<f64> = (0..27).map(|i| ((i * 7) % 11) as f64).collect();
+        let at = |i0, t| Axis { i0, i1: i0 + 1, t };
+        let (lo, hi) = stencil_range(&d, 3, 3, at(1, 0.5), at(0, 0.5), at(1, 0.5));
+        // x 1-2, y 0-1, z 1-2 of a 3 x 3 x 3 lattice
+        let read = [10, 11, 13, 14, 19, 20, 22, 23].map(|i| d[i]);
+        let want = read
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        assert_eq!((lo, hi), want);
+        let v = trilinear(&d, 3, 3, at(1, 0.3), at(0, 0.9), at(1, 0.2));
+        assert!(lo <= v && v <= hi);
     }
 }
