@@ -1,10 +1,13 @@
 //! Times the semi-Lagrangian advection of the three centred scalars and the three wind
-//! components on an N^3 grid with a random wind:
+//! components on an N^3 grid with a random wind, then a whole MAC state's step as the
+//! simulation takes it, semi-Lagrangian against MacCormack:
 //! `cargo run --release -p voltrace-sim --example advect_bench -- 64 [repeats]`.
 
 use rand::Rng as _;
 use std::time::Instant;
-use voltrace_sim::advect::{semi_lagrangian_into, Velocity};
+use voltrace_sim::advect::{
+    maccormack_mac, semi_lagrangian_into, semi_lagrangian_mac, MacCormackWork, Velocity,
+};
 use voltrace_sim::{Domain, Field};
 
 fn main() {
@@ -77,6 +80,41 @@ fn main() {
          reference (theta and u only, one thread) {reference:.3} s ({reference_cpu:.3} s CPU); \
          largest difference {check:.1e}",
         rayon::current_num_threads()
+    );
+
+    // A whole MAC state, as a simulation step advects it
+    let mut disp = [0, 1, 2].map(|_| Field::zeros(&d, None));
+    let mut work = MacCormackWork::new(&d, 3);
+    let mut time_state = |maccormack: bool| {
+        let (clock, cpu) = (Instant::now(), cpu_seconds());
+        for _ in 0..reps {
+            let centred_out = &mut [&mut ot, &mut oq, &mut ol];
+            let wind_out = [&mut ou, &mut ov, &mut ow];
+            if maccormack {
+                let (c, w, disp, work) = (centred_out, wind_out, &mut disp, &mut work);
+                maccormack_mac(&d, &vel, 5.0, &[&t, &q, &l], c, w, disp, work);
+            } else {
+                semi_lagrangian_mac(
+                    &d,
+                    &vel,
+                    5.0,
+                    &[&t, &q, &l],
+                    centred_out,
+                    wind_out,
+                    &mut disp,
+                );
+            }
+        }
+        let r = reps as f64;
+        (clock.elapsed().as_secs_f64() / r, (cpu_seconds() - cpu) / r)
+    };
+    let (sl, sl_cpu) = time_state(false);
+    let (mc, mc_cpu) = time_state(true);
+    println!(
+        "MAC state step: semi_lagrangian {sl:.3} s ({sl_cpu:.3} s CPU), maccormack {mc:.3} s \
+         ({mc_cpu:.3} s CPU): {:.2} times the wall clock, {:.2} times the CPU",
+        mc / sl,
+        mc_cpu / sl_cpu
     );
 }
 

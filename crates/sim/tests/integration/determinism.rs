@@ -1,12 +1,13 @@
-//! Reproducibility: the same bits for 1, 2 or 3 threads; the same seed gives the same
-//! frames (another seed, other frames); a run killed between checkpoints and resumed
-//! writes frames bit-identical to an uninterrupted run.
+//! Reproducibility: the same bits for 1, 2 or 3 threads (semi-Lagrangian and
+//! MacCormack advection); the same seed gives the same frames (another seed, other
+//! frames); a run killed between checkpoints and resumed writes frames bit-identical
+//! to an uninterrupted run.
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use voltrace_sim::{
-    frame_path, run, Event, HeatSourceKind, Lateral, Resume, RunOptions, SimConfig, Simulation,
-    State, CHECKPOINT_FILE,
+    frame_path, run, Advection, Event, HeatSourceKind, Lateral, Resume, RunOptions, SimConfig,
+    Simulation, State, CHECKPOINT_FILE,
 };
 
 /// A grid large enough that its layers are shared among threads.
@@ -33,9 +34,14 @@ fn bits(s: &State) -> Vec<u64> {
 
 #[test]
 fn any_thread_count_gives_the_same_bits() {
-    for lateral in [Lateral::Walls, Lateral::Periodic] {
+    let schemes = [Advection::SemiLagrangian, Advection::MacCormack];
+    let cases = schemes
+        .into_iter()
+        .flat_map(|a| [Lateral::Walls, Lateral::Periodic].map(|l| (a, l)));
+    for (advection, lateral) in cases {
         let mut cfg = cumulus([40, 36, 24]);
         cfg.grid.lateral = lateral;
+        cfg.numerics.advection = advection;
         let mut results = Vec::new();
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -53,11 +59,11 @@ fn any_thread_count_gives_the_same_bits() {
         }
         assert!(
             results[0] == results[1],
-            "{lateral:?}: 1 vs 2 threads differ"
+            "{advection:?}, {lateral:?}: 1 vs 2 threads differ"
         );
         assert!(
             results[0] == results[2],
-            "{lateral:?}: 1 vs 3 threads differ"
+            "{advection:?}, {lateral:?}: 1 vs 3 threads differ"
         );
     }
 }

@@ -19,8 +19,11 @@
 //!   and the cap (the widest layer above the centroid) is wider than the initial 500 m;
 //! - the flow stays mirror-symmetric about x = 500 m to 1e-6 K (the set-up is
 //!   symmetric, so any asymmetry is the solver's).
+//!
+//! The same holds with MacCormack advection, mirror-symmetric to 2e-5 K (its own
+//! test says why the bound differs).
 
-use voltrace_sim::{Field, HeatSourceKind, SimConfig, Simulation};
+use voltrace_sim::{Advection, Field, HeatSourceKind, SimConfig, Simulation};
 
 const H: f64 = 20.0; // m
 const NX: usize = 50; // 1000 m
@@ -30,8 +33,9 @@ const DTHETA: f64 = 0.5;
 /// theta excess that counts as the bubble, K (a fifth of the initial excess).
 const EDGE: f64 = 0.1;
 
-fn robert() -> Simulation {
+fn robert(advection: Advection) -> Simulation {
     let mut cfg = SimConfig::new([NX, 2, NZ], H);
+    cfg.numerics.advection = advection;
     cfg.atmosphere.theta = vec![[0.0, THETA]];
     cfg.atmosphere.humidity = vec![[0.0, 0.0]];
     cfg.atmosphere.perturbation = 0.0;
@@ -105,7 +109,22 @@ fn mushroom(sim: &Simulation) -> (f64, f64, f64, f64, f64, f64) {
 
 #[test]
 fn robert_1993_warm_bubble_rises_into_a_mushroom() {
-    let mut sim = robert();
+    rises_into_a_mushroom(Advection::SemiLagrangian, 1e-6);
+}
+
+#[test]
+fn robert_1993_warm_bubble_rises_into_a_mushroom_with_maccormack() {
+    // The asymmetry starts at about 1e-9 K under both schemes (the pressure solve's
+    // tolerance) and grows with the shear round the rotors, which MacCormack damps
+    // far less: measured 3.4e-8 K at 9 minutes, 8.1e-6 K at 18 (semi-Lagrangian
+    // 3.8e-9 and 1.1e-7), 1.6e-5 of the bubble's excess; bounded at 2e-5 K
+    rises_into_a_mushroom(Advection::MacCormack, 2e-5);
+}
+
+/// The whole check with one advection scheme, the flow mirror-symmetric to
+/// `asymmetry` K.
+fn rises_into_a_mushroom(advection: Advection, asymmetry: f64) {
+    let mut sim = robert(advection);
     let steps_per_minute = (60.0 / sim.config().time.dt) as usize;
     let (z0, top0) = rise(&sim);
     let mut last = (z0, top0);
@@ -139,7 +158,7 @@ fn robert_1993_warm_bubble_rises_into_a_mushroom() {
         }
         if minute == 10 {
             let speed = (z - z0) / 600.0;
-            eprintln!("centroid {z0:.0} -> {z:.0} m in 10 min: {speed:.2} m/s");
+            eprintln!("{advection:?}: centroid {z0:.0} -> {z:.0} m in 10 min: {speed:.2} m/s");
             assert!(
                 (0.4..=0.8).contains(&speed),
                 "centroid speed {speed:.2} m/s"
@@ -149,9 +168,9 @@ fn robert_1993_warm_bubble_rises_into_a_mushroom() {
         history.push((minute, z.round(), top));
     }
     let (cap, z_rotor, x_hot, hot, centre, ring) = at_9.expect("minute 9");
-    eprintln!("Robert bubble (minute, centroid m, top m): {history:?}");
+    eprintln!("{advection:?}: Robert bubble (minute, centroid m, top m): {history:?}");
     eprintln!(
-        "at 9 min: cap {cap:.0} m wide; rotors at {z_rotor:.0} m, warmest {hot:.3} K at \
+        "{advection:?} at 9 min: cap {cap:.0} m wide; rotors at {z_rotor:.0} m, warmest {hot:.3} K at \
          x = {x_hot:.0} m; at the centroid's height the centre line {centre:.3} K, the \
          warmest {ring:.3} K; largest mirror asymmetry in 18 min \
          {asym:.1e} K"
@@ -167,5 +186,5 @@ fn robert_1993_warm_bubble_rises_into_a_mushroom() {
         "at the centroid's height: warmest {ring:.3} K, centre line {centre:.3} K"
     );
     assert!(cap > 500.0, "cap {cap} m wide");
-    assert!(asym < 1e-6, "mirror asymmetry {asym:.2e} K");
+    assert!(asym < asymmetry, "mirror asymmetry {asym:.2e} K");
 }
