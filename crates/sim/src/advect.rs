@@ -5,12 +5,21 @@
 //!   second-order Runge-Kutta (midpoint) step and interpolated trilinearly. Stable
 //!   for any `dt`; it smooths (numerical diffusion) and does not conserve integrals
 //!   exactly.
+//! - [`maccormack`] (Selle, Fedkiw, Kim, Liu & Rossignac 2008, "An unconditionally
+//!   stable MacCormack method"), [`maccormack_mac`] for a whole MAC state: a
+//!   semi-Lagrangian step forward, its result carried back by another (`-dt`), and half
+//!   the difference between that and the start added to the forward result, which
+//!   cancels the interpolation's leading error; the limiter clamps each value to the
+//!   eight old samples the forward step interpolated, so there are no new extrema and
+//!   it is stable for any `dt`. Carried once round a solid-body rotation a blob keeps
+//!   0.86 of its peak against 0.24 under the other two schemes (docs/CUMULUS.md);
+//!   clamping adds a little to integrals.
 //! - [`upwind`]: the paper's forward differencing, first-order upwind differences
 //!   with a forward-Euler step, stable only while `dt <= cfl_limit`
 //!   (`1 / (max|u| / h + max|v| / h + max|w| / h)`), which the solver checks before
 //!   every step.
 //!
-//! Both write a new field and read only old ones, so the result does not depend on the
+//! All write new fields and read only old ones, so the result does not depend on the
 //! order or the number of threads.
 
 use crate::field::min_layers;

@@ -256,7 +256,7 @@ pub enum Advection {
     /// MacCormack (Selle et al. 2008) on the semi-Lagrangian step: forward, back, and
     /// half the difference from the start added, limited to the samples the forward
     /// step interpolated (no new extrema). Far less numerical diffusion than
-    /// `semi_lagrangian` for about 2.3 times its cost; unconditionally stable.
+    /// `semi_lagrangian` for about 3 times its cost; unconditionally stable.
     #[serde(rename = "maccormack")]
     MacCormack,
 }

@@ -13,8 +13,9 @@
 //!   constants, the numerics and the output intervals.
 //! - [`Simulation`]: the [`State`] on a MAC grid ([`Field`]s: wind on faces, theta, q
 //!   and the pressure potential at centres, SI units) and [`Simulation::step`]:
-//!   advection ([`advect`]: semi-Lagrangian by default, the paper's upwind forward
-//!   differencing with its CFL limit checked), base heating, condensation heating
+//!   advection ([`advect`]: semi-Lagrangian by default, MacCormack on it (less
+//!   numerical diffusion), the paper's upwind forward differencing with its CFL limit
+//!   checked), base heating, condensation heating
 //!   ([`saturation_adjust`]), buoyancy, friction and the pressure projection
 //!   ([`Projection`]: multigrid- or Jacobi-preconditioned CG to a stated tolerance).
 //!   It reports [`StepStats`]. Results are bit-identical for any thread count.
