@@ -9,6 +9,8 @@
 //!   the cubic B-spline: smooth (C2) where trilinear shows its cells, equal to the
 //!   voxel values at the cell centres, and exact for cubic polynomials away from the
 //!   boundary. Negative overshoots (beside sharp edges) are cut at 0.
+//! - **B-spline smoothing**: the same spline over the voxel values themselves, not
+//!   prefiltered: smoother still and free of ringing, at the price of blurring.
 //! - **Detail noise**: the density multiplied by `max(0, 1 + a n(p))`, with `n` a
 //!   fractal sum of Perlin noise (fBm) of feature size `size`, held in [-1, 1], so
 //!   edges break up into wisps below the grid's resolution.
@@ -34,6 +36,11 @@ pub enum Reconstruction {
     Trilinear,
     /// The interpolating cubic B-spline over the 4 x 4 x 4 nearest centres.
     Tricubic,
+    /// The approximating cubic B-spline of the voxel values themselves (no prefilter):
+    /// smoother than [`Reconstruction::Tricubic`], never below 0 nor above the values
+    /// it weights (no ringing beside sharp edges), but it does not pass through the
+    /// voxel values (it blurs them by a kernel of variance 1/4 voxel^2 a side).
+    BSpline,
 }
 
 /// Procedural detail multiplying a density: `max(0, 1 + amplitude n(p / size))`, with
@@ -113,6 +120,8 @@ impl DetailField {
 struct Coefficients {
     dims: [usize; 3],
     data: Vec<f32>,
+    /// Prefiltered (the spline passes through the voxel values), or the values.
+    interpolating: bool,
 }
 
 /// Headroom of a tricubic majorant over its largest coefficient, for the rounding of
@@ -128,6 +137,7 @@ impl Coefficients {
     fn new(
         dims: [usize; 3],
         value: impl Fn(usize, usize, usize) -> f32 + Sync,
+        interpolating: bool,
     ) -> Result<Self, GridError> {
         let n = check_dims(dims)?;
         let mut data = try_zeroed(n)?;
@@ -141,10 +151,16 @@ impl Coefficients {
                     }
                 }
             });
-        for axis in 0..3 {
-            prefilter_axis(&mut data, dims, axis);
+        if interpolating {
+            for axis in 0..3 {
+                prefilter_axis(&mut data, dims, axis);
+            }
         }
-        Ok(Self { dims, data })
+        Ok(Self {
+            dims,
+            data,
+            interpolating,
+        })
     }
 
     #[inline(always)]
@@ -306,8 +322,12 @@ impl RefinedGrid {
         let block = super::dense::MAJORANT_BLOCK;
         let (coefficients, majorant, max_value) = match reconstruction {
             Reconstruction::Trilinear => (None, base.majorant().clone(), base.max_value()),
-            Reconstruction::Tricubic => {
-                let c = Coefficients::new(dims, |x, y, z| base.value(x, y, z))?;
+            Reconstruction::Tricubic | Reconstruction::BSpline => {
+                let c = Coefficients::new(
+                    dims,
+                    |x, y, z| base.value(x, y, z),
+                    reconstruction == Reconstruction::Tricubic,
+                )?;
                 // A negative coefficient only lowers the field, which is cut at 0.
                 // The weights sum to 1 within f32 rounding: 1e-5 covers it.
                 let m = MajorantGrid::build_with_apron(dims, &c.data, block, base.bounds(), 2)?
@@ -336,10 +356,10 @@ impl RefinedGrid {
 
     /// The reconstruction between voxel centres.
     pub fn reconstruction(&self) -> Reconstruction {
-        if self.coefficients.is_some() {
-            Reconstruction::Tricubic
-        } else {
-            Reconstruction::Trilinear
+        match &self.coefficients {
+            Some(c) if c.interpolating => Reconstruction::Tricubic,
+            Some(_) => Reconstruction::BSpline,
+            None => Reconstruction::Trilinear,
         }
     }
 
@@ -460,6 +480,31 @@ mod tests {
         assert!(linear_err > 1e-4, "trilinear: {linear_err}");
     }
 
+    /// The approximating B-spline passes linear fields through unchanged and keeps
+    /// within the range of the values it weights (here a 0/3 ball: within [0, 3]).
+    #[test]
+    fn bspline_smoothing_keeps_linear_fields_and_the_value_range() {
+        let linear = |p: Vec3| 1.0 + p.x - 0.5 * p.y + 0.25 * p.z;
+        let g: DensityGrid = DenseGrid::from_fn([16, 16, 16], unit(), linear)
+            .unwrap()
+            .into();
+        let r = RefinedGrid::new(g, Reconstruction::BSpline, None).unwrap();
+        assert_eq!(r.reconstruction(), Reconstruction::BSpline);
+        let ball = |p: Vec3| if (p - 0.5).length() < 0.3 { 3.0 } else { 0.0 };
+        let b: DensityGrid = DenseGrid::from_fn([16, 16, 16], unit(), ball)
+            .unwrap()
+            .into();
+        let rb = RefinedGrid::new(b, Reconstruction::BSpline, None).unwrap();
+        let mut rng = rng::stream(2, &[8]);
+        for _ in 0..2000 {
+            // Two voxels in from the faces: the spline there weights no mirrored value
+            let p = Vec3::new(rng.gen(), rng.gen(), rng.gen()) * (12.0 / 16.0) + 2.0 / 16.0;
+            assert!((r.sample(p) - linear(p)).abs() < 1e-5, "at {p}");
+            let v = rb.sample(p);
+            assert!((0.0..=3.0 * (1.0 + 1e-6)).contains(&v), "at {p}: {v}");
+        }
+    }
+
     /// The majorant bounds the refined field at every point tried, also beside a sharp
     /// edge (a ball with a hard surface, where the cubic rings and coefficients go
     /// negative), with and without noise.
@@ -472,6 +517,7 @@ mod tests {
         for base in [DensityGrid::from(dense), DensityGrid::from(sparse)] {
             for (recon, detail) in [
                 (Reconstruction::Tricubic, None),
+                (Reconstruction::BSpline, None),
                 (Reconstruction::Tricubic, Some(detail)),
                 (Reconstruction::Trilinear, Some(detail)),
             ] {

@@ -134,6 +134,7 @@ fn refine(
     let reconstruction = match m.interpolation {
         InterpolationDesc::Trilinear => Reconstruction::Trilinear,
         InterpolationDesc::Tricubic => Reconstruction::Tricubic,
+        InterpolationDesc::Bspline => Reconstruction::BSpline,
     };
     let detail = m
         .detail

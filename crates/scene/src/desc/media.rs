@@ -33,14 +33,15 @@ pub struct MediumDesc {
     pub bounds: Option<BoundsDesc>,
     /// Placement in the world.
     pub transform: Option<TransformDesc>,
-    /// The density between voxel centres: `"trilinear"` (default) or `"tricubic"`.
+    /// The density between voxel centres: `"trilinear"` (default), `"tricubic"` or
+    /// `"bspline"`.
     #[serde(default)]
     pub interpolation: InterpolationDesc,
     /// Procedural detail multiplying the density.
     pub detail: Option<DetailDesc>,
 }
 
-/// `interpolation = "trilinear" | "tricubic"`.
+/// `interpolation = "trilinear" | "tricubic" | "bspline"`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InterpolationDesc {
@@ -49,6 +50,8 @@ pub enum InterpolationDesc {
     Trilinear,
     /// The interpolating cubic B-spline over the 4 x 4 x 4 nearest.
     Tricubic,
+    /// The approximating cubic B-spline of the voxel values (smoothing, no ringing).
+    Bspline,
 }
 
 /// `detail = { amplitude = 0.5, size = 0.02, octaves = 4, seed = 0 }`: the density
