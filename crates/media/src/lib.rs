@@ -30,7 +30,7 @@ mod light;
 mod medium;
 
 pub use analytic::{AnalyticMedium, Profile};
-pub use camera::{Camera, CameraError, Projection};
+pub use camera::{Camera, CameraError, Projection, ThinLens, MOTION_KNOTS};
 pub use light::{
     AreaLight, AreaShape, DirectionalLight, Envmap, EnvmapError, Light, LightSample, PatchLight,
     PointLight, SpotLight, SunSky, SunSkyError, UniformSky,

@@ -6,9 +6,12 @@
 //! the samples done. Each sample draws from its own random stream keyed by (seed, x, y,
 //! sample index), and the sub-pixel strata from one keyed by (seed, x, y): the image
 //! depends neither on the thread count nor on how the samples are split into passes.
+//! A camera with a lens or motion takes its lens point (2 numbers) and shutter time (1)
+//! from the start of the sample's stream; a pinhole still camera draws nothing, so its
+//! images are those of a camera without these features.
 
 use crate::{Film, RenderSettings};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use rand::Rng as _;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -95,8 +98,20 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                     film_samples(spp, &mut strata, &mut offsets);
                     for (k, &(du, dv)) in offsets.iter().enumerate().take(k1).skip(k0) {
                         let mut rng = rng::stream(settings.seed, &[x as u64, y as u64, k as u64]);
-                        let ray =
-                            camera.ray((x as f32 + du) / w as f32, (y as f32 + dv) / h as f32);
+                        let (u, v) = ((x as f32 + du) / w as f32, (y as f32 + dv) / h as f32);
+                        let ray = if camera.is_pinhole() {
+                            camera.ray(u, v)
+                        } else {
+                            // The lens point and the shutter time, drawn first from the
+                            // sample's stream, each only where the camera uses it.
+                            let lens = if camera.lens().radius() > 0.0 {
+                                Vec2::new(rng.gen(), rng.gen())
+                            } else {
+                                Vec2::splat(0.5)
+                            };
+                            let time = if camera.moves() { rng.gen() } else { 0.5 };
+                            camera.ray_at(u, v, lens, time)
+                        };
                         let (l, t) = sample(&ray, &mut rng, &mut scratch, &mut counts);
                         for c in 0..3 {
                             px.l[c] += l[c] as f64;

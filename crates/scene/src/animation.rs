@@ -2,13 +2,15 @@
 //! `voltrace render --frames` makes each frame's camera (a fly-through). Positions and
 //! look-at points follow Catmull-Rom splines through the keyframes (the curve passes
 //! every keyframe, velocity continuous), the field of view is linear; frames before the
-//! first or after the last keyframe hold it.
+//! first or after the last keyframe hold it. With a shutter interval, each frame's
+//! camera moves over the shutter along the same path (motion blur,
+//! [`CameraPath::frame_camera`]).
 
 use crate::checks::{finite, vec3};
 use crate::desc::CameraDesc;
 use crate::error::{SceneError, Source};
 use glam::Vec3;
-use voltrace_media::{Camera, CameraError, Projection};
+use voltrace_media::{Camera, CameraError, Projection, ThinLens, MOTION_KNOTS};
 
 /// A frame of a [`CameraPath`] whose interpolated camera is invalid (looks nowhere, or
 /// along its up vector).
@@ -40,13 +42,19 @@ pub struct CameraPath {
     up: Vec3,
     projection: Projection,
     aspect: f32,
+    lens: ThinLens,
+    /// The shutter's open and close times, frames from the frame's own (`None`: an
+    /// instant).
+    shutter: Option<[f32; 2]>,
 }
 
 /// Builds the path from `[camera] keyframes` (`None` without keyframes); `still` is the
-/// camera built from the rest of the table, whose projection and up it keeps.
+/// camera built from the rest of the table, whose projection, up and lens it keeps.
+/// `shutter` is the shutter interval ([`crate::build`]'s check of `camera.shutter`).
 pub(crate) fn camera_path(
     c: &CameraDesc,
     still: &Camera,
+    shutter: Option<[f32; 2]>,
     src: &Source,
     aspect: f32,
 ) -> Result<Option<CameraPath>, SceneError> {
@@ -89,6 +97,8 @@ pub(crate) fn camera_path(
             up: vec3(c.up),
             projection: still.projection,
             aspect,
+            lens: still.lens(),
+            shutter: None,
         };
         path.camera(k.frame).map_err(|e| src.error(&at, e))?;
         keys.push(key);
@@ -98,6 +108,8 @@ pub(crate) fn camera_path(
         up: vec3(c.up),
         projection: still.projection,
         aspect,
+        lens: still.lens(),
+        shutter,
     }))
 }
 
@@ -116,7 +128,24 @@ impl CameraPath {
         (self.keys[0].frame, self.keys[self.keys.len() - 1].frame)
     }
 
-    /// The camera at `frame`.
+    /// The camera of frame `frame`: the camera at `frame`, moving over the shutter
+    /// interval around it along the path where the scene has a shutter (its poses at
+    /// [`MOTION_KNOTS`] evenly spaced times from open to close, each checked).
+    pub fn frame_camera(&self, frame: f32) -> Result<Camera, CameraPathError> {
+        let camera = self.camera(frame)?;
+        let Some([open, close]) = self.shutter else {
+            return Ok(camera);
+        };
+        let poses = (0..MOTION_KNOTS)
+            .map(|k| {
+                let t = k as f32 / (MOTION_KNOTS - 1) as f32;
+                self.camera(frame + open + (close - open) * t)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(camera.with_motion(&poses))
+    }
+
+    /// The camera at `frame` (an instant).
     pub fn camera(&self, frame: f32) -> Result<Camera, CameraPathError> {
         let n = self.keys.len();
         let (first, last) = self.frames();
@@ -163,6 +192,7 @@ impl CameraPath {
             (p, _) => p,
         };
         Camera::new(position, look_at, self.up, projection, self.aspect)
+            .map(|c| c.with_lens(self.lens))
             .map_err(|camera| CameraPathError { frame, camera })
     }
 }
@@ -185,6 +215,8 @@ mod tests {
             up: Vec3::Z,
             projection: Projection::Perspective { fov_y: 0.5 },
             aspect: 1.0,
+            lens: ThinLens::PINHOLE,
+            shutter: None,
         }
     }
 
@@ -239,5 +271,34 @@ mod tests {
             e.to_string(),
             "the camera at frame 10: look_at equals position: the camera has no viewing direction"
         );
+    }
+
+    /// With a shutter, a frame's camera moves over the shutter along the path: at
+    /// shutter time t it is the path's camera at frame + open + (close - open) t. Keys
+    /// that do not move leave it still; no shutter gives the instant camera.
+    #[test]
+    fn a_shutter_moves_the_frame_camera_along_the_path() {
+        let mut p = path(&[
+            (0.0, [0.0, 0.0, 0.0]),
+            (10.0, [1.0, 0.0, 0.0]),
+            (20.0, [1.0, 1.0, 0.0]),
+        ]);
+        assert_eq!(p.frame_camera(7.0).unwrap(), p.camera(7.0).unwrap());
+        p.shutter = Some([-0.5, 1.5]);
+        let c = p.frame_camera(9.0).unwrap();
+        assert!(c.moves());
+        assert_eq!(c.position, p.camera(9.0).unwrap().position);
+        for t in [0.0, 0.5, 1.0] {
+            let got = c.ray_at(0.5, 0.5, glam::Vec2::ZERO, t);
+            let want = p.camera(8.5 + 2.0 * t).unwrap().ray(0.5, 0.5);
+            assert!(
+                (got.o - want.o).length() < 1e-6,
+                "time {t}: {} vs {}",
+                got.o,
+                want.o
+            );
+        }
+        // Past the last keyframe the camera holds: still over the shutter.
+        assert!(!p.frame_camera(30.0).unwrap().moves());
     }
 }

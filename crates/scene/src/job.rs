@@ -68,7 +68,7 @@ pub fn frame_seed(seed: u64, frame: usize) -> u64 {
 }
 
 /// Shows frame `frame` of the animation: the camera from the keyframes (where the
-/// scene has them) and the seed [`frame_seed`]`(seed, frame)`. `file` names the scene
+/// scene has them; moving over the shutter where it has one) and the seed [`frame_seed`]`(seed, frame)`. `file` names the scene
 /// in errors.
 pub fn show_frame(
     loaded: &mut LoadedScene,
@@ -77,10 +77,12 @@ pub fn show_frame(
     seed: u64,
 ) -> Result<(), JobError> {
     if let Some(path) = &loaded.camera_path {
-        loaded.scene.camera = path.camera(frame as f32).map_err(|e| JobError::Camera {
-            file: file.to_owned(),
-            message: e.to_string(),
-        })?;
+        loaded.scene.camera = path
+            .frame_camera(frame as f32)
+            .map_err(|e| JobError::Camera {
+                file: file.to_owned(),
+                message: e.to_string(),
+            })?;
     }
     loaded.settings.seed = frame_seed(seed, frame);
     Ok(())

@@ -69,6 +69,9 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
                 up: [0.0, 0.0, 1.0],
                 fov: None,
                 height: None,
+                aperture: None,
+                focus_distance: None,
+                shutter: None,
                 keyframes: Vec::new(),
             },
             background: BackgroundDesc {

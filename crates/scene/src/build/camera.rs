@@ -1,9 +1,64 @@
-//! `[camera]`: a perspective or orthographic camera.
+//! `[camera]`: a perspective or orthographic camera, its thin lens and its shutter.
 
 use crate::checks::{finite, position as position_check, vec3};
-use crate::desc::{CameraDesc, CameraType};
+use crate::desc::{CameraDesc, CameraType, ShutterDesc};
 use crate::error::{SceneError, Source};
-use voltrace_media::{Camera, CameraError, Projection};
+use voltrace_media::{Camera, CameraError, Projection, ThinLens};
+
+/// The thin lens of `aperture` (lens radius) and `focus_distance`; a pinhole without
+/// an aperture.
+pub(crate) fn lens(c: &CameraDesc, src: &Source) -> Result<ThinLens, SceneError> {
+    ThinLens::new(c.aperture.unwrap_or(0.0), c.focus_distance).map_err(|e| {
+        let key = match e {
+            CameraError::Aperture(_) => "camera.aperture",
+            _ => "camera.focus_distance",
+        };
+        src.error(key, e.to_string())
+    })
+}
+
+/// The shutter interval `[open, close]` in frames from the frame's own time (`None`:
+/// an instant, no motion blur): `shutter = s` is open for s frames centred on the
+/// frame, `shutter = [open, close]` as given. Only a camera with keyframes moves.
+pub(crate) fn shutter(c: &CameraDesc, src: &Source) -> Result<Option<[f32; 2]>, SceneError> {
+    let key = "camera.shutter";
+    let [open, close] = match c.shutter {
+        None => return Ok(None),
+        Some(ShutterDesc::Fraction(s)) => {
+            if !(s.is_finite() && s >= 0.0) {
+                return Err(src.error(
+                    key,
+                    format!(
+                        "{s}: the fraction of a frame the shutter is open must be finite and >= 0"
+                    ),
+                ));
+            }
+            [-0.5 * s, 0.5 * s]
+        }
+        Some(ShutterDesc::Interval(i)) => {
+            finite(src, key, &i)?;
+            if i[0] > i[1] {
+                return Err(src.error(
+                    key,
+                    format!(
+                        "{i:?}: the shutter must open before it closes ([open, close], frames)"
+                    ),
+                ));
+            }
+            i
+        }
+    };
+    if open == close {
+        return Ok(None);
+    }
+    if c.keyframes.is_empty() {
+        return Err(src.error(
+            key,
+            "motion blur needs camera keyframes (a camera without them does not move)",
+        ));
+    }
+    Ok(Some([open, close]))
+}
 
 /// The still camera of `[camera]` for an image of `aspect` = width / height; without
 /// `position` or `look_at`, the first keyframe's.
@@ -48,6 +103,7 @@ pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera
             Projection::Orthographic { height }
         }
     };
+    let lens = lens(c, src)?;
     Camera::new(
         vec3(position),
         vec3(look_at),
@@ -55,6 +111,7 @@ pub(crate) fn camera(c: &CameraDesc, src: &Source, aspect: f32) -> Result<Camera
         projection,
         aspect,
     )
+    .map(|camera| camera.with_lens(lens))
     .map_err(|e| {
         let key = match e {
             CameraError::Fov(_) => "camera.fov",
@@ -131,5 +188,72 @@ mod tests {
         );
         let e = camera_of("position = [0, nan, 0]\nlook_at = [0, 0, 0]").unwrap_err();
         assert!(e.starts_with("s.toml:2: camera.position: "), "{e}");
+    }
+
+    #[test]
+    fn the_lens_and_shutter_are_read_and_checked() {
+        let at = "position = [0, -2, 0]\nlook_at = [0, 0, 0]";
+        let c = camera_of(&format!("{at}\naperture = 0.05\nfocus_distance = 1.5")).unwrap();
+        assert_eq!(c.lens(), ThinLens::new(0.05, Some(1.5)).unwrap());
+        assert_eq!(c.focus_distance(), 1.5);
+        // Without focus_distance: focused on look_at; without aperture: a pinhole.
+        let c = camera_of(&format!("{at}\naperture = 0.05")).unwrap();
+        assert_eq!(c.focus_distance(), 2.0);
+        assert!(camera_of(at).unwrap().is_pinhole());
+        let e = camera_of(&format!("{at}\naperture = -1")).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:4: camera.aperture: aperture = -1: "),
+            "{e}"
+        );
+        let e = camera_of(&format!("{at}\nfocus_distance = 0")).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:4: camera.focus_distance: focus_distance = 0: "),
+            "{e}"
+        );
+
+        let shutter_of = |table: &str| {
+            let text = format!("[camera]\n{table}\n");
+            shutter(&desc_of(&text).camera, &source(&text)).map_err(|e| e.to_string())
+        };
+        let keys = "keyframes = [{ frame = 0, position = [0, -2, 0], look_at = [0, 0, 0] }]";
+        assert_eq!(
+            shutter_of(&format!("{keys}\nshutter = 0.5")),
+            Ok(Some([-0.25, 0.25]))
+        );
+        assert_eq!(
+            shutter_of(&format!("{keys}\nshutter = 1")),
+            Ok(Some([-0.5, 0.5]))
+        );
+        assert_eq!(
+            shutter_of(&format!("{keys}\nshutter = [0, 0.5]")),
+            Ok(Some([0.0, 0.5]))
+        );
+        assert_eq!(shutter_of(&format!("{keys}\nshutter = 0")), Ok(None));
+        assert_eq!(shutter_of(&format!("{at}\nshutter = 0")), Ok(None));
+        let e = shutter_of(&format!("{keys}\nshutter = -0.5")).unwrap_err();
+        assert!(e.starts_with("s.toml:3: camera.shutter: -0.5: "), "{e}");
+        let e = shutter_of(&format!("{keys}\nshutter = [0.5, 0]")).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:3: camera.shutter: [0.5, 0.0]: the shutter must open"),
+            "{e}"
+        );
+        let e = shutter_of(&format!("{at}\nshutter = 0.5")).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:4: camera.shutter: motion blur needs camera keyframes"),
+            "{e}"
+        );
+        let text = format!("[camera]\n{at}\nshutter = \"open\"\n");
+        let e = crate::parse(&text, "s.toml".as_ref())
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("s.toml:4: camera.shutter: invalid type: string \"open\", expected a fraction of a frame (0.5) or [open, close] in frames"), "{e}");
+        let text = format!("[camera]\n{at}\nshutter = [0, 1, 2]\n");
+        let e = crate::parse(&text, "s.toml".as_ref())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("s.toml:4: camera.shutter: invalid length 3"),
+            "{e}"
+        );
     }
 }

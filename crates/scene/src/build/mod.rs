@@ -53,7 +53,8 @@ pub(crate) fn build_without_media(
     let output = settings::output_settings(&desc.output, src)?;
     let aspect = settings.width as f32 / settings.height as f32;
     let camera = camera::camera(&desc.camera, src, aspect)?;
-    let camera_path = crate::animation::camera_path(&desc.camera, &camera, src, aspect)?;
+    let shutter = camera::shutter(&desc.camera, src)?;
+    let camera_path = crate::animation::camera_path(&desc.camera, &camera, shutter, src, aspect)?;
     let background = background(desc, src)?;
     let mut lights = Vec::new();
     for (i, l) in desc.lights.iter().enumerate() {

@@ -1,4 +1,4 @@
-//! `[camera]`: the projection, the view and its keyframes.
+//! `[camera]`: the projection, the view, the lens, the shutter and the keyframes.
 
 use serde::Deserialize;
 
@@ -20,9 +20,65 @@ pub struct CameraDesc {
     pub fov: Option<f32>,
     /// View height, scene units (orthographic).
     pub height: Option<f32>,
+    /// Thin-lens radius, scene units (pbrt-v4's `lensradius`; default 0: a pinhole).
+    pub aperture: Option<f32>,
+    /// Distance of the plane in focus along the view, scene units (pbrt-v4's
+    /// `focaldistance`; default: the distance to `look_at`).
+    pub focus_distance: Option<f32>,
+    /// How long the shutter is open, for motion blur of a camera with keyframes.
+    pub shutter: Option<ShutterDesc>,
     /// Camera keyframes of an animation (`voltrace render --frames`).
     #[serde(default)]
     pub keyframes: Vec<KeyframeDesc>,
+}
+
+/// `shutter = 0.5` (a fraction of a frame, centred on the frame, as Blender's shutter)
+/// or `shutter = [open, close]` (frames from the frame's own time, as pbrt-v4's
+/// `shutteropen` / `shutterclose`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShutterDesc {
+    /// Open for this fraction of a frame, centred on the frame.
+    Fraction(f32),
+    /// Open from `open` to `close` frames after the frame's time.
+    Interval([f32; 2]),
+}
+
+impl<'de> Deserialize<'de> for ShutterDesc {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = ShutterDesc;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a fraction of a frame (0.5) or [open, close] in frames")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<ShutterDesc, E> {
+                Ok(ShutterDesc::Fraction(v as f32))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<ShutterDesc, E> {
+                Ok(ShutterDesc::Fraction(v as f32))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<ShutterDesc, E> {
+                Ok(ShutterDesc::Fraction(v as f32))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<ShutterDesc, A::Error> {
+                use serde::de::Error;
+                let open: f32 = seq
+                    .next_element()?
+                    .ok_or_else(|| A::Error::invalid_length(0, &self))?;
+                let close: f32 = seq
+                    .next_element()?
+                    .ok_or_else(|| A::Error::invalid_length(1, &self))?;
+                if seq.next_element::<f32>()?.is_some() {
+                    return Err(A::Error::invalid_length(3, &self));
+                }
+                Ok(ShutterDesc::Interval([open, close]))
+            }
+        }
+        d.deserialize_any(Visit)
+    }
 }
 
 /// `keyframes = [{ frame = 0, position = [..], look_at = [..], fov = 40 }, ...]`.

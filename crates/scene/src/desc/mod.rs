@@ -14,7 +14,7 @@ mod media;
 mod render;
 mod surfaces;
 
-pub use camera::{CameraDesc, CameraType, KeyframeDesc};
+pub use camera::{CameraDesc, CameraType, KeyframeDesc, ShutterDesc};
 pub use density::{DensityDesc, EnvelopeDesc, FileDensity, Layout, NoiseDesc, ParticleField};
 pub use lights::LightDesc;
 pub use media::{MediumDesc, PhaseDesc};
