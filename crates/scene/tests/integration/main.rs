@@ -4,6 +4,7 @@
 //! (`tests/fuzz_corpus.rs`) stays a binary of its own: the fuzz entry point sets
 //! `VOLTRACE_MAX_VOXELS` for its whole process, which would change these tests' limits.
 
+mod camera;
 mod errors;
 mod layers;
 mod sparse;
