@@ -313,4 +313,62 @@ mod tests {
         );
         assert_eq!(bare.rgb, film.rgb);
     }
+
+    /// A camera with a lens and motion takes its lens and time samples from each
+    /// sample's own stream: the image is the same on any number of threads, and each
+    /// pixel's rays spread over the lens and the shutter.
+    #[test]
+    fn lens_and_time_samples_come_from_the_sample_streams() {
+        use voltrace_media::{Projection, ThinLens};
+        let at = |x: f32| {
+            Camera::new(
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::new(x, 2.0, 0.0),
+                Vec3::Z,
+                Projection::Perspective { fov_y: 0.5 },
+                1.0,
+            )
+            .unwrap()
+        };
+        let camera = at(0.0)
+            .with_lens(ThinLens::new(0.1, None).unwrap())
+            .with_motion(&[at(-0.5), at(0.5)]);
+        let settings = RenderSettings {
+            width: 6,
+            height: 5,
+            spp: 4,
+            ..RenderSettings::default()
+        };
+        // Each sample's value: where its ray leaves the lens and whether it draws on.
+        let draw = |r: &Ray, rng: &mut rng::Rng, _: &mut (), _: &mut u64| {
+            (Rgb::new(r.o.x, r.o.z, rng.gen::<f32>()), 0.0)
+        };
+        let render = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                render_pixels(
+                    &camera,
+                    &settings,
+                    true,
+                    &|_| {},
+                    &AtomicBool::new(false),
+                    &mut |_, _| {},
+                    draw,
+                )
+                .0
+            })
+        };
+        let one = render(1);
+        assert_eq!(one.rgb, render(2).rgb);
+        // Origins vary over the lens (z) and the shutter (x, 0.5 either side) in every
+        // pixel: their variance is far from 0.
+        assert!(one
+            .variance
+            .unwrap()
+            .iter()
+            .all(|v| v.x > 1e-4 && v.y > 1e-5));
+    }
 }

@@ -382,6 +382,25 @@ density = { type = "constant", value = 1.0 }
         assert!(e.text().contains("fov = 20.0"));
     }
 
+    /// The lens keys (as Python's `Scene.set("camera.aperture", ...)` sets them) reach
+    /// the camera, and a bad one is the file's error naming the key.
+    #[test]
+    fn lens_keys_set_the_camera_lens() {
+        let (mut e, mut job) = load(Overrides::default());
+        assert!(job.loaded.scene.camera.is_pinhole());
+        e.set(&mut job, "camera.aperture", value("0.05")).unwrap();
+        e.set(&mut job, "camera.focus_distance", value("1.5"))
+            .unwrap();
+        let lens = job.loaded.scene.camera.lens();
+        assert_eq!((lens.radius(), lens.focus_distance()), (0.05, Some(1.5)));
+        let err = e
+            .set(&mut job, "camera.aperture", value("-1.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("camera.aperture: aperture = -1"), "{err}");
+        assert_eq!(job.loaded.scene.camera.lens().radius(), 0.05);
+    }
+
     #[test]
     fn a_bad_value_is_the_file_error_and_changes_nothing() {
         let (mut e, mut job) = load(Overrides::default());
