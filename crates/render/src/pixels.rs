@@ -6,9 +6,12 @@
 //! the samples done. Each sample draws from its own random stream keyed by (seed, x, y,
 //! sample index), and the sub-pixel strata from one keyed by (seed, x, y): the image
 //! depends neither on the thread count nor on how the samples are split into passes.
+//! A camera with a lens or motion takes its lens point (2 numbers) and shutter time (1)
+//! from the start of the sample's stream; a pinhole still camera draws nothing, so its
+//! images are those of a camera without these features.
 
 use crate::{Film, RenderSettings};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use rand::Rng as _;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -95,8 +98,20 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                     film_samples(spp, &mut strata, &mut offsets);
                     for (k, &(du, dv)) in offsets.iter().enumerate().take(k1).skip(k0) {
                         let mut rng = rng::stream(settings.seed, &[x as u64, y as u64, k as u64]);
-                        let ray =
-                            camera.ray((x as f32 + du) / w as f32, (y as f32 + dv) / h as f32);
+                        let (u, v) = ((x as f32 + du) / w as f32, (y as f32 + dv) / h as f32);
+                        let ray = if camera.is_pinhole() {
+                            camera.ray(u, v)
+                        } else {
+                            // The lens point and the shutter time, drawn first from the
+                            // sample's stream, each only where the camera uses it.
+                            let lens = if camera.lens().radius() > 0.0 {
+                                Vec2::new(rng.gen(), rng.gen())
+                            } else {
+                                Vec2::splat(0.5)
+                            };
+                            let time = if camera.moves() { rng.gen() } else { 0.5 };
+                            camera.ray_at(u, v, lens, time)
+                        };
                         let (l, t) = sample(&ray, &mut rng, &mut scratch, &mut counts);
                         for c in 0..3 {
                             px.l[c] += l[c] as f64;
@@ -297,5 +312,63 @@ mod tests {
             draw,
         );
         assert_eq!(bare.rgb, film.rgb);
+    }
+
+    /// A camera with a lens and motion takes its lens and time samples from each
+    /// sample's own stream: the image is the same on any number of threads, and each
+    /// pixel's rays spread over the lens and the shutter.
+    #[test]
+    fn lens_and_time_samples_come_from_the_sample_streams() {
+        use voltrace_media::{Projection, ThinLens};
+        let at = |x: f32| {
+            Camera::new(
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::new(x, 2.0, 0.0),
+                Vec3::Z,
+                Projection::Perspective { fov_y: 0.5 },
+                1.0,
+            )
+            .unwrap()
+        };
+        let camera = at(0.0)
+            .with_lens(ThinLens::new(0.1, None).unwrap())
+            .with_motion(&[at(-0.5), at(0.5)]);
+        let settings = RenderSettings {
+            width: 6,
+            height: 5,
+            spp: 4,
+            ..RenderSettings::default()
+        };
+        // Each sample's value: where its ray leaves the lens and whether it draws on.
+        let draw = |r: &Ray, rng: &mut rng::Rng, _: &mut (), _: &mut u64| {
+            (Rgb::new(r.o.x, r.o.z, rng.gen::<f32>()), 0.0)
+        };
+        let render = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                render_pixels(
+                    &camera,
+                    &settings,
+                    true,
+                    &|_| {},
+                    &AtomicBool::new(false),
+                    &mut |_, _| {},
+                    draw,
+                )
+                .0
+            })
+        };
+        let one = render(1);
+        assert_eq!(one.rgb, render(2).rgb);
+        // Origins vary over the lens (z) and the shutter (x, 0.5 either side) in every
+        // pixel: their variance is far from 0.
+        assert!(one
+            .variance
+            .unwrap()
+            .iter()
+            .all(|v| v.x > 1e-4 && v.y > 1e-5));
     }
 }
