@@ -39,7 +39,7 @@ pub enum Reconstruction {
     /// The approximating cubic B-spline of the voxel values themselves (no prefilter):
     /// smoother than [`Reconstruction::Tricubic`], never below 0 nor above the values
     /// it weights (no ringing beside sharp edges), but it does not pass through the
-    /// voxel values (it blurs them by a kernel of variance 1/4 voxel^2 a side).
+    /// voxel values (it blurs them by a kernel of variance 1/3 voxel^2 an axis).
     BSpline,
 }
 
