@@ -367,7 +367,8 @@ pub enum Reply {
 pub struct FrameInfo {
     /// The id of the last request applied.
     pub id: u64,
-    /// `coarse` (reduced size), `full`, or `refine` (a path render with more samples).
+    /// `coarse` (reduced size), `full` (the first pass of samples at full size), or
+    /// `refine` (the same render with more of its samples done).
     pub stage: String,
     /// Image width.
     pub width: usize,
