@@ -332,6 +332,13 @@ pub struct OutputConfig {
     pub checkpoint_every: u64,
     /// Also write each frame as OpenVDB (`ql_NNNN.vdb`). Default false.
     pub vdb: bool,
+    /// Also write each frame upsampled this many times finer per axis with
+    /// wavelet-turbulence detail ([`upsample`](crate::upsample)), as
+    /// `ql_fine_NNNN.npy` (and `.vdb` with `vdb`): 1 (off), 2 or 4. Default 1.
+    pub upsample: usize,
+    /// How long the unresolved eddies move the water in the upsampled frames, s (the
+    /// displacement is this times their speed). Default `frame_every * time.dt`.
+    pub upsample_time: Option<f64>,
 }
 
 impl Default for OutputConfig {
@@ -340,11 +347,21 @@ impl Default for OutputConfig {
             frame_every: 10,
             checkpoint_every: 100,
             vdb: false,
+            upsample: 1,
+            upsample_time: None,
         }
     }
 }
 
 impl SimConfig {
+    /// The `tau` of the upsampled frames, s: `output.upsample_time`, by default the
+    /// time between frames.
+    pub fn upsample_time(&self) -> f64 {
+        self.output
+            .upsample_time
+            .unwrap_or(self.output.frame_every as f64 * self.time.dt)
+    }
+
     /// A configuration of `dims` cells of `cell_size` m with every other key at its
     /// default (a still, neutral, humid atmosphere, no heating).
     pub fn new(dims: [usize; 3], cell_size: f64) -> Self {
@@ -549,6 +566,42 @@ impl SimConfig {
         }
         if self.output.checkpoint_every == 0 {
             return bad("output.checkpoint_every", "0: at least 1".to_owned());
+        }
+        let factor = self.output.upsample;
+        if factor != 1 {
+            if !crate::upsample::FACTORS.contains(&factor) {
+                return bad(
+                    "output.upsample",
+                    format!("{factor}: must be 1 (off), 2 or 4"),
+                );
+            }
+            // The fine frame on top of the simulation itself
+            let fine_cells = cells.saturating_mul((factor * factor * factor) as u64);
+            let bytes = voltrace_core::limits::bytes_of(cells, per_cell)
+                .saturating_add(voltrace_core::limits::bytes_of(
+                    fine_cells,
+                    crate::upsample::UPSAMPLE_BYTES_PER_FINE_CELL,
+                ))
+                .saturating_add(voltrace_core::limits::bytes_of(
+                    cells,
+                    crate::upsample::UPSAMPLE_BYTES_PER_CELL,
+                ))
+                .saturating_add(crate::upsample::tile_bytes(factor));
+            if let Err(e) = voltrace_core::limits::check_memory(
+                || {
+                    format!(
+                        "{cells} cells at {per_cell} bytes a cell and {fine_cells} upsampled \
+                         cells at {} bytes",
+                        crate::upsample::UPSAMPLE_BYTES_PER_FINE_CELL
+                    )
+                },
+                bytes,
+            ) {
+                return bad("output.upsample", e.to_string());
+            }
+        }
+        if let Some(t) = self.output.upsample_time {
+            finite_nonneg("output.upsample_time", t)?;
         }
         Ok(())
     }

@@ -47,6 +47,7 @@ mod field;
 mod pressure;
 mod run;
 mod sim;
+pub mod upsample;
 pub mod vorticity;
 
 pub use atmosphere::{cloud_water, HeatPattern, Profile, Saturation};
@@ -58,8 +59,10 @@ pub use error::SimError;
 pub use field::{velocity_at, Domain, Field};
 pub use pressure::{divergence, Projection, ProjectionStats};
 pub use run::{
-    frame_path, run, write_frame, Event, Resume, RunOptions, RunSummary, CHECKPOINT_FILE,
+    fine_frame_path, frame_path, run, write_frame, Event, Resume, RunOptions, RunSummary,
+    CHECKPOINT_FILE,
 };
 pub use sim::{
     saturation_adjust, Adjustment, Budget, Simulation, State, StepStats, CLOUD_THRESHOLD,
 };
+pub use upsample::{interpolate, prefilter, upsample, UpsampleParams, Upsampled};

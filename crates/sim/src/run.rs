@@ -8,6 +8,9 @@
 //!   the initial state.
 //! - `ql_NNNN.vdb` with `output.vdb = true`: the same grid (`density`, a fog volume) in
 //!   OpenVDB, world units metres, voxel `(i, j, k)` centred at `(i + 1/2, j + 1/2, k + 1/2) h`.
+//! - `ql_fine_NNNN.npy` (and `.vdb`) with `output.upsample = 2` or `4`: the frame
+//!   upsampled that many times finer per axis with wavelet-turbulence detail
+//!   ([`upsample`](crate::upsample)), cells of `h / upsample`.
 //! - `checkpoint.bin`: the full state ([`checkpoint`](crate::checkpoint)).
 //!
 //! Every file is written to a temporary name and renamed into place, so a killed run
@@ -17,7 +20,9 @@
 use crate::checkpoint;
 use crate::config::{Lateral, SimConfig};
 use crate::error::SimError;
+use crate::field::Field;
 use crate::sim::{Simulation, StepStats};
+use crate::upsample::{upsample, UpsampleParams};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -27,6 +32,11 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Frame `frame`'s `.npy` file in `out`: `out/ql_NNNN.npy`.
 pub fn frame_path(out: &Path, frame: u64) -> PathBuf {
     out.join(format!("ql_{frame:04}.npy"))
+}
+
+/// Frame `frame`'s upsampled `.npy` file in `out`: `out/ql_fine_NNNN.npy`.
+pub fn fine_frame_path(out: &Path, frame: u64) -> PathBuf {
+    out.join(format!("ql_fine_{frame:04}.npy"))
 }
 
 /// What to do with a checkpoint found in the output folder.
@@ -108,14 +118,38 @@ pub struct RunSummary {
     pub seconds: [f64; 3],
 }
 
-/// Writes the frame of `sim`'s current state (`.npy`, and `.vdb` if asked).
+/// Writes the frame of `sim`'s current state (`.npy`, and `.vdb` if asked; the
+/// upsampled frame too with `output.upsample`).
 pub fn write_frame(sim: &Simulation, out: &Path, frame: u64) -> Result<PathBuf, SimError> {
     let q_l = sim.cloud_water();
-    let data: Vec<f32> = q_l.data.iter().map(|&v| v as f32).collect();
     let path = frame_path(out, frame);
-    voltrace_core::grid::npy::write(&path, q_l.dims, &data)?;
-    if sim.config().output.vdb {
-        let h = sim.domain().h;
+    write_grid(&path, &q_l, sim.domain().h, sim.config().output.vdb)?;
+    let cfg = sim.config();
+    if cfg.output.upsample > 1 {
+        let s = sim.state();
+        let params = UpsampleParams {
+            factor: cfg.output.upsample,
+            time: cfg.upsample_time(),
+            seed: cfg.atmosphere.seed,
+        };
+        let fine = upsample(sim.domain(), &s.u, &s.v, &s.w, &q_l, &params)?;
+        let h_fine = sim.domain().h / params.factor as f64;
+        write_grid(
+            &fine_frame_path(out, frame),
+            &fine.field,
+            h_fine,
+            cfg.output.vdb,
+        )?;
+    }
+    Ok(path)
+}
+
+/// Writes a cell-centred field of cell edge `h` to `path` (`.npy`), and beside it as
+/// `.vdb` with `vdb`.
+fn write_grid(path: &Path, q_l: &Field, h: f64, vdb: bool) -> Result<(), SimError> {
+    let data: Vec<f32> = q_l.data.iter().map(|&v| v as f32).collect();
+    voltrace_core::grid::npy::write(path, q_l.dims, &data)?;
+    if vdb {
         let transform = voltrace_vdb::Transform::scale_translate(
             glam::DVec3::splat(h),
             glam::DVec3::splat(0.5 * h),
@@ -135,7 +169,7 @@ pub fn write_frame(sim: &Simulation, out: &Path, frame: u64) -> Result<PathBuf, 
         let vdb = path.with_extension("vdb");
         voltrace_vdb::write(&vdb, &[g], &voltrace_vdb::WriteOptions::default())?;
     }
-    Ok(path)
+    Ok(())
 }
 
 /// Runs `cfg` into the folder `out` (created if missing) to `opts.steps` steps,

@@ -78,6 +78,14 @@ fn mistakes_are_located() {
             "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[output]\nframe_every = 0\n",
             "set.toml:5: output.frame_every: 0: at least 1",
         ),
+        (
+            "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[output]\nupsample = 3\n",
+            "set.toml:5: output.upsample: 3: must be 1 (off), 2 or 4",
+        ),
+        (
+            "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[output]\nupsample = 2\nupsample_time = -1\n",
+            "set.toml:6: output.upsample_time: -1: must be a number >= 0",
+        ),
         // Missing table
         ("[time]\ndt = 1\n", "set.toml:1: missing field `grid`"),
     ];

@@ -8,3 +8,4 @@ mod determinism;
 mod projection;
 mod robert_bubble;
 mod thermodynamics;
+mod upsample;
