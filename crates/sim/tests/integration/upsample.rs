@@ -207,6 +207,7 @@ fn resolved_spectrum_is_kept_and_detail_is_added_above_nyquist() {
             assert!((0.85..=1.15).contains(r), "x{factor} shell {}: {r}", s + 1);
         }
         // The detail (fine - interpolation) lies mostly above the coarse Nyquist
+        // (measured 23 and 36 times the power below; 18 and 29 with full-band noise)
         let detail = Field {
             data: (fine.field.data.iter().zip(&plain.field.data))
                 .map(|(a, b)| a - b)
@@ -233,7 +234,7 @@ fn resolved_spectrum_is_kept_and_detail_is_added_above_nyquist() {
             "x{factor}: {above_fine} vs {above_plain}"
         );
         assert!(
-            above_detail > 2.0 * below_detail,
+            above_detail > 20.0 * below_detail,
             "x{factor}: {above_detail} vs {below_detail}"
         );
         assert!(
