@@ -20,18 +20,22 @@
 //!    a coarse cell (an eddy below the grid moves water at most about its own size).
 //!    Kim et al. advect texture coordinates through time; this looks `q_l` up once,
 //!    through the displaced position, the stateless form of the same idea.
-//! 3. `q_fine(x) = max(0, c(x - d(x)))`: `c` the trilinear interpolant (walls hold
-//!    the outermost samples, periodic sides wrap) of the coarse `q_l` pre-filtered so
-//!    that, undisplaced, the mean of each coarse cell's `factor^3` fine cells is its
-//!    `q_l` exactly (per axis the block mean of the trilinear interpolant is the
-//!    stencil `[1/8, 3/4, 1/8]` for any even factor; [`prefilter`] inverts it, the
-//!    way B-spline interpolation pre-filters). Plain trilinear interpolation would
-//!    blur the resolved scales (a quarter of a 4-cell wave's amplitude lost in the
-//!    block means); the pre-filter rings by at most 17% of a jump (the inverse
-//!    stencil's ratio `3 - 2 sqrt 2`), which the `max(0, .)` cuts at cloud edges.
-//!    Then every value is multiplied by one factor so the fine field's total is
-//!    exactly `factor^3` times the coarse total (the same mean; the factor is
-//!    [`Upsampled::renormalised`]).
+//! 3. `g(x) = c(x - d(x))`: `c` the trilinear interpolant (walls hold the outermost
+//!    samples, periodic sides wrap) of the coarse `q_l` pre-filtered so that,
+//!    undisplaced, the mean of each coarse cell's `factor^3` fine cells is its `q_l`
+//!    exactly (per axis the block mean of the trilinear interpolant is the stencil
+//!    `[1/8, 3/4, 1/8]` for any even factor; [`prefilter`] inverts it, the way
+//!    B-spline interpolation pre-filters). Plain trilinear interpolation would blur
+//!    the resolved scales (a quarter of a 4-cell wave's amplitude lost in the block
+//!    means). The pre-filter rings by up to 17% of a jump (the inverse stencil's
+//!    ratio `3 - 2 sqrt 2`), so `g` dips below 0 just outside a cloud's edge: in each
+//!    block that has negative values they become 0 and its positive values are scaled
+//!    down to the block's sum (blocks without, the cloud's inside, are untouched), so
+//!    `q_fine >= 0` and the block sums are kept.
+//! 4. Every value is multiplied by one factor so the fine field's total is exactly
+//!    `factor^3` times the coarse total (the same mean; the factor is
+//!    [`Upsampled::renormalised`]: 1 without detail, within 1% of 1 with it on a
+//!    simulated cloud, since a divergence-free displacement nearly keeps volume).
 //!
 //! The noise is one periodic tile of [`TILE`]^3 samples per octave, built from seeded
 //! white noise with rustfft and looked up periodically, so results are the same for
@@ -166,44 +170,49 @@ pub fn upsample(
     let cap = 0.5 * h;
     let slab = fine[0] * fine[1];
     let mut data = vec![0.0; slab * fine[2]];
+    // One coarse layer (`factor` fine layers) a task, so its blocks can be fixed
     let layer_max: Vec<f64> = data
-        .par_chunks_mut(slab)
-        .with_min_len(min_layers(slab))
+        .par_chunks_mut(slab * factor)
+        .with_min_len(min_layers(slab * factor))
         .enumerate()
-        .map(|(kk, layer)| {
+        .map(|(kc, layers)| {
             let mut max_d = 0.0f64;
-            for jj in 0..fine[1] {
-                for ii in 0..fine[0] {
-                    let x = [
-                        (ii as f64 + 0.5) * h_fine,
-                        (jj as f64 + 0.5) * h_fine,
-                        (kk as f64 + 0.5) * h_fine,
-                    ];
-                    let mut d = [0.0; 3];
-                    if active {
-                        let s = speed.sample(domain, x);
-                        if s > 0.0 {
-                            // Octave i's tile has one sample per 2^(octaves - i) fine cells
-                            for (o, tile) in tiles.iter().enumerate() {
-                                let i = o + 1;
-                                let spacing = h_fine * (1usize << (octaves - i)) as f64;
-                                let n = sample_tile(tile, x.map(|c| c / spacing));
-                                let a = params.time * s * (-5.0 / 6.0 * i as f64).exp2();
-                                for c in 0..3 {
-                                    d[c] += a * n[c];
+            for (l, layer) in layers.chunks_mut(slab).enumerate() {
+                let kk = kc * factor + l;
+                for jj in 0..fine[1] {
+                    for ii in 0..fine[0] {
+                        let x = [
+                            (ii as f64 + 0.5) * h_fine,
+                            (jj as f64 + 0.5) * h_fine,
+                            (kk as f64 + 0.5) * h_fine,
+                        ];
+                        let mut d = [0.0; 3];
+                        if active {
+                            let s = speed.sample(domain, x);
+                            if s > 0.0 {
+                                // Octave i's tile: one sample per 2^(octaves - i) fine cells
+                                for (o, tile) in tiles.iter().enumerate() {
+                                    let i = o + 1;
+                                    let spacing = h_fine * (1usize << (octaves - i)) as f64;
+                                    let n = sample_tile(tile, x.map(|c| c / spacing));
+                                    let a = params.time * s * (-5.0 / 6.0 * i as f64).exp2();
+                                    for c in 0..3 {
+                                        d[c] += a * n[c];
+                                    }
                                 }
+                                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                                if len > cap {
+                                    d = d.map(|c| c * cap / len);
+                                }
+                                max_d = max_d.max(len.min(cap));
                             }
-                            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                            if len > cap {
-                                d = d.map(|c| c * cap / len);
-                            }
-                            max_d = max_d.max(len.min(cap));
                         }
+                        layer[jj * fine[0] + ii] =
+                            coefficients.sample(domain, [x[0] - d[0], x[1] - d[1], x[2] - d[2]]);
                     }
-                    let q = coefficients.sample(domain, [x[0] - d[0], x[1] - d[1], x[2] - d[2]]);
-                    layer[jj * fine[0] + ii] = q.max(0.0);
                 }
             }
+            clip_negatives_by_block(layers, fine, factor);
             max_d
         })
         .collect();
@@ -231,6 +240,42 @@ pub fn upsample(
         max_displacement,
         max_turbulent_speed,
     })
+}
+
+/// Makes the `factor`^3 blocks of one coarse layer of the fine field (`layers`, of
+/// `fine` dims) non-negative with the block's sum kept: in a block with negative
+/// values those become 0 and the positive ones are scaled down to the block's sum (0
+/// for a block whose sum is not positive). Blocks without negative values, the
+/// cloud's inside, are left as they are.
+fn clip_negatives_by_block(layers: &mut [f64], fine: [usize; 3], factor: usize) {
+    let [nx, ny, _] = fine;
+    for jc in 0..ny / factor {
+        for ic in 0..nx / factor {
+            let block = |l: usize, b: usize| {
+                let (jj, ii) = (jc * factor + b / factor, ic * factor + b % factor);
+                (l * ny + jj) * nx + ii
+            };
+            let cells = factor * factor;
+            let (mut sum, mut positive) = (0.0, 0.0);
+            for l in 0..factor {
+                for b in 0..cells {
+                    let q = layers[block(l, b)];
+                    sum += q;
+                    positive += q.max(0.0);
+                }
+            }
+            if positive == sum {
+                continue;
+            }
+            let scale = if sum > 0.0 { sum / positive } else { 0.0 };
+            for l in 0..factor {
+                for b in 0..cells {
+                    let q = &mut layers[block(l, b)];
+                    *q = q.max(0.0) * scale;
+                }
+            }
+        }
+    }
 }
 
 /// The pre-filtered trilinear interpolation of `q_l` on `domain`, `factor` (2 or 4)

@@ -107,3 +107,17 @@ fn mistakes_are_located() {
     assert!(cfg.physics.friction_time.is_infinite());
     assert!(cfg.output.vdb);
 }
+
+#[test]
+fn upsampling_is_counted_in_the_memory_budget() {
+    // A grid the simulation fits in (320 bytes a cell) but whose 4x frames do not
+    // (another 56 + 64 * 12 bytes a cell)
+    let (budget, _) = voltrace_core::limits::memory_budget().unwrap();
+    let n = ((budget / 600) as f64).cbrt() as usize;
+    let mut cfg = SimConfig::new([n, n, n], 100.0);
+    assert_eq!(cfg.validate(), Ok(()));
+    cfg.output.upsample = 4;
+    let (key, message) = cfg.validate().unwrap_err();
+    assert_eq!(key, "output.upsample");
+    assert!(message.contains("upsampled cells"), "{message}");
+}

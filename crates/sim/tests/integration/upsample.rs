@@ -198,9 +198,9 @@ fn resolved_spectrum_is_kept_and_detail_is_added_above_nyquist() {
             N / 2 - 1,
             above_fine / above_plain
         );
-        // Every resolved shell keeps the input's power (measured 0.91-1.07)
+        // Every resolved shell keeps the input's power (measured 1.02-1.14)
         for (s, r) in vs_input.iter().enumerate() {
-            assert!((0.85..=1.15).contains(r), "x{factor} shell {}: {r}", s + 1);
+            assert!((0.9..=1.2).contains(r), "x{factor} shell {}: {r}", s + 1);
         }
         // The detail leaves every resolved shell as interpolation has it
         for (s, r) in vs_plain.iter().enumerate() {
@@ -269,6 +269,21 @@ fn no_energy_is_plain_interpolation() {
         // The interpolation's block means are the coarse field
         let rms = relative_rms(&block_means(&plain, factor), &q.data);
         assert!(rms < 1e-9, "x{factor}: {rms}");
+        // A cloud with sharp edges: no negative values, block means still exact
+        let sharp = Field::from_fn(&d, None, |i, j, k| {
+            let inside = (4..11).contains(&i) && (5..12).contains(&j) && (3..9).contains(&k);
+            if inside {
+                2e-3
+            } else {
+                0.0
+            }
+        });
+        let plain_sharp = interpolate(&d, &sharp, factor).unwrap();
+        assert!(plain_sharp.data.iter().all(|&x| x >= 0.0));
+        let rms = relative_rms(&block_means(&plain_sharp, factor), &sharp.data);
+        assert!(rms < 1e-9, "x{factor}: sharp {rms}");
+        let detailed = upsample(&d, &ru, &rv, &rw, &sharp, &params(factor, 30.0)).unwrap();
+        assert!(detailed.field.data.iter().all(|&x| x >= 0.0));
         // A turbulent wind does add detail
         let turbulent = upsample(&d, &ru, &rv, &rw, &q, &params(factor, 30.0)).unwrap();
         let plain = upsample(&d, &ru, &rv, &rw, &q, &params(factor, 0.0)).unwrap();
