@@ -2,8 +2,9 @@
 //! 64 x 64 x 96 cells for STEPS steps, then its frame at 2x and 4x, with no detail
 //! (`tau = 0`), a short `tau` (5 s) and the preset's default (the frame interval),
 //! printing the renormalisation, the mean and the k^3 block means against the frame:
-//! `cargo run --release -p voltrace-sim --example upsample_frame_check -- [steps]`
-//! (from the repository root; 90 steps by default).
+//! `cargo run --release -p voltrace-sim --example upsample_frame_check -- [steps]
+//! [folder]` (from the repository root; 90 steps by default), writing the frame and
+//! the upsampled ones as `.npy` into `folder` if given.
 
 use std::path::Path;
 use std::time::Instant;
@@ -14,6 +15,7 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(90);
+    let out = std::env::args().nth(2).map(std::path::PathBuf::from);
     let mut cfg =
         SimConfig::load(Path::new("scenes/cumulus/large.toml")).expect("the large preset");
     cfg.grid.dims = [64, 64, 96];
@@ -31,6 +33,13 @@ fn main() {
         "{cloudy} cloudy cells, max q_l {:.3e}, default tau {tau} s",
         q.max_abs()
     );
+    let write = |name: &str, f: &voltrace_sim::Field| {
+        if let Some(dir) = &out {
+            let data: Vec<f32> = f.data.iter().map(|&x| x as f32).collect();
+            voltrace_core::grid::npy::write(&dir.join(name), f.dims, &data).expect("write");
+        }
+    };
+    write("ql.npy", &q);
     let mean = q.sum() / q.data.len() as f64;
     let [nx, ny, _] = q.dims;
     for (factor, time) in [(2, 0.0), (2, 5.0), (2, tau), (4, 0.0), (4, tau)] {
@@ -42,6 +51,7 @@ fn main() {
         let start = Instant::now();
         let fine = upsample(sim.domain(), &s.u, &s.v, &s.w, &q, &params).expect("upsample");
         let seconds = start.elapsed().as_secs_f64();
+        write(&format!("ql_x{factor}_tau{time}.npy"), &fine.field);
         // Block means against the frame, relative to the frame's RMS
         let f = &fine.field;
         let mut blocks = vec![0.0; q.data.len()];

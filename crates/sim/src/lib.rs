@@ -21,6 +21,9 @@
 //!   It reports [`StepStats`]. Results are bit-identical for any thread count.
 //! - [`run()`]: steps a set-up into a folder of `ql_NNNN.npy` (and `.vdb`) frames
 //!   with atomic [`checkpoint`]s, resuming where a killed run stopped.
+//! - [`upsample()`]: a frame 2 or 4 times finer per axis with wavelet-turbulence
+//!   detail (Kim et al. 2008) driven by the resolved flow's grid-scale energy, written
+//!   by [`run()`] as `ql_fine_NNNN.npy` with `output.upsample`.
 //! - [`SimError`]: every failure, typed.
 //!
 //! # Example
