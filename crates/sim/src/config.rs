@@ -576,7 +576,11 @@ impl SimConfig {
                 );
             }
             // The fine frame on top of the simulation itself
-            let fine_cells = cells.saturating_mul((factor * factor * factor) as u64);
+            let fine_cells =
+                match voltrace_core::grid::check_dims(g.dims.map(|n| n.saturating_mul(factor))) {
+                    Ok(cells) => cells as u64,
+                    Err(e) => return bad("output.upsample", e.to_string()),
+                };
             let bytes = voltrace_core::limits::bytes_of(cells, per_cell)
                 .saturating_add(voltrace_core::limits::bytes_of(
                     fine_cells,

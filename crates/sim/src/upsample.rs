@@ -102,7 +102,9 @@ pub struct Upsampled {
 /// Upsamples the cell-centred `q_l` on `domain`, with the wind `u`, `v`, `w` on its
 /// faces, by `params.factor` (module docs). An error names `output.upsample` for a
 /// factor other than 2 or 4 and `output.upsample_time` for a negative or non-finite
-/// time; fields that do not fit `domain` are a [`SimError::StateShape`].
+/// time, or for a fine grid past the voxel limit or the memory budget
+/// (`voltrace_core::limits`); fields that do not fit `domain` are a
+/// [`SimError::StateShape`].
 pub fn upsample(
     domain: &Domain,
     u: &Field,
@@ -143,6 +145,22 @@ pub fn upsample(
         }
     }
 
+    // The fine grid fits the voxel limit and the memory budget
+    let fine = domain.n.map(|n| n.saturating_mul(factor));
+    let fine_cells = voltrace_core::grid::check_dims(fine)
+        .map_err(|e| bad("output.upsample", e.to_string()))? as u64;
+    let bytes = voltrace_core::limits::bytes_of(fine_cells, UPSAMPLE_BYTES_PER_FINE_CELL)
+        .saturating_add(voltrace_core::limits::bytes_of(
+            domain.cells() as u64,
+            UPSAMPLE_BYTES_PER_CELL,
+        ))
+        .saturating_add(tile_bytes(factor));
+    voltrace_core::limits::check_memory(
+        || format!("{fine_cells} upsampled cells at {UPSAMPLE_BYTES_PER_FINE_CELL} bytes"),
+        bytes,
+    )
+    .map_err(|e| bad("output.upsample", e.to_string()))?;
+
     // Grid-scale turbulent speed per coarse cell
     let speed = turbulent_speed(domain, u, v, w);
     let max_turbulent_speed = speed.max_abs();
@@ -160,11 +178,6 @@ pub fn upsample(
 
     // The fine field: the pre-filtered q_l looked up through the displaced positions
     let coefficients = prefilter(domain, q_l);
-    let fine = [
-        domain.n[0] * factor,
-        domain.n[1] * factor,
-        domain.n[2] * factor,
-    ];
     let h = domain.h;
     let h_fine = h / factor as f64;
     let cap = 0.5 * h;

@@ -207,7 +207,7 @@ fn resolved_spectrum_is_kept_and_detail_is_added_above_nyquist() {
             assert!((0.85..=1.15).contains(r), "x{factor} shell {}: {r}", s + 1);
         }
         // The detail (fine - interpolation) lies mostly above the coarse Nyquist
-        // (measured 23 and 36 times the power below; 18 and 29 with full-band noise)
+        // (measured 23 and 35 times the power below; 17.8 and 29 with full-band noise)
         let detail = Field {
             data: (fine.field.data.iter().zip(&plain.field.data))
                 .map(|(a, b)| a - b)
