@@ -333,7 +333,7 @@ pub struct OutputConfig {
     /// Also write each frame as OpenVDB (`ql_NNNN.vdb`). Default false.
     pub vdb: bool,
     /// Also write each frame upsampled this many times finer per axis with
-    /// wavelet-turbulence detail ([`upsample`](crate::upsample)), as
+    /// wavelet-turbulence detail ([`upsample()`](crate::upsample())), as
     /// `ql_fine_NNNN.npy` (and `.vdb` with `vdb`): 1 (off), 2 or 4. Default 1.
     pub upsample: usize,
     /// How long the unresolved eddies move the water in the upsampled frames, s (the

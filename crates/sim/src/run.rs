@@ -10,7 +10,7 @@
 //!   OpenVDB, world units metres, voxel `(i, j, k)` centred at `(i + 1/2, j + 1/2, k + 1/2) h`.
 //! - `ql_fine_NNNN.npy` (and `.vdb`) with `output.upsample = 2` or `4`: the frame
 //!   upsampled that many times finer per axis with wavelet-turbulence detail
-//!   ([`upsample`](crate::upsample)), cells of `h / upsample`.
+//!   ([`upsample()`](crate::upsample())), cells of `h / upsample`.
 //! - `checkpoint.bin`: the full state ([`checkpoint`](crate::checkpoint)).
 //!
 //! Every file is written to a temporary name and renamed into place, so a killed run
