@@ -21,6 +21,9 @@
 //!   It reports [`StepStats`]. Results are bit-identical for any thread count.
 //! - [`run()`]: steps a set-up into a folder of `ql_NNNN.npy` (and `.vdb`) frames
 //!   with atomic [`checkpoint`]s, resuming where a killed run stopped.
+//! - [`upsample()`]: a frame 2 or 4 times finer per axis with wavelet-turbulence
+//!   detail (Kim et al. 2008) driven by the resolved flow's grid-scale energy, written
+//!   by [`run()`] as `ql_fine_NNNN.npy` with `output.upsample`.
 //! - [`SimError`]: every failure, typed.
 //!
 //! # Example
@@ -47,6 +50,7 @@ mod field;
 mod pressure;
 mod run;
 mod sim;
+pub mod upsample;
 pub mod vorticity;
 
 pub use atmosphere::{cloud_water, HeatPattern, Profile, Saturation};
@@ -58,8 +62,10 @@ pub use error::SimError;
 pub use field::{velocity_at, Domain, Field};
 pub use pressure::{divergence, Projection, ProjectionStats};
 pub use run::{
-    frame_path, run, write_frame, Event, Resume, RunOptions, RunSummary, CHECKPOINT_FILE,
+    fine_frame_path, frame_path, run, write_frame, Event, Resume, RunOptions, RunSummary,
+    CHECKPOINT_FILE,
 };
 pub use sim::{
     saturation_adjust, Adjustment, Budget, Simulation, State, StepStats, CLOUD_THRESHOLD,
 };
+pub use upsample::{interpolate, prefilter, upsample, UpsampleParams, Upsampled};

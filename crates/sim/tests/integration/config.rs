@@ -78,6 +78,14 @@ fn mistakes_are_located() {
             "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[output]\nframe_every = 0\n",
             "set.toml:5: output.frame_every: 0: at least 1",
         ),
+        (
+            "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[output]\nupsample = 3\n",
+            "set.toml:5: output.upsample: 3: must be 1 (off), 2 or 4",
+        ),
+        (
+            "[grid]\ndims = [8, 8, 8]\ncell_size = 100.0\n[output]\nupsample = 2\nupsample_time = -1\n",
+            "set.toml:6: output.upsample_time: -1: must be a number >= 0",
+        ),
         // Missing table
         ("[time]\ndt = 1\n", "set.toml:1: missing field `grid`"),
     ];
@@ -98,4 +106,18 @@ fn mistakes_are_located() {
     assert_eq!(cfg.time.steps, 10);
     assert!(cfg.physics.friction_time.is_infinite());
     assert!(cfg.output.vdb);
+}
+
+#[test]
+fn upsampling_is_counted_in_the_memory_budget() {
+    // A grid the simulation fits in (320 bytes a cell) but whose 4x frames do not
+    // (another 56 + 64 * 12 bytes a cell)
+    let (budget, _) = voltrace_core::limits::memory_budget().unwrap();
+    let n = ((budget / 600) as f64).cbrt() as usize;
+    let mut cfg = SimConfig::new([n, n, n], 100.0);
+    assert_eq!(cfg.validate(), Ok(()));
+    cfg.output.upsample = 4;
+    let (key, message) = cfg.validate().unwrap_err();
+    assert_eq!(key, "output.upsample");
+    assert!(message.contains("upsampled cells"), "{message}");
 }
