@@ -380,6 +380,39 @@ mod tests {
         }
     }
 
+    /// `interpolation` and `detail` refine the medium's density grid: its majorant
+    /// rises by the noise's largest factor.
+    #[test]
+    fn interpolation_and_detail_refine_the_grid() {
+        let m = medium_of(
+            "interpolation = \"bspline\"\ndetail = { amplitude = 0.5, size = 0.1 }\n\
+             density = { type = \"constant\", value = 2 }",
+        )
+        .unwrap();
+        let Medium::Grid(g) = m else {
+            panic!("a grid medium")
+        };
+        let DensityGrid::Refined(r) = &*g.density else {
+            panic!("a refined grid")
+        };
+        assert_eq!(r.reconstruction(), Reconstruction::BSpline);
+        assert_eq!(r.detail().map(|d| (d.amplitude, d.octaves)), Some((0.5, 4)));
+        assert!((r.max_value() - 3.0).abs() < 1e-4, "{}", r.max_value());
+        let plain = medium_of("density = { type = \"constant\", value = 2 }").unwrap();
+        let Medium::Grid(p) = plain else {
+            panic!("a grid medium")
+        };
+        assert!(!matches!(&*p.density, DensityGrid::Refined(_)));
+        for (line, want) in [
+            ("interpolation = \"cubic\"", "s.toml:5: medium[0].interpolation: unknown variant `cubic`, expected one of `trilinear`, `tricubic`, `bspline`"),
+            ("detail = { amplitude = 1 }", "s.toml:5: medium[0].detail: missing field `size`"),
+        ] {
+            let text = format!("{MINIMAL}[[medium]]\n{line}\ndensity = {{ type = \"constant\" }}\n");
+            let e = crate::parse(&text, "s.toml".as_ref()).unwrap_err().to_string();
+            assert_eq!(e, want, "{line}");
+        }
+    }
+
     #[test]
     fn mistakes_name_their_key_and_line() {
         let d = "density = { type = \"constant\" }";
@@ -395,6 +428,10 @@ mod tests {
             (format!("{d}\nemission = 3e38"), "s.toml:6: medium[0].emission: emission x the emission grid's maximum reaches 3e38: above 1e15"),
             (format!("{d}\ntemperature_grid = {{ type = \"constant\", value = 3e38 }}"), "s.toml:6: medium[0].temperature_grid: blackbody_scale x the radiance at the temperature grid's maximum reaches inf: above 1e15"),
             ("density = { type = \"height_fog\", scale_height = -1 }\nbounds = { min = [0, 0, 0], max = [1, 1, 1] }".into(), "s.toml:5: medium[0].density: scale_height = -1: must be finite and > 0"),
+            (format!("{d}\ndetail = {{ amplitude = 0, size = 0.1 }}"), "s.toml:6: medium[0].detail.amplitude: amplitude = 0: must lie in (0, 4]"),
+            (format!("{d}\ndetail = {{ amplitude = 1, size = -2 }}"), "s.toml:6: medium[0].detail.size: size = -2: must be a finite length > 0"),
+            (format!("{d}\ndetail = {{ amplitude = 1, size = 0.1, octaves = 12 }}"), "s.toml:6: medium[0].detail.octaves: octaves = 12: must lie in 1 to 8"),
+            ("density = { type = \"homogeneous\" }\nbounds = { min = [0, 0, 0], max = [1, 1, 1] }\ninterpolation = \"bspline\"".into(), "s.toml:7: medium[0].interpolation: does not apply to an analytic medium"),
         ] {
             let e = medium_of(&table).unwrap_err();
             assert!(e.starts_with(want), "{table}:\n{e}\nshould start with\n{want}");
