@@ -12,6 +12,9 @@ fn renders_every_scene_small_to_png_and_exr() {
         "scenes/paper/fig2.toml",
         "scenes/paper/fig3.toml",
         "scenes/fog/valley.toml",
+        "scenes/fire/campfire.toml",
+        "scenes/clouds/detail.toml",
+        "scenes/clouds/focus.toml",
     ];
     // The benchmark scene reads ../shared/bench (present in CI and in the workspace).
     let bench_npy = repo().join("../shared/bench/bench_cloud_128x128x64.npy");
