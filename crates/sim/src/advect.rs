@@ -276,12 +276,11 @@ pub fn semi_lagrangian_into(
     let srcs: Vec<&[f64]> = sources.iter().map(|s| &s.data[..]).collect();
     // Layers as units of work: layer k of every output together
     let slab = nx * ny;
-    let mut work: Vec<Vec<&mut [f64]>> = (0..first.dims[2]).map(|_| Vec::new()).collect();
-    for o in outs.iter_mut() {
-        for (k, s) in o.data.chunks_mut(slab).enumerate() {
-            work[k].push(s);
-        }
-    }
+    let work = layers(
+        outs.iter_mut().map(|o| &mut o.data[..]),
+        first.dims[2],
+        slab,
+    );
     work.into_par_iter()
         .with_min_len(min_layers(slab))
         .enumerate()
@@ -356,16 +355,14 @@ fn semi_lagrangian_mac_of(
     let nfy = lat.nf[1];
 
     // The cell centres: trace, sample, keep the displacement
-    let mut work: Vec<Vec<&mut [f64]>> = (0..nz).map(|_| Vec::new()).collect();
-    for o in centred_out
-        .iter_mut()
-        .map(|f| &mut f.data)
-        .chain(disp.iter_mut().map(|f| &mut f.data))
-    {
-        for (k, s) in o.chunks_mut(slab).enumerate() {
-            work[k].push(s);
-        }
-    }
+    let work = layers(
+        centred_out
+            .iter_mut()
+            .map(|f| &mut f.data[..])
+            .chain(disp.iter_mut().map(|f| &mut f.data[..])),
+        nz,
+        slab,
+    );
     let m = srcs.len();
     work.into_par_iter()
         .with_min_len(min_layers(slab))
@@ -477,12 +474,7 @@ fn correct_and_limit(
     let srcs: Vec<&[f64]> = sources.iter().map(|f| &f.data[..]).collect();
     let backs: Vec<&[f64]> = backward.iter().map(|f| &f.data[..]).collect();
     // Layers as units of work: layer k of every output together
-    let mut work: Vec<Vec<&mut [f64]>> = (0..nz).map(|_| Vec::new()).collect();
-    for o in outs.iter_mut() {
-        for (k, s) in o.data.chunks_mut(slab).enumerate() {
-            work[k].push(s);
-        }
-    }
+    let work = layers(outs.iter_mut().map(|o| &mut o.data[..]), nz, slab);
     work.into_par_iter()
         .with_min_len(min_layers(slab))
         .enumerate()
@@ -662,6 +654,22 @@ pub fn upwind(domain: &Domain, vel: &Velocity<'_>, src: &Field, dt: f64) -> Fiel
             }
         });
     out
+}
+
+/// The units of parallel work over fields of `nz` layers of `slab` values: layer k of
+/// every field, together.
+fn layers<'a>(
+    fields: impl Iterator<Item = &'a mut [f64]>,
+    nz: usize,
+    slab: usize,
+) -> Vec<Vec<&'a mut [f64]>> {
+    let mut work: Vec<Vec<&mut [f64]>> = (0..nz).map(|_| Vec::new()).collect();
+    for f in fields {
+        for (k, s) in f.chunks_mut(slab).enumerate() {
+            work[k].push(s);
+        }
+    }
+    work
 }
 
 #[cfg(test)]

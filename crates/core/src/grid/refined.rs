@@ -227,28 +227,50 @@ fn mirror(i: i64, n: usize) -> usize {
     (if m >= n as i64 { period - m } else { m }) as usize
 }
 
-/// Replaces the samples along `axis` by their B-spline coefficients, line by line.
+/// Lines filtered at once along y and z: the batch's f64 copies (4096 lines of n
+/// samples) bound the memory the filter adds beside the grid.
+const LINES_PER_BATCH: usize = 4096;
+
+/// Replaces the samples along `axis` by their B-spline coefficients, line by line in
+/// parallel: x lines in place, y and z lines gathered in batches and written back.
 fn prefilter_axis(data: &mut [f32], dims: [usize; 3], axis: usize) {
     let n = dims[axis];
     if n < 2 {
         return;
     }
-    let stride = [1, dims[0], dims[0] * dims[1]][axis];
-    // Lines of the axis: each starts at an index with that axis's coordinate 0.
-    let starts: Vec<usize> = (0..dims[0] * dims[1] * dims[2])
-        .filter(|&i| (i / stride).is_multiple_of(n))
-        .collect();
-    let lines: Vec<Vec<f64>> = starts
-        .par_iter()
-        .map(|&s| {
-            let mut line: Vec<f64> = (0..n).map(|k| data[s + k * stride] as f64).collect();
-            prefilter_line(&mut line);
-            line
-        })
-        .collect();
-    for (&s, line) in starts.iter().zip(&lines) {
-        for (k, v) in line.iter().enumerate() {
-            data[s + k * stride] = *v as f32;
+    let filtered = |line: &mut dyn Iterator<Item = f32>| {
+        let mut c: Vec<f64> = line.map(f64::from).collect();
+        prefilter_line(&mut c);
+        c
+    };
+    if axis == 0 {
+        data.par_chunks_mut(n).for_each(|line| {
+            let c = filtered(&mut line.iter().copied());
+            for (v, c) in line.iter_mut().zip(c) {
+                *v = c as f32;
+            }
+        });
+        return;
+    }
+    // The data as blocks of n layers of `inner` values; line i of a block holds
+    // value i of each layer.
+    let inner = if axis == 1 {
+        dims[0]
+    } else {
+        dims[0] * dims[1]
+    };
+    for block in data.chunks_mut(n * inner) {
+        for first in (0..inner).step_by(LINES_PER_BATCH) {
+            let last = (first + LINES_PER_BATCH).min(inner);
+            let lines: Vec<Vec<f64>> = (first..last)
+                .into_par_iter()
+                .map(|i| filtered(&mut (0..n).map(|k| block[i + k * inner])))
+                .collect();
+            for (i, c) in (first..last).zip(&lines) {
+                for (k, v) in c.iter().enumerate() {
+                    block[i + k * inner] = *v as f32;
+                }
+            }
         }
     }
 }

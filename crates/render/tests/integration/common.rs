@@ -3,6 +3,7 @@
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, GridMedium, Medium, Projection};
+use voltrace_render::Film;
 
 /// A smooth heterogeneous blob in the unit cube: a Gaussian with a sinusoidal ripple,
 /// sigma_t up to about 18, albedo 0.9, Henyey-Greenstein g = 0.4.
@@ -33,4 +34,20 @@ pub fn blob_camera() -> Camera {
         1.0,
     )
     .unwrap()
+}
+
+/// Image mean of the red channel and its standard error (from per-pixel variances).
+#[allow(dead_code)]
+pub fn mean_and_se(f: &Film) -> (f64, f64) {
+    let n = f.rgb.len() as f64;
+    let mean = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / n;
+    let var = f
+        .variance
+        .as_ref()
+        .expect("path films carry variance")
+        .iter()
+        .map(|v| v.x as f64)
+        .sum::<f64>()
+        / (n * n);
+    (mean, var.sqrt())
 }

@@ -3,27 +3,13 @@
 //! seeds are fixed, so a run either always passes or always fails).
 
 use crate::common;
+use common::mean_and_se;
 
 use glam::Vec3;
 use voltrace_core::{Bounds3, DenseGrid, PhaseFunction};
 use voltrace_media::{Camera, DirectionalLight, GridMedium, Light, Medium, Projection};
 use voltrace_render::reference::HFunction;
-use voltrace_render::{Film, Integrator, PathTracer, RenderSettings, Scene, SingleScatter};
-
-/// Image mean of the red channel and its standard error (from per-pixel variances).
-fn mean_and_se(f: &Film) -> (f64, f64) {
-    let n = f.rgb.len() as f64;
-    let mean = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / n;
-    let var = f
-        .variance
-        .as_ref()
-        .expect("path films carry variance")
-        .iter()
-        .map(|v| v.x as f64)
-        .sum::<f64>()
-        / (n * n);
-    (mean, var.sqrt())
-}
+use voltrace_render::{Integrator, PathTracer, RenderSettings, Scene, SingleScatter};
 
 fn path(max_depth: Option<u32>) -> Integrator {
     Integrator::Path(PathTracer {

@@ -2,11 +2,12 @@
 //! path tracer's transmittance through them is unbiased (their majorants bound them),
 //! and single scattering marches the same field.
 
+use crate::common::mean_and_se;
 use glam::Vec3;
 use voltrace_core::grid::{DetailNoise, Reconstruction};
 use voltrace_core::{Bounds3, DenseGrid, DensityGrid, PhaseFunction, Ray};
 use voltrace_media::{Camera, GridMedium, Medium, Projection};
-use voltrace_render::{Film, Integrator, PathTracer, RenderSettings, Scene, SingleScatter};
+use voltrace_render::{Integrator, PathTracer, RenderSettings, Scene, SingleScatter};
 
 /// An absorbing ball with a hard edge (where the cubic overshoots) seen through
 /// `reconstruction` and strong detail noise (the field reaches 2.5 times the voxels').
@@ -56,19 +57,6 @@ fn transmittance(m: &Medium) -> f64 {
         .map(|i| m.sigma_t(r.at(t0 + (i as f32 + 0.5) * h)) as f64 * h as f64)
         .sum();
     (-tau).exp()
-}
-
-fn mean_and_se(f: &Film) -> (f64, f64) {
-    let n = f.rgb.len() as f64;
-    let mean = f.rgb.iter().map(|c| c.x as f64).sum::<f64>() / n;
-    let var: f64 = f
-        .variance
-        .as_ref()
-        .unwrap()
-        .iter()
-        .map(|v| v.x as f64)
-        .sum();
-    (mean, (var / (n * n)).sqrt())
 }
 
 /// Delta tracking samples collisions against the majorant; were the refined field
