@@ -476,9 +476,14 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
     crate::output::clean_stale(&crate::output::folder_of(&a.output), |n| {
         n.starts_with(&format!("{stem}_")) && (n.ends_with(".png") || n.ends_with(".exr"))
     });
-    if loaded.camera_path.is_none() && !per_frame && !a.quiet {
+    let media_move = loaded
+        .scene
+        .media
+        .iter()
+        .any(|m| m.velocity() != voltrace_core::Vec3::ZERO);
+    if loaded.camera_path.is_none() && !per_frame && !media_move && !a.quiet {
         eprintln!(
-            "note: the scene has no camera keyframes and no {{frame}}: every frame is the same"
+            "note: the scene has no camera keyframes, no {{frame}} and no moving medium: every frame is the same"
         );
     }
     let base_seed = loaded.settings.seed;
@@ -498,7 +503,15 @@ fn animate(a: &RenderArgs, range: std::ops::Range<usize>) -> Result<()> {
             loaded.settings.window = tile;
         }
         show_frame(&mut loaded, &a.scene, frame, base_seed)?;
-        if !per_frame && prepared.is_none() && loaded.integrator.name() != "path" {
+        let media_move = loaded
+            .scene
+            .media
+            .iter()
+            .any(|m| m.velocity() != voltrace_core::Vec3::ZERO);
+        if media_move {
+            // Media with a velocity stand elsewhere in each frame: pass 1 with them
+            prepared = None;
+        } else if !per_frame && prepared.is_none() && loaded.integrator.name() != "path" {
             prepared = Some(prepare(&loaded)?);
         }
         let (mut film, stats, seconds) = render_with(&loaded, a.quiet, prepared.as_ref())?;

@@ -149,6 +149,13 @@ impl View {
     }
 }
 
+/// The view at shutter time `time` in [0, 1], linear between the knots around it.
+fn view_at(knots: &[View; MOTION_KNOTS], time: f32) -> View {
+    let s = time.clamp(0.0, 1.0) * (MOTION_KNOTS - 1) as f32;
+    let i = (s as usize).min(MOTION_KNOTS - 2);
+    knots[i].lerp(&knots[i + 1], s - i as f32)
+}
+
 /// A camera: a projection, an orthonormal frame, a thin lens (radius 0: a pinhole) and,
 /// for a camera that moves while the shutter is open, its poses over the shutter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,6 +169,9 @@ pub struct Camera {
     lens: ThinLens,
     /// Poses from shutter open to close; `None` for a camera still over the shutter.
     motion: Option<[View; MOTION_KNOTS]>,
+    /// The shutter's open and close times, frames from the frame's own time (equal: an
+    /// instant).
+    shutter: [f32; 2],
 }
 
 impl Camera {
@@ -212,6 +222,7 @@ impl Camera {
             aspect,
             lens: ThinLens::PINHOLE,
             motion: None,
+            shutter: [0.0, 0.0],
         })
     }
 
@@ -244,6 +255,38 @@ impl Camera {
         });
         self.motion = knots[1..].iter().any(|v| *v != knots[0]).then_some(knots);
         self
+    }
+
+    /// The camera with its shutter open from `open` to `close`, frames from the
+    /// frame's own time (what moving media are blurred over; the camera's own motion
+    /// is given by [`Camera::with_motion`]).
+    pub fn with_shutter(mut self, open: f32, close: f32) -> Self {
+        self.shutter = [open, close];
+        self
+    }
+
+    /// The shutter's open and close times, frames from the frame's own time.
+    pub fn shutter(&self) -> [f32; 2] {
+        self.shutter
+    }
+
+    /// The camera over the part `[a, b]` (fractions in [0, 1]) of its shutter: its
+    /// shutter that part, its motion the poses between, its own time the middle
+    /// (`a == b`: the camera still at that instant).
+    pub fn during(&self, a: f32, b: f32) -> Camera {
+        let mut c = *self;
+        let [open, close] = self.shutter;
+        c.shutter = [open + (close - open) * a, open + (close - open) * b];
+        if let Some(knots) = &self.motion {
+            let sub: [View; MOTION_KNOTS] = std::array::from_fn(|k| {
+                view_at(knots, a + (b - a) * k as f32 / (MOTION_KNOTS - 1) as f32)
+            });
+            c.motion = sub[1..].iter().any(|v| *v != sub[0]).then_some(sub);
+            // Its own time (pinhole rays, focus) at the part's middle.
+            c.view = view_at(knots, 0.5 * (a + b));
+            c.position = c.view.position;
+        }
+        c
     }
 
     /// The lens.
@@ -295,11 +338,7 @@ impl Camera {
         // The view at the sample's time.
         let c = match &self.motion {
             None => self.view,
-            Some(knots) => {
-                let s = time.clamp(0.0, 1.0) * (MOTION_KNOTS - 1) as f32;
-                let i = (s as usize).min(MOTION_KNOTS - 2);
-                knots[i].lerp(&knots[i + 1], s - i as f32)
-            }
+            Some(knots) => view_at(knots, time),
         };
         let x = (2.0 * u - 1.0) * c.half_h * self.aspect;
         let y = (1.0 - 2.0 * v) * c.half_h;
@@ -454,6 +493,34 @@ mod tests {
         );
         assert!(ThinLens::new(0.1, Some(f32::INFINITY)).is_err());
         assert_eq!(ThinLens::new(0.0, None).unwrap(), ThinLens::PINHOLE);
+    }
+
+    /// The camera over part of its shutter follows that part of its path, with the
+    /// shutter times to match.
+    #[test]
+    fn part_of_the_shutter_follows_that_part_of_the_path() {
+        let poses: Vec<Camera> = (0..5)
+            .map(|k| perspective(Vec3::new(k as f32 * 0.25, 0.0, 0.0)))
+            .collect();
+        let cam = perspective(Vec3::new(0.5, 0.0, 0.0))
+            .with_motion(&poses)
+            .with_shutter(-0.5, 0.5);
+        let part = cam.during(0.25, 0.5);
+        assert_eq!(part.shutter(), [-0.25, 0.0]);
+        for t in [0.0, 0.3, 1.0] {
+            let r = part.ray_at(0.3, 0.6, Vec2::splat(0.5), t);
+            let want = cam.ray_at(0.3, 0.6, Vec2::splat(0.5), 0.25 + 0.25 * t);
+            assert!((r.o - want.o).length() < 1e-6, "time {t}: {}", r.o);
+        }
+        // A still camera stays still; only its shutter is cut.
+        let still = perspective(Vec3::ZERO)
+            .with_shutter(0.0, 2.0)
+            .during(0.5, 1.0);
+        assert!(!still.moves() && still.shutter() == [1.0, 2.0]);
+        // An instant of the shutter: the camera still, where the path is then.
+        let instant = cam.during(0.75, 0.75);
+        let want = cam.ray_at(0.3, 0.6, Vec2::splat(0.5), 0.75);
+        assert!(!instant.moves() && (instant.ray(0.3, 0.6).o - want.o).length() < 1e-6);
     }
 
     /// A camera moving along a line is at the open pose at time 0, the close pose at 1

@@ -50,6 +50,9 @@ pub enum MediumError {
     /// The transform cannot be inverted.
     #[error("the medium transform is singular (zero scale?)")]
     SingularTransform,
+    /// A velocity that is not finite.
+    #[error("velocity {0:?}: must be finite (scene units per frame)")]
+    Velocity(Vec3),
     /// An analytic medium's box is empty or not finite.
     #[error("bounds min {0:?}, max {1:?}: the box must be finite with max > min on every axis")]
     Bounds(Vec3, Vec3),
@@ -165,6 +168,22 @@ impl Medium {
         }
     }
 
+    /// How far the medium moves per frame (analytic media stand still).
+    pub fn velocity(&self) -> Vec3 {
+        match self {
+            Medium::Grid(m) => m.velocity(),
+            Medium::Analytic(_) => Vec3::ZERO,
+        }
+    }
+
+    /// The medium where it is at time `time` (frames; see [`GridMedium::at_time`]).
+    pub fn at_time(self, time: f32) -> Self {
+        match self {
+            Medium::Grid(m) => Medium::Grid(m.at_time(time)),
+            analytic => analytic,
+        }
+    }
+
     /// The grid medium, if this is one.
     #[inline]
     pub fn as_grid(&self) -> Option<&GridMedium> {
@@ -209,6 +228,13 @@ pub struct GridMedium {
     medium_from_world: Affine3A,
     is_identity: bool,
     world_bounds: Bounds3,
+    /// How far the medium moves per frame (scene units), for motion blur and animation.
+    velocity: Vec3,
+    /// The time (frames) the medium is shown at: it sits at `placement` moved by
+    /// `velocity * time`.
+    time: f32,
+    /// `world_from_medium` at time 0.
+    placement: Affine3A,
 }
 
 impl GridMedium {
@@ -249,7 +275,43 @@ impl GridMedium {
             medium_from_world,
             is_identity,
             world_bounds,
+            velocity: Vec3::ZERO,
+            time: 0.0,
+            placement: world_from_medium,
         })
+    }
+
+    /// The medium moving at `velocity` scene units per frame, rigidly, through where it
+    /// is now: [`GridMedium::at_time`] places it at another time, and a shutter blurs
+    /// it (zero: it stands still where it is).
+    pub fn with_velocity(mut self, velocity: Vec3) -> Result<Self, MediumError> {
+        if !velocity.is_finite() {
+            return Err(MediumError::Velocity(velocity));
+        }
+        self.velocity = velocity;
+        self.placement = Affine3A::from_translation(-velocity * self.time) * self.world_from_medium;
+        Ok(self)
+    }
+
+    /// How far the medium moves per frame (scene units; zero: it stands still).
+    pub fn velocity(&self) -> Vec3 {
+        self.velocity
+    }
+
+    /// The time (frames) the medium is shown at.
+    pub fn time(&self) -> f32 {
+        self.time
+    }
+
+    /// The medium where it is at time `time` (frames): its placement moved by
+    /// `velocity * time`.
+    pub fn at_time(mut self, time: f32) -> Self {
+        self.time = time;
+        self.world_from_medium = Affine3A::from_translation(self.velocity * time) * self.placement;
+        self.medium_from_world = self.world_from_medium.inverse();
+        self.is_identity = self.world_from_medium == Affine3A::IDENTITY;
+        self.world_bounds = self.density.bounds().transformed(&self.world_from_medium);
+        self
     }
 
     /// Adds a per-voxel albedo factor (values in [0, 1], sampled trilinearly over the

@@ -39,6 +39,7 @@ mod integrator;
 mod layers;
 mod light_grid;
 mod march;
+mod motion;
 mod pixels;
 pub mod reference;
 mod scene;
@@ -55,6 +56,7 @@ pub use integrator::{
 pub use layers::{add_layers, guides, LAYER_NAMES};
 pub use light_grid::{LightGrid, LightPass};
 pub use march::{optical_depth, Media};
+pub use motion::SHUTTER_SLICES;
 pub use scene::Scene;
 pub use settings::{LightGridMethod, LightGridSettings, RenderSettings, DEFAULT_LIGHT_GRID_BUDGET};
 pub use surfaces::Surfaces;

@@ -136,6 +136,7 @@ impl CameraPath {
         let Some([open, close]) = self.shutter else {
             return Ok(camera);
         };
+        let camera = camera.with_shutter(open, close);
         let poses = (0..MOTION_KNOTS)
             .map(|k| {
                 let t = k as f32 / (MOTION_KNOTS - 1) as f32;

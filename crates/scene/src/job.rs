@@ -68,8 +68,9 @@ pub fn frame_seed(seed: u64, frame: usize) -> u64 {
 }
 
 /// Shows frame `frame` of the animation: the camera from the keyframes (where the
-/// scene has them; moving over the shutter where it has one) and the seed [`frame_seed`]`(seed, frame)`. `file` names the scene
-/// in errors.
+/// scene has them; moving over the shutter where it has one), the media with a
+/// velocity where they are at that frame, and the seed [`frame_seed`]`(seed, frame)`.
+/// `file` names the scene in errors.
 pub fn show_frame(
     loaded: &mut LoadedScene,
     file: &Path,
@@ -83,6 +84,11 @@ pub fn show_frame(
                 file: file.to_owned(),
                 message: e.to_string(),
             })?;
+    }
+    for m in &mut loaded.scene.media {
+        if m.velocity() != glam::Vec3::ZERO {
+            *m = m.clone().at_time(frame as f32);
+        }
     }
     loaded.settings.seed = frame_seed(seed, frame);
     Ok(())

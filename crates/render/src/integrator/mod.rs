@@ -113,11 +113,43 @@ impl Integrator {
         if !matches!(self, Integrator::Path(_)) {
             single_scatter::check_step_length(scene, settings)?;
         }
+        if let Some(n) = crate::motion::slice_count(scene, settings) {
+            return self.render_shutter(scene, settings, n, progress, cancel);
+        }
         match self {
             Integrator::SingleScatter(i) => i.render(scene, settings, progress, cancel),
             Integrator::Path(i) => Ok(i.render(scene, settings, progress, cancel, &mut |_, _| {})),
             Integrator::P1(p1) => p1.render(scene, settings, progress, cancel),
         }
+    }
+
+    /// A frame whose media move over the shutter: the `n` slices of
+    /// [`crate::motion`], each a still render, averaged.
+    fn render_shutter(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        n: usize,
+        progress: &(dyn Fn(usize) + Sync),
+        cancel: &AtomicBool,
+    ) -> Result<(Film, RenderStats), RenderError> {
+        let rows = {
+            let [_, y0, _, y1] = settings.pixel_window();
+            y1 - y0
+        };
+        let mut exposure = crate::motion::Exposure::default();
+        for k in 0..n {
+            let slice = crate::motion::slice(scene, settings, k, n);
+            let slice_progress = |r: usize| progress((k * rows + r) / n);
+            let (film, stats) =
+                self.render_interruptible(&slice.scene, &slice.settings, &slice_progress, cancel)?;
+            let interrupted = stats.interrupted;
+            exposure.add(film, stats, stats.samples_done);
+            if interrupted {
+                break;
+            }
+        }
+        Ok(exposure.finish().expect("at least one slice"))
     }
 
     /// The name used in scene files.

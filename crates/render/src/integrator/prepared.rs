@@ -126,6 +126,10 @@ impl Integrator {
         on_pass: &mut dyn FnMut(&Film, usize),
     ) -> Result<(Film, RenderStats), RenderError> {
         settings.validate()?;
+        if crate::motion::slice_count(scene, settings).is_some() {
+            // Moving media: pass 1 changes from slice to slice of the shutter.
+            return self.render_interruptible(scene, settings, progress, cancel);
+        }
         if !self.fits(prepared, scene, settings) {
             return Err(RenderError::Settings {
                 key: "render.integrator",
@@ -193,15 +197,25 @@ impl Integrator {
         ))
     }
 
-    /// The integrator with its options, the light grid settings and pass 1's step.
+    /// The integrator with its options, the light grid settings, pass 1's step and the
+    /// times moving media are shown at (pass 1 holds them where they were).
     fn fingerprint(&self, scene: &Scene, settings: &RenderSettings) -> String {
         match self {
             Integrator::Path(_) => format!("{self:?}"),
-            _ => format!(
-                "{self:?} {:?} {}",
-                settings.light_grid,
-                super::step_length(scene, settings).to_bits()
-            ),
+            _ => {
+                let times: Vec<u32> = scene
+                    .media
+                    .iter()
+                    .filter_map(|m| m.as_grid())
+                    .filter(|m| m.velocity() != glam::Vec3::ZERO)
+                    .map(|m| m.time().to_bits())
+                    .collect();
+                format!(
+                    "{self:?} {:?} {} {times:?}",
+                    settings.light_grid,
+                    super::step_length(scene, settings).to_bits()
+                )
+            }
         }
     }
 }

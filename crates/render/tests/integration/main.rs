@@ -10,6 +10,7 @@ mod determinism;
 mod emission;
 mod fast_march;
 mod fog;
+mod motion;
 mod p1;
 mod p1_forward;
 mod path;

@@ -19,8 +19,13 @@ pub(crate) fn lens(c: &CameraDesc, src: &Source) -> Result<ThinLens, SceneError>
 
 /// The shutter interval `[open, close]` in frames from the frame's own time (`None`:
 /// an instant, no motion blur): `shutter = s` is open for s frames centred on the
-/// frame, `shutter = [open, close]` as given. Only a camera with keyframes moves.
-pub(crate) fn shutter(c: &CameraDesc, src: &Source) -> Result<Option<[f32; 2]>, SceneError> {
+/// frame, `shutter = [open, close]` as given. Only a camera with keyframes and a
+/// medium with a `velocity` (`media_move`) move.
+pub(crate) fn shutter(
+    c: &CameraDesc,
+    media_move: bool,
+    src: &Source,
+) -> Result<Option<[f32; 2]>, SceneError> {
     let key = "camera.shutter";
     let [open, close] = match c.shutter {
         None => return Ok(None),
@@ -51,10 +56,10 @@ pub(crate) fn shutter(c: &CameraDesc, src: &Source) -> Result<Option<[f32; 2]>, 
     if open == close {
         return Ok(None);
     }
-    if c.keyframes.is_empty() {
+    if c.keyframes.is_empty() && !media_move {
         return Err(src.error(
             key,
-            "motion blur needs camera keyframes (a camera without them does not move)",
+            "motion blur needs camera keyframes or a medium with a velocity (nothing else moves)",
         ));
     }
     Ok(Some([open, close]))
@@ -213,7 +218,7 @@ mod tests {
 
         let shutter_of = |table: &str| {
             let text = format!("[camera]\n{table}\n");
-            shutter(&desc_of(&text).camera, &source(&text)).map_err(|e| e.to_string())
+            shutter(&desc_of(&text).camera, false, &source(&text)).map_err(|e| e.to_string())
         };
         let keys = "keyframes = [{ frame = 0, position = [0, -2, 0], look_at = [0, 0, 0] }]";
         assert_eq!(
@@ -239,7 +244,9 @@ mod tests {
         );
         let e = shutter_of(&format!("{at}\nshutter = 0.5")).unwrap_err();
         assert!(
-            e.starts_with("s.toml:4: camera.shutter: motion blur needs camera keyframes"),
+            e.starts_with(
+                "s.toml:4: camera.shutter: motion blur needs camera keyframes or a medium"
+            ),
             "{e}"
         );
         let text = format!("[camera]\n{at}\nshutter = \"open\"\n");

@@ -3,7 +3,7 @@
 
 use super::density::{density, Fill, GridSource};
 use super::transform::{split_scale, transform};
-use crate::checks::{colour, non_negative, vec3};
+use crate::checks::{colour, finite, non_negative, vec3};
 use crate::desc::{BoundsDesc, DensityDesc, InterpolationDesc, MediumDesc, PhaseDesc, Spectrum};
 use crate::error::{SceneError, Source};
 use glam::Vec3;
@@ -33,6 +33,12 @@ pub(crate) fn medium(
         m.density,
         DensityDesc::Homogeneous | DensityDesc::HeightFog { .. }
     ) {
+        if m.velocity.is_some() {
+            return Err(src.error(
+                &format!("{at}.velocity"),
+                "applies to grid media only (a homogeneous or height fog medium fills its box for all time)",
+            ));
+        }
         return analytic(m, src, at, kappa, albedo, phase).map(Medium::Analytic);
     }
     let GridSource {
@@ -119,6 +125,13 @@ pub(crate) fn medium(
     if let Some((t, key)) = temperature {
         medium = medium
             .with_temperature(t, m.blackbody_scale.unwrap_or(1e-3))
+            .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    if let Some(v) = m.velocity {
+        let key = format!("{at}.velocity");
+        finite(src, &key, &v)?;
+        medium = medium
+            .with_velocity(vec3(v))
             .map_err(|e| src.error(&key, e.to_string()))?;
     }
     Ok(Medium::Grid(medium))

@@ -53,7 +53,15 @@ pub(crate) fn build_without_media(
     let output = settings::output_settings(&desc.output, src)?;
     let aspect = settings.width as f32 / settings.height as f32;
     let camera = camera::camera(&desc.camera, src, aspect)?;
-    let shutter = camera::shutter(&desc.camera, src)?;
+    let media_move = desc
+        .media
+        .iter()
+        .any(|m| m.velocity.is_some_and(|v| v != [0.0; 3]));
+    let shutter = camera::shutter(&desc.camera, media_move, src)?;
+    let camera = match shutter {
+        Some([open, close]) => camera.with_shutter(open, close),
+        None => camera,
+    };
     let camera_path = crate::animation::camera_path(&desc.camera, &camera, shutter, src, aspect)?;
     let background = background(desc, src)?;
     let mut lights = Vec::new();
@@ -163,6 +171,33 @@ pub(crate) mod tests {
         assert_eq!(s.scene.lights.len(), 1);
         assert_eq!(s.integrator.name(), "single_scatter");
         assert!(s.camera_path.is_none());
+    }
+
+    #[test]
+    fn a_medium_velocity_moves_it_and_opens_the_shutter() {
+        let medium = "[[medium]]\ndensity = { type = \"constant\" }\n";
+        let text = format!("{MINIMAL}shutter = 0.5\n{medium}velocity = [0.5, 0, 0]\n");
+        let s = build_of(&text).unwrap();
+        assert_eq!(s.scene.camera.shutter(), [-0.25, 0.25]);
+        let m = s.scene.media[0].as_grid().unwrap();
+        assert_eq!((m.velocity(), m.time()), (Vec3::new(0.5, 0.0, 0.0), 0.0));
+        let moved = m.clone().at_time(4.0);
+        assert_eq!(moved.world_bounds().min, Vec3::new(2.0, 0.0, 0.0));
+        // A velocity of zero moves nothing, so it opens no shutter.
+        let still = text.replace("[0.5, 0, 0]", "[0, 0, 0]");
+        let e = build_of(&still).unwrap_err();
+        assert!(
+            e.contains("camera.shutter: motion blur needs camera keyframes or a medium"),
+            "{e}"
+        );
+        let e = build_of(&text.replace("[0.5, 0, 0]", "[0.5, nan, 0]")).unwrap_err();
+        assert!(e.starts_with("s.toml:7: medium[0].velocity: "), "{e}");
+        let fog = text.replace("\"constant\"", "\"homogeneous\"");
+        let e = build_of(&fog).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:7: medium[0].velocity: applies to grid media only"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -39,6 +39,9 @@ pub struct MediumDesc {
     pub interpolation: InterpolationDesc,
     /// Procedural detail multiplying the density.
     pub detail: Option<DetailDesc>,
+    /// Scene units per frame the medium moves (a grid medium; motion blur over
+    /// `camera.shutter`, and its place in each frame of an animation).
+    pub velocity: Option<[f32; 3]>,
 }
 
 /// `interpolation = "trilinear" | "tricubic" | "bspline"`.

@@ -33,6 +33,11 @@ fn pixels_per_tangent() -> f64 {
 /// glowing front face at y = 2, 0.1 wide) centred at x = `x`, seen from the origin
 /// along +y on a black background, and `camera` (more `[camera]` keys).
 fn tile(integrator: &str, x: f32, camera: &str) -> LoadedScene {
+    tile_with(integrator, x, camera, "")
+}
+
+/// [`tile`] with more `[[medium]]` keys.
+fn tile_with(integrator: &str, x: f32, camera: &str, medium: &str) -> LoadedScene {
     let text = format!(
         r#"
 [render]
@@ -54,6 +59,7 @@ albedo = 0.0
 emission = 1.0
 density = {{ type = "constant" }}
 bounds = {{ min = [{x0}, 2.0, -0.05], max = [{x1}, 2.01, 0.05] }}
+{medium}
 "#,
         x0 = x - 0.05,
         x1 = x + 0.05,
@@ -211,6 +217,55 @@ fn a_moving_camera_streaks_over_its_speed_times_the_shutter() {
             );
         }
     }
+}
+
+/// A tile moving at 0.25 units a frame along +x (at x = -1.25 at frame 0, so at the
+/// image centre at frame 5) under a still camera and a shutter of half a frame sweeps
+/// 0.125 units at depth 2: a streak of 5.6 pixels along x centred on the frame's image,
+/// none along y, in every integrator (each renders the shutter's slices,
+/// `voltrace_render::SHUTTER_SLICES`). The tolerances are the camera streak's; the 16
+/// stratified times add about 0.3% to the length's scatter.
+#[test]
+fn a_moving_medium_streaks_over_its_speed_times_the_shutter_in_every_integrator() {
+    let want = 0.125 / 2.0 * pixels_per_tangent();
+    for integrator in ["single_scatter", "p1", "path"] {
+        let sharp = frame_5(tile(integrator, 0.0, ""));
+        let streaked = frame_5(tile_with(
+            integrator,
+            -1.25,
+            "shutter = 0.5",
+            "velocity = [0.25, 0, 0]",
+        ));
+        let (m0, v0) = moments(&sharp);
+        let (m1, v1) = moments(&streaked);
+        let length = (12.0 * (v1.x - v0.x)).max(0.0).sqrt();
+        assert!(
+            (length - want).abs() < 0.03 * want,
+            "{integrator}: streak {length:.3} px, speed x shutter {want:.3} px"
+        );
+        assert!(
+            (v1.y - v0.y).abs() < 0.05 * v0.y,
+            "{integrator}: y variance {} vs {}",
+            v1.y,
+            v0.y
+        );
+        let moved = m1 - m0;
+        assert!(
+            moved.x.abs() < 0.25 && moved.y.abs() < 0.1,
+            "{integrator}: centre moved {moved}, expected none"
+        );
+    }
+    // Without a shutter the frame shows the tile where it is then, sharp.
+    let still = moments(&frame_5(tile_with(
+        "path",
+        -1.25,
+        "",
+        "velocity = [0.25, 0, 0]",
+    )));
+    let sharp = moments(&frame_5(tile("path", 0.0, "")));
+    assert!(
+        (still.0 - sharp.0).length() < 0.05 && (still.1.x - sharp.1.x).abs() < 0.02 * sharp.1.x
+    );
 }
 
 /// Bit for bit: a pinhole (aperture 0, any focus distance) and a closed shutter
