@@ -15,6 +15,8 @@ fn renders_every_scene_small_to_png_and_exr() {
         "scenes/fire/campfire.toml",
         "scenes/clouds/detail.toml",
         "scenes/clouds/focus.toml",
+        "scenes/clouds/frontlit_cumulus.toml",
+        "scenes/fire/comet.toml",
     ];
     // The benchmark scene reads ../shared/bench (present in CI and in the workspace).
     let bench_npy = repo().join("../shared/bench/bench_cloud_128x128x64.npy");

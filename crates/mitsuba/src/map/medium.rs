@@ -173,6 +173,7 @@ fn placed(
         transform,
         interpolation: Default::default(),
         detail: None,
+        velocity: None,
     })
 }
 
