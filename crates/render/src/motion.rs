@@ -88,27 +88,14 @@ pub(crate) struct Exposure {
 impl Exposure {
     /// Adds a slice's film of `samples` samples per pixel.
     pub(crate) fn add(&mut self, film: Film, stats: RenderStats, samples: usize) {
-        let s = &mut self.stats;
-        let t = stats;
-        s.rays += t.rays;
-        s.density_lookups += t.density_lookups;
-        s.scattering_events += t.scattering_events;
-        s.shadow_rays += t.shadow_rays;
-        s.shadow_density_lookups += t.shadow_density_lookups;
-        s.truncated_walks += t.truncated_walks;
-        s.depth_capped_paths += t.depth_capped_paths;
-        s.light_lookups += t.light_lookups;
-        s.light_pass_seconds += t.light_pass_seconds;
-        s.eye_pass_seconds += t.eye_pass_seconds;
-        s.solve_seconds += t.solve_seconds;
-        s.light_grid_coarsened = s.light_grid_coarsened.max(t.light_grid_coarsened);
-        s.p1_dims = t.p1_dims.or(s.p1_dims);
-        s.solver = t.solver.or(s.solver);
-        s.fast_march |= t.fast_march;
-        s.samples_done += t.samples_done;
-        s.interrupted |= t.interrupted;
+        self.stats += stats;
+        let Some(acc) = &mut self.film else {
+            self.film = Some(film);
+            self.samples = samples;
+            return;
+        };
         let total = self.samples + samples;
-        if total == 0 {
+        if samples == 0 {
             return;
         }
         // Running weighted means: the old frame has `self.samples`, the slice `samples`.
@@ -117,10 +104,6 @@ impl Exposure {
             samples as f32 / total as f32,
         );
         self.samples = total;
-        let Some(acc) = &mut self.film else {
-            self.film = Some(film);
-            return;
-        };
         for (a, b) in acc.rgb.iter_mut().zip(&film.rgb) {
             *a = *a * wa + *b * wb;
         }
@@ -138,8 +121,51 @@ impl Exposure {
         };
     }
 
-    /// The frame's film and counters (`None` if no slice was added).
-    pub(crate) fn finish(self) -> Option<(Film, RenderStats)> {
+    /// The frame's film and counters (`None` if no slice was added); `interrupted`:
+    /// the render stopped before the last slice.
+    pub(crate) fn finish(mut self, interrupted: bool) -> Option<(Film, RenderStats)> {
+        self.stats.interrupted |= interrupted;
         self.film.map(|f| (f, self.stats))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn film(value: f32, variance: f32) -> Film {
+        Film {
+            width: 1,
+            height: 1,
+            rgb: vec![Vec3::splat(value)],
+            alpha: vec![value],
+            variance: Some(vec![Vec3::splat(variance)]),
+            layers: Vec::new(),
+        }
+    }
+
+    /// Slices of 1 and 3 samples: the mean of the 4 samples, the variance of that mean
+    /// from the slices' (w_a^2 var_a + w_b^2 var_b), the counters summed.
+    #[test]
+    fn slices_combine_into_the_mean_of_their_samples() {
+        let stats = |n| RenderStats {
+            rays: 10,
+            samples_done: n,
+            ..Default::default()
+        };
+        let mut e = Exposure::default();
+        e.add(film(1.0, 0.4), stats(1), 1);
+        e.add(film(3.0, 0.8), stats(3), 3);
+        let (f, s) = e.finish(false).unwrap();
+        assert!((f.rgb[0].x - 2.5).abs() < 1e-6 && (f.alpha[0] - 2.5).abs() < 1e-6);
+        let want = 0.25f32.powi(2) * 0.4 + 0.75f32.powi(2) * 0.8;
+        assert!((f.variance.unwrap()[0].x - want).abs() < 1e-6);
+        assert_eq!((s.rays, s.samples_done, s.interrupted), (20, 4, false));
+        // A first slice stopped before any sample still gives a film; a stop is kept.
+        let mut e = Exposure::default();
+        e.add(film(0.0, 0.0), stats(0), 0);
+        e.add(film(2.0, 0.1), stats(2), 2);
+        let (f, s) = e.finish(true).unwrap();
+        assert!((f.rgb[0].x - 2.0).abs() < 1e-6 && s.interrupted);
     }
 }

@@ -60,6 +60,30 @@ pub struct RenderStats {
     pub fast_march: bool,
 }
 
+impl std::ops::AddAssign for RenderStats {
+    /// The counters and timings of two renders of the same image added (its parts, as
+    /// the slices of a shutter); the grid and solver figures kept from either.
+    fn add_assign(&mut self, t: Self) {
+        self.rays += t.rays;
+        self.density_lookups += t.density_lookups;
+        self.scattering_events += t.scattering_events;
+        self.shadow_rays += t.shadow_rays;
+        self.shadow_density_lookups += t.shadow_density_lookups;
+        self.truncated_walks += t.truncated_walks;
+        self.depth_capped_paths += t.depth_capped_paths;
+        self.light_lookups += t.light_lookups;
+        self.light_pass_seconds += t.light_pass_seconds;
+        self.light_grid_coarsened = self.light_grid_coarsened.max(t.light_grid_coarsened);
+        self.p1_dims = t.p1_dims.or(self.p1_dims);
+        self.eye_pass_seconds += t.eye_pass_seconds;
+        self.solve_seconds += t.solve_seconds;
+        self.solver = t.solver.or(self.solver);
+        self.samples_done += t.samples_done;
+        self.interrupted |= t.interrupted;
+        self.fast_march |= t.fast_march;
+    }
+}
+
 /// The closed set of integrators.
 #[derive(Clone, Debug)]
 #[non_exhaustive]
@@ -141,15 +165,26 @@ impl Integrator {
         for k in 0..n {
             let slice = crate::motion::slice(scene, settings, k, n);
             let slice_progress = |r: usize| progress((k * rows + r) / n);
-            let (film, stats) =
-                self.render_interruptible(&slice.scene, &slice.settings, &slice_progress, cancel)?;
+            let (film, stats) = match self.render_interruptible(
+                &slice.scene,
+                &slice.settings,
+                &slice_progress,
+                cancel,
+            ) {
+                Ok(done) => done,
+                // Stopped in a later slice's pass 1: the slices done are the image.
+                Err(RenderError::Interrupted(_)) if k > 0 => {
+                    return Ok(exposure.finish(true).expect("a slice was added"));
+                }
+                Err(e) => return Err(e),
+            };
             let interrupted = stats.interrupted;
             exposure.add(film, stats, stats.samples_done);
             if interrupted {
                 break;
             }
         }
-        Ok(exposure.finish().expect("at least one slice"))
+        Ok(exposure.finish(false).expect("at least one slice"))
     }
 
     /// The name used in scene files.
