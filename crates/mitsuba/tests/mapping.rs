@@ -65,6 +65,55 @@ fn the_sensor_becomes_voltraces_camera() {
 }
 
 #[test]
+fn a_thinlens_sensor_becomes_voltraces_thin_lens() {
+    let sensor = |lens: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.xml");
+        let text = SENSOR.replace("\"perspective\">", &format!("\"thinlens\">{lens}"));
+        std::fs::write(
+            &path,
+            format!("<scene version=\"3.0.0\">\n{text}\n</scene>\n"),
+        )
+        .unwrap();
+        voltrace_mitsuba::read(&path, &[]).map_err(|e| e.to_string())
+    };
+    let lens =
+        r#"<float name="aperture_radius" value="0.2"/><float name="focus_distance" value="3.5"/>"#;
+    let d = sensor(lens).unwrap().desc;
+    assert_eq!(
+        (d.camera.aperture, d.camera.focus_distance),
+        (Some(0.2), Some(3.5))
+    );
+    // Without focus_distance Mitsuba focuses at the far clip plane (default 10^4).
+    let d = sensor(r#"<float name="aperture_radius" value="0.2"/>"#)
+        .unwrap()
+        .desc;
+    assert_eq!(d.camera.focus_distance, Some(1e4));
+    let far = r#"<float name="aperture_radius" value="0.2"/><float name="far_clip" value="50"/>"#;
+    assert_eq!(sensor(far).unwrap().desc.camera.focus_distance, Some(50.0));
+    let e = sensor("").unwrap_err();
+    assert!(
+        e.contains("s.xml:2: ") && e.contains("needs <float name=\"aperture_radius\">"),
+        "{e}"
+    );
+    let e = sensor(r#"<float name="aperture_radius" value="-1"/>"#).unwrap_err();
+    assert!(
+        e.contains("aperture_radius -1: must be finite and >= 0"),
+        "{e}"
+    );
+    let e = sensor(
+        r#"<float name="aperture_radius" value="0.1"/><float name="focus_distance" value="0"/>"#,
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("focus_distance 0: must be finite and > 0"),
+        "{e}"
+    );
+    // A perspective sensor has no lens.
+    assert_eq!(read("").unwrap().desc.camera.aperture, None);
+}
+
+#[test]
 fn emitters_become_voltraces_lights() {
     let d = read(
         r#"<emitter type="directional"><vector name="direction" value="0, 0, -2"/><rgb name="irradiance" value="1, 2, 3"/></emitter>

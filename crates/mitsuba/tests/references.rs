@@ -236,6 +236,11 @@ fn homogeneous_box_under_sky_and_sun_matches_mitsuba() {
 }
 
 #[test]
+fn a_thin_lens_blurring_a_near_cube_matches_mitsuba() {
+    compare("thinlens_box", 256);
+}
+
+#[test]
 fn heterogeneous_vol_grid_with_albedo_grid_matches_mitsuba() {
     compare("heterogeneous_vol", 256);
 }

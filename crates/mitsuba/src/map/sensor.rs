@@ -1,5 +1,6 @@
-//! `<sensor type="perspective">` with its `<film type="hdrfilm">` and `<sampler>`:
-//! voltrace's perspective camera, image size, samples per pixel and seed.
+//! `<sensor type="perspective">` or `"thinlens"` with its `<film type="hdrfilm">` and
+//! `<sampler>`: voltrace's perspective camera (with its thin lens), image size, samples
+//! per pixel and seed.
 
 use super::{f32x3, Mapper};
 use crate::error::MitsubaError;
@@ -8,9 +9,9 @@ use glam::{DMat4, DVec3};
 
 pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
     let kind = p.kind()?;
-    if kind != "perspective" {
+    if !matches!(kind, "perspective" | "thinlens") {
         return Err(p.error(format!(
-            "sensor \"{kind}\" is not supported (supported: perspective)"
+            "sensor \"{kind}\" is not supported (supported: perspective, thinlens)"
         )));
     }
     let film = p.object("film")?;
@@ -49,6 +50,7 @@ pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         }
     };
     // Clip planes are accepted and not applied (docs/MITSUBA.md): voltrace does not clip.
+    let mut far_clip = 1e4;
     for clip in ["near_clip", "far_clip"] {
         if let Some(v) = p.float(clip)? {
             if v <= 0.0 {
@@ -57,7 +59,38 @@ pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
                     .unwrap_or(p.el)
                     .error(format!("{clip} must be > 0")));
             }
+            if clip == "far_clip" {
+                far_clip = v;
+            }
         }
+    }
+    if kind == "thinlens" {
+        // The lens radius and the plane in focus, at its distance along the view (as
+        // voltrace's); Mitsuba focuses at the far clip plane without focus_distance.
+        let Some(radius) = p.float("aperture_radius")? else {
+            return Err(p.error("a thinlens sensor needs <float name=\"aperture_radius\">"));
+        };
+        let focus = p.float("focus_distance")?.unwrap_or(far_clip);
+        for (name, v, ok) in [
+            (
+                "aperture_radius",
+                radius,
+                radius >= 0.0 && radius.is_finite(),
+            ),
+            ("focus_distance", focus, focus > 0.0 && focus.is_finite()),
+        ] {
+            if !ok {
+                let e = p.prop_element(name).unwrap_or(p.el);
+                let want = if name == "aperture_radius" {
+                    ">= 0"
+                } else {
+                    "> 0"
+                };
+                return Err(e.error(format!("{name} {v}: must be finite and {want}")));
+            }
+        }
+        m.desc.camera.aperture = Some(radius as f32);
+        m.desc.camera.focus_distance = Some(focus as f32);
     }
     let to_world = p.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
     let at = p.prop_element("to_world").unwrap_or(p.el);
