@@ -3,7 +3,7 @@
 //! supported.
 
 use voltrace_scene::desc::{
-    DensityDesc, LightDesc, MaterialDesc, PhaseDesc, Spectrum, SurfaceDesc,
+    DensityDesc, FilterDesc, LightDesc, MaterialDesc, PhaseDesc, Spectrum, SurfaceDesc,
 };
 
 const SENSOR: &str = r#"<sensor type="perspective">
@@ -385,18 +385,41 @@ fn a_mesh_needs_normals_mitsuba_and_voltrace_agree_on() {
 }
 
 #[test]
-fn the_film_needs_a_box_filter() {
-    let body = SENSOR.replace("<rfilter type=\"box\"/>", "");
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("f.xml");
-    std::fs::write(
-        &path,
-        format!("<scene version=\"3.0.0\">\n{body}\n</scene>"),
-    )
-    .unwrap();
-    let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
+fn the_films_filter_is_box_or_gaussian() {
+    let film = |rfilter: &str| {
+        let body = SENSOR.replace("<rfilter type=\"box\"/>", rfilter);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.xml");
+        std::fs::write(
+            &path,
+            format!("<scene version=\"3.0.0\">\n{body}\n</scene>"),
+        )
+        .unwrap();
+        voltrace_mitsuba::read(&path, &[])
+            .map(|i| i.desc.render.filter)
+            .map_err(|e| e.to_string())
+    };
+    assert_eq!(film("<rfilter type=\"box\"/>"), Ok(FilterDesc::Box));
+    // hdrfilm's default, and a gaussian of its own width.
+    let gaussian = |stddev| {
+        Ok(FilterDesc::Gaussian {
+            stddev,
+            radius: None,
+        })
+    };
+    assert_eq!(film(""), gaussian(0.5));
+    assert_eq!(film("<rfilter type=\"gaussian\"/>"), gaussian(0.5));
+    let narrow = r#"<rfilter type="gaussian"><float name="stddev" value="0.3"/></rfilter>"#;
+    assert_eq!(film(narrow), gaussian(0.3));
+    let e =
+        film(r#"<rfilter type="gaussian"><float name="stddev" value="0"/></rfilter>"#).unwrap_err();
     assert!(
-        e.contains("f.xml:5: <film type=\"hdrfilm\">: hdrfilm's default filter is a gaussian"),
+        e.contains("f.xml:5: ") && e.contains("stddev 0: must lie in (0, 4] pixels"),
+        "{e}"
+    );
+    let e = film(r#"<rfilter type="tent"/>"#).unwrap_err();
+    assert!(
+        e.contains("rfilter \"tent\" is not supported (supported: box, gaussian)"),
         "{e}"
     );
 }

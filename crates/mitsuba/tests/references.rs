@@ -173,7 +173,13 @@ fn compare(name: &str, spp: usize) {
             let a = film.rgb[i][c] as f64;
             let va = variance[i][c] as f64;
             let b = r[i * 3 + c] as f64;
-            let vb = r[3 * n + i * 3 + c] as f64;
+            // A floor of 1e-4 of the value on the reference's standard error: below
+            // it neither film resolves a difference. Mitsuba's float32 film spreads a
+            // constant sky over its batches by rounding alone, and a pixel whose filter
+            // reaches an edge only in its far tail (weight below 1e-4) sees no sample
+            // of that edge in voltrace's filter-sampled estimate while Mitsuba's
+            // splatting averages it in.
+            let vb = (r[3 * n + i * 3 + c] as f64).max((1e-4 * b).powi(2));
             let va = va.max(vb * ref_samples / spp as f64);
             sum_var[c] += va + vb;
             sum_a[c] += a;
@@ -238,6 +244,15 @@ fn homogeneous_box_under_sky_and_sun_matches_mitsuba() {
 #[test]
 fn a_thin_lens_blurring_a_near_cube_matches_mitsuba() {
     compare("thinlens_box", 256);
+}
+
+#[test]
+fn the_default_gaussian_filter_matches_mitsuba() {
+    // 2048 samples a pixel: filter importance sampling reaches an edge in a pixel's
+    // filter tail with few of its samples, and at 256 their sample variance
+    // underestimates the estimate's (pixel (31, 8): t = 6.6 at 256 spp; four renders of
+    // 2048 agree with Mitsuba there within 0.07 of their spread).
+    compare("gaussian_box", 2048);
 }
 
 #[test]

@@ -35,6 +35,7 @@
 #![deny(missing_docs)]
 
 mod film;
+mod filter;
 mod integrator;
 mod layers;
 mod light_grid;
@@ -48,6 +49,7 @@ mod surfaces;
 mod tracking;
 
 pub use film::Film;
+pub use filter::{PixelFilter, MAX_FILTER_RADIUS};
 pub use integrator::{
     check_step_length, step_length, FluxLimiter, Integrator, LightStrategy, P1Options, P1Solution,
     P1Solver, PathTracer, Prepared, RenderStats, SingleScatter, P1, P1_BYTES_PER_CELL,

@@ -1,5 +1,6 @@
 //! The pixel loop every integrator shares: rows in parallel, stratified sub-pixel
-//! samples, and per-pixel mean, variance of the mean, and alpha.
+//! samples (spread over the pixel filter, `crate::filter`), and per-pixel mean,
+//! variance of the mean, and alpha.
 //!
 //! Samples are taken in passes (progressive rendering): pass by pass every pixel gets
 //! its next share of `spp`, so that an interrupted render still holds a whole image of
@@ -69,6 +70,7 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
     let mut row_samples = vec![0usize; fh];
     let row_passes_done = AtomicUsize::new(0);
     let mut total = C::default();
+    let filter = crate::filter::FilterSampler::new(&settings.filter);
     for pass in 0..passes {
         // Samples [k0, k1) of every pixel.
         let (k0, k1) = (spp * pass / passes, spp * (pass + 1) / passes);
@@ -98,6 +100,7 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                     film_samples(spp, &mut strata, &mut offsets);
                     for (k, &(du, dv)) in offsets.iter().enumerate().take(k1).skip(k0) {
                         let mut rng = rng::stream(settings.seed, &[x as u64, y as u64, k as u64]);
+                        let (du, dv) = (filter.offset(du), filter.offset(dv));
                         let (u, v) = ((x as f32 + du) / w as f32, (y as f32 + dv) / h as f32);
                         let ray = if camera.is_pinhole() {
                             camera.ray(u, v)

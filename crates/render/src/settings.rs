@@ -1,6 +1,6 @@
 //! Render settings: image size, sampling, and the error controls of the two passes.
 
-use crate::RenderError;
+use crate::{PixelFilter, RenderError};
 
 /// How pass 1 finds the optical depth toward each light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,6 +88,8 @@ pub struct RenderSettings {
     /// image is the same within rounding; off, every ray takes the general march (for
     /// tests and benchmarks that compare the two).
     pub fast_march: bool,
+    /// The pixel reconstruction filter (box by default).
+    pub filter: PixelFilter,
 }
 
 impl Default for RenderSettings {
@@ -104,6 +106,7 @@ impl Default for RenderSettings {
             specular_depth: 8,
             window: None,
             fast_march: true,
+            filter: PixelFilter::Box,
         }
     }
 }
@@ -193,6 +196,11 @@ impl RenderSettings {
                         self.width, self.height
                     ),
                 );
+            }
+        }
+        if let PixelFilter::Gaussian { stddev, radius } = self.filter {
+            if let Err(m) = PixelFilter::gaussian(stddev, Some(radius)) {
+                return bad("render.filter", m);
             }
         }
         if let Err(m) = voltrace_core::limits::SPECULAR_DEPTH.check(self.specular_depth as u64) {

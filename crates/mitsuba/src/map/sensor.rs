@@ -6,6 +6,7 @@ use super::{f32x3, Mapper};
 use crate::error::MitsubaError;
 use crate::plugin::Plugin;
 use glam::{DMat4, DVec3};
+use voltrace_scene::desc::FilterDesc;
 
 pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
     let kind = p.kind()?;
@@ -15,12 +16,17 @@ pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         )));
     }
     let film = p.object("film")?;
-    let (width, height) = match film {
+    let (width, height, filter) = match film {
         Some(f) => film_of(f)?,
-        None => return Err(p.error("the sensor has no <film>: give <film type=\"hdrfilm\"> with width, height and <rfilter type=\"box\"/>")),
+        None => {
+            return Err(p.error(
+                "the sensor has no <film>: give <film type=\"hdrfilm\"> with width and height",
+            ))
+        }
     };
     m.desc.render.width = width;
     m.desc.render.height = height;
+    m.desc.render.filter = filter;
     match p.object("sampler")? {
         Some(s) => sampler(s, m)?,
         None => m.desc.render.spp = 4,
@@ -122,9 +128,10 @@ pub(crate) fn sensor(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
     p.finish()
 }
 
-/// `hdrfilm`: the size; a box reconstruction filter (voltrace's film averages the
-/// samples of each pixel).
-fn film_of(f: &Plugin) -> Result<(usize, usize), MitsubaError> {
+/// `hdrfilm`: the size and the reconstruction filter, `box` or `gaussian` (Mitsuba's
+/// default: stddev 0.5, radius 4 stddev), which voltrace's film samples
+/// (docs/SCENES.md, `render.filter`).
+fn film_of(f: &Plugin) -> Result<(usize, usize, FilterDesc), MitsubaError> {
     let kind = f.kind()?;
     if kind != "hdrfilm" {
         return Err(f.error(format!(
@@ -144,23 +151,37 @@ fn film_of(f: &Plugin) -> Result<(usize, usize), MitsubaError> {
     f.string("file_format")?;
     f.string("pixel_format")?;
     f.string("component_format")?;
-    match f.object("rfilter")? {
-        Some(r) if r.kind()? == "box" => r.finish()?,
+    let filter = match f.object("rfilter")? {
+        Some(r) if r.kind()? == "box" => {
+            r.finish()?;
+            FilterDesc::Box
+        }
+        Some(r) if r.kind()? == "gaussian" => {
+            let stddev = r.float("stddev")?.unwrap_or(0.5) as f32;
+            // voltrace's filters reach at most 16 pixels (4 stddev here).
+            if !(stddev.is_finite() && stddev > 0.0 && stddev <= 4.0) {
+                let e = r.prop_element("stddev").unwrap_or(r.el);
+                return Err(e.error(format!("stddev {stddev}: must lie in (0, 4] pixels")));
+            }
+            r.finish()?;
+            FilterDesc::Gaussian {
+                stddev,
+                radius: None,
+            }
+        }
         Some(r) => {
             return Err(r.error(format!(
-                "rfilter \"{}\" is not supported: voltrace's film is a box filter; give <rfilter type=\"box\"/>",
+                "rfilter \"{}\" is not supported (supported: box, gaussian)",
                 r.kind()?
             )))
         }
-        None => {
-            return Err(f.error(
-                "hdrfilm's default filter is a gaussian, which voltrace's film (a box filter) \
-                 does not have: give <rfilter type=\"box\"/>",
-            ))
-        }
-    }
+        None => FilterDesc::Gaussian {
+            stddev: 0.5,
+            radius: None,
+        },
+    };
     f.finish()?;
-    Ok((w, h))
+    Ok((w, h, filter))
 }
 
 /// `independent` and `stratified` (and `multijitter`): voltrace's stratified samples.

@@ -201,6 +201,42 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_pixel_filter_is_read_and_checked() {
+        let filter = |table: &str| {
+            build_of(&format!("{MINIMAL}[render]\nfilter = {table}\n")).map(|s| s.settings.filter)
+        };
+        use voltrace_render::PixelFilter;
+        assert_eq!(build_of(MINIMAL).unwrap().settings.filter, PixelFilter::Box);
+        assert_eq!(filter("{ type = \"box\" }"), Ok(PixelFilter::Box));
+        assert_eq!(
+            filter("{ type = \"gaussian\" }"),
+            Ok(PixelFilter::Gaussian {
+                stddev: 0.5,
+                radius: 2.0
+            })
+        );
+        assert_eq!(
+            filter("{ type = \"gaussian\", stddev = 0.3, radius = 1.5 }"),
+            Ok(PixelFilter::Gaussian {
+                stddev: 0.3,
+                radius: 1.5
+            })
+        );
+        let e = filter("{ type = \"gaussian\", stddev = -1 }").unwrap_err();
+        assert!(e.starts_with("s.toml:5: render.filter: stddev -1: "), "{e}");
+        let e = filter("{ type = \"gaussian\", radius = 40 }").unwrap_err();
+        assert!(e.starts_with("s.toml:5: render.filter: radius 40: "), "{e}");
+        let text = format!("{MINIMAL}[render]\nfilter = {{ type = \"tent\" }}\n");
+        let e = crate::parse(&text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("s.toml:5: render.filter.type: unknown variant `tent`"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn a_bad_background_names_its_key_and_line() {
         let text = format!("{MINIMAL}[background]\ncolor = [0, -1, 0]\n");
         let e = build_of(&text).unwrap_err();

@@ -3,12 +3,13 @@
 
 use super::p1::p1_integrator;
 use crate::checks::finite;
-use crate::desc::{OutputDesc, RenderDesc};
+use crate::desc::{FilterDesc, OutputDesc, RenderDesc};
 use crate::error::{SceneError, Source};
 use crate::job::IntegratorKind;
 use voltrace_image::{BitDepth, DisplayOptions, Exposure, ExrCompression, ExrOptions, ToneMap};
 use voltrace_render::{
-    Integrator, LightGridSettings, PathTracer, RenderError, RenderSettings, SingleScatter,
+    Integrator, LightGridSettings, PathTracer, PixelFilter, RenderError, RenderSettings,
+    SingleScatter,
 };
 
 /// `[output]` settings: the PNG's display transform and how the files are written.
@@ -71,6 +72,12 @@ impl Default for OutputSettings {
 
 /// The image, sampling and march settings of `[render]`.
 pub(crate) fn render_settings(r: &RenderDesc, src: &Source) -> Result<RenderSettings, SceneError> {
+    let filter = match r.filter {
+        FilterDesc::Box => PixelFilter::Box,
+        FilterDesc::Gaussian { stddev, radius } => {
+            PixelFilter::gaussian(stddev, radius).map_err(|m| src.error("render.filter", m))?
+        }
+    };
     let settings = RenderSettings {
         width: r.width,
         height: r.height,
@@ -91,6 +98,7 @@ pub(crate) fn render_settings(r: &RenderDesc, src: &Source) -> Result<RenderSett
         specular_depth: r.specular_depth,
         window: None,
         fast_march: true,
+        filter,
     };
     settings.validate().map_err(|e| match e {
         RenderError::Settings { key, message } => src.error(key, message),

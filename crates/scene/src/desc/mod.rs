@@ -18,7 +18,7 @@ pub use camera::{CameraDesc, CameraType, KeyframeDesc, ShutterDesc};
 pub use density::{DensityDesc, EnvelopeDesc, FileDensity, Layout, NoiseDesc, ParticleField};
 pub use lights::LightDesc;
 pub use media::{DetailDesc, InterpolationDesc, MediumDesc, PhaseDesc};
-pub use render::{OutputDesc, RenderDesc, ToneCurve};
+pub use render::{FilterDesc, OutputDesc, RenderDesc, ToneCurve};
 pub use surfaces::{MaterialDesc, SurfaceDesc, TerrainDesc};
 
 use serde::Deserialize;

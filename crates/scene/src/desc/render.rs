@@ -77,6 +77,30 @@ pub struct RenderDesc {
     pub p1_delta_scaling: bool,
     /// Most mirror and glass bounces along a path.
     pub specular_depth: u32,
+    /// The pixel reconstruction filter.
+    pub filter: FilterDesc,
+}
+
+/// `filter = { type = "box" }` or `{ type = "gaussian", stddev = 0.5, radius = 2.0 }`
+/// (pixels; the radius 4 stddev by default, as Mitsuba's).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FilterDesc {
+    /// Uniform over the pixel.
+    #[default]
+    Box,
+    /// A truncated Gaussian.
+    Gaussian {
+        /// Standard deviation, pixels. Default 0.5.
+        #[serde(default = "half")]
+        stddev: f32,
+        /// Support half-width, pixels. Default 4 stddev.
+        radius: Option<f32>,
+    },
+}
+
+fn half() -> f32 {
+    0.5
 }
 
 impl Default for RenderDesc {
@@ -116,6 +140,7 @@ impl Default for RenderDesc {
             p1_diffusion: p1.diffusion,
             p1_delta_scaling: p1.delta_scaling,
             specular_depth: s.specular_depth,
+            filter: FilterDesc::Box,
         }
     }
 }
