@@ -3,7 +3,7 @@
 //! and bounds-checked: corrupt input is an error, never a panic or an oversized
 //! allocation (every output size is checked against what the caller expects first).
 
-use std::io::{Read, Write};
+use std::io::Write;
 
 /// Why a chunk could not be decoded.
 #[derive(Debug)]
@@ -220,30 +220,61 @@ pub(crate) fn lz4_decompress(src: &[u8], dst: &mut [u8]) -> Result<usize, CodecE
 /// Inflates a zlib stream into `dst`; returns the bytes written (an error if the
 /// stream holds more than `dst` takes).
 fn zlib_into(src: &[u8], dst: &mut [u8]) -> Result<usize, CodecError> {
-    let v = zlib_decompress(src, dst.len())?;
-    dst.copy_from_slice(&v);
-    Ok(v.len())
+    Inflater::new().inflate_into(src, dst)?;
+    Ok(dst.len())
 }
 
 /// Inflates a zlib stream that must hold exactly `expected` bytes.
-pub(crate) fn zlib_decompress(src: &[u8], expected: usize) -> Result<Vec<u8>, CodecError> {
-    let mut out = Vec::with_capacity(expected);
-    flate2::read::ZlibDecoder::new(src)
-        .take(expected as u64 + 1)
-        .read_to_end(&mut out)
-        .map_err(|e| Corrupt(format!("zlib chunk: {e}")))?;
-    if out.len() != expected {
-        return Err(Corrupt(format!(
-            "zlib chunk holds {}{} bytes, expected {expected}",
-            if out.len() > expected {
-                "more than "
-            } else {
-                ""
-            },
-            out.len().min(expected)
-        )));
-    }
+#[cfg(test)]
+fn zlib_decompress(src: &[u8], expected: usize) -> Result<Vec<u8>, CodecError> {
+    let mut out = vec![0; expected];
+    Inflater::new().inflate_into(src, &mut out)?;
     Ok(out)
+}
+
+/// A zlib inflater kept between chunks (its state and window allocated once), for
+/// the many small streams of a grid's leaf buffers.
+pub(crate) struct Inflater(flate2::Decompress);
+
+impl Inflater {
+    pub(crate) fn new() -> Self {
+        Self(flate2::Decompress::new(true))
+    }
+
+    /// Inflates the zlib stream `src`, which must hold exactly `dst.len()` bytes,
+    /// into `dst`.
+    pub(crate) fn inflate_into(&mut self, src: &[u8], dst: &mut [u8]) -> Result<(), CodecError> {
+        use flate2::{FlushDecompress, Status};
+        let expected = dst.len();
+        self.0.reset(true);
+        let status = self
+            .0
+            .decompress(src, dst, FlushDecompress::Finish)
+            .map_err(|e| Corrupt(format!("zlib chunk: {e}")))?;
+        let written = self.0.total_out() as usize;
+        match status {
+            Status::StreamEnd if written == expected => Ok(()),
+            // The output is full and the stream goes on
+            _ if written == expected => {
+                let mut more = [0u8; 1];
+                let consumed = self.0.total_in() as usize;
+                let tail = src.get(consumed..).unwrap_or(&[]);
+                match self.0.decompress(tail, &mut more, FlushDecompress::Finish) {
+                    Ok(Status::StreamEnd) if self.0.total_out() as usize == expected => Ok(()),
+                    Ok(_) if self.0.total_out() as usize > expected => Err(Corrupt(format!(
+                        "zlib chunk holds more than {expected} bytes, expected {expected}"
+                    ))),
+                    Ok(_) => Err(Corrupt(format!(
+                        "zlib chunk: truncated after {expected} bytes"
+                    ))),
+                    Err(e) => Err(Corrupt(format!("zlib chunk: {e}"))),
+                }
+            }
+            _ => Err(Corrupt(format!(
+                "zlib chunk holds {written} bytes, expected {expected}"
+            ))),
+        }
+    }
 }
 
 /// Deflates `data` into a zlib stream (what OpenVDB's `zipToStream` writes).
@@ -337,5 +368,21 @@ mod tests {
         assert!(zlib_decompress(&z, 999).is_err());
         assert!(zlib_decompress(&z, 1001).is_err());
         assert!(zlib_decompress(&z[..z.len() / 2], 1000).is_err());
+        // One inflater for many streams, exact sizes or not
+        let mut inflater = Inflater::new();
+        let other: Vec<u8> = (0..300u32).map(|i| (i * 31 % 251) as u8).collect();
+        let zo = zlib_compress(&other);
+        for _ in 0..3 {
+            let mut out = vec![0; 1000];
+            inflater.inflate_into(&z, &mut out).unwrap();
+            assert_eq!(out, data);
+            assert!(inflater.inflate_into(&z, &mut out[..999]).is_err());
+            let mut out = vec![0; 300];
+            inflater.inflate_into(&zo, &mut out).unwrap();
+            assert_eq!(out, other);
+            assert!(inflater
+                .inflate_into(&zo[..zo.len() - 3], &mut out)
+                .is_err());
+        }
     }
 }

@@ -46,7 +46,7 @@ impl IndexBounds {
         [0, 1, 2].map(|a| (self.max[a] as i64 - self.min[a] as i64 + 1).max(0) as usize)
     }
 
-    fn union(self, o: IndexBounds) -> IndexBounds {
+    pub(crate) fn union(self, o: IndexBounds) -> IndexBounds {
         IndexBounds {
             min: [0, 1, 2].map(|a| self.min[a].min(o.min[a])),
             max: [0, 1, 2].map(|a| self.max[a].max(o.max[a])),
@@ -149,7 +149,7 @@ pub struct Tile {
 }
 
 impl Tile {
-    fn bounds(&self) -> IndexBounds {
+    pub(crate) fn bounds(&self) -> IndexBounds {
         IndexBounds {
             min: self.origin,
             max: self
@@ -212,29 +212,17 @@ impl VdbGrid {
         tiles: Vec<Tile>,
         source: PathBuf,
     ) -> Result<Self, String> {
-        let mut leaf_at = HashMap::with_capacity(leaves.len());
-        for (i, l) in leaves.iter().enumerate() {
-            if l.origin.iter().any(|v| v % LEAF_DIM != 0) {
-                return Err(format!("leaf origin {:?} is not a multiple of 8", l.origin));
-            }
-            if leaf_at.insert(l.origin, i).is_some() {
-                return Err(format!("two leaves at {:?}", l.origin));
-            }
-        }
-        let mut tile_at = HashMap::with_capacity(tiles.len());
-        for (i, t) in tiles.iter().enumerate() {
-            if ![TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT].contains(&t.dim)
-                || t.origin.iter().any(|&v| v.rem_euclid(t.dim as i32) != 0)
-            {
-                return Err(format!(
-                    "tile at {:?} of size {}: sizes are 8, 128 or 4096 at aligned origins",
-                    t.origin, t.dim
-                ));
-            }
-            if tile_at.insert((t.dim, t.origin), i).is_some() {
-                return Err(format!("two tiles at {:?}", t.origin));
-            }
-        }
+        crate::topology::check_tree(leaves.iter().map(|l| l.origin), &tiles)?;
+        let leaf_at = leaves
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.origin, i))
+            .collect();
+        let tile_at = tiles
+            .iter()
+            .enumerate()
+            .map(|(i, t)| ((t.dim, t.origin), i))
+            .collect();
         let grid = Self {
             name,
             transform,
@@ -249,23 +237,6 @@ impl VdbGrid {
             leaf_at,
             tile_at,
         };
-        // A tile may not contain a leaf or a smaller tile
-        for l in &grid.leaves {
-            if let Some(t) = grid.tile_containing(l.origin) {
-                return Err(format!(
-                    "leaf at {:?} lies inside the tile at {:?}",
-                    l.origin, t.origin
-                ));
-            }
-        }
-        for t in &grid.tiles {
-            if let Some(o) = grid.tile_containing(t.origin).filter(|o| o.dim > t.dim) {
-                return Err(format!(
-                    "tile at {:?} lies inside the tile at {:?}",
-                    t.origin, o.origin
-                ));
-            }
-        }
         Ok(grid)
     }
 

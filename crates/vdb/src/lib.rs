@@ -55,6 +55,7 @@ mod error;
 mod grid;
 mod metadata;
 mod read;
+mod topology;
 mod transform;
 mod write;
 
@@ -65,5 +66,6 @@ pub use grid::{
 };
 pub use metadata::{MetaValue, Metadata};
 pub use read::{read, GridDescriptor, VdbFile, MAX_FILE_VERSION, MIN_FILE_VERSION};
+pub use topology::{GridTopology, LeafDecoder, LeafTopology};
 pub use transform::Transform;
 pub use write::{write, WriteCompression, WriteOptions};

@@ -4,12 +4,13 @@
 //! `readBuffers`, and `io::readCompressedValues`.
 
 use crate::bytes::Reader;
+use crate::codec::Inflater;
 use crate::codec::{self, CodecError};
 use crate::grid::{
-    Leaf, Tile, ValueType, VdbGrid, LEAF_VOXELS, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT,
+    Tile, ValueType, VdbGrid, LEAF_VOXELS, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT,
 };
+use crate::topology::{check_tree, GridTopology, LeafTopology};
 use crate::{MetaValue, Metadata, Transform, VdbError};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// The magic number that opens every `.vdb` file (" BDV" then four zero bytes).
@@ -126,6 +127,13 @@ impl VdbFile {
 
     /// Reads the grid named `name` (leaves, tiles, transform, metadata).
     pub fn read_grid(&self, name: &str) -> Result<VdbGrid, VdbError> {
+        self.read_topology(name)?.into_grid()
+    }
+
+    /// Reads the tree of the grid named `name` (tiles, leaves' origins and masks,
+    /// transform, metadata), its values left to decode leaf by leaf
+    /// ([`GridTopology::decoder`]).
+    pub fn read_topology(&self, name: &str) -> Result<GridTopology<'_>, VdbError> {
         let gd = self.descriptor(name)?;
         // An instance shares the tree of its parent; its own data is the transform
         let tree_gd = if gd.instance_parent.is_empty() {
@@ -143,7 +151,7 @@ impl VdbFile {
             }
             parent
         };
-        read_grid(&self.data, &self.path, gd, tree_gd)
+        read_topology(&self.data, &self.path, gd, tree_gd)
     }
 
     /// Reads the first grid (for files holding one).
@@ -236,8 +244,8 @@ fn read_header(r: &mut Reader) -> Result<Header, VdbError> {
 }
 
 /// How values are stored: type width and half precision.
-#[derive(Clone, Copy)]
-struct Codec {
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Codec {
     value_type: ValueType,
     half: bool,
     compression: u32,
@@ -283,12 +291,15 @@ fn parse_grid_type(r: &Reader, gd: &GridDescriptor) -> Result<(ValueType, bool),
     Ok((value_type, half_meta || half_suffix))
 }
 
-fn read_grid(
-    data: &[u8],
-    path: &Path,
+/// Reads a grid's transform and topology: tiles, and each leaf's origin, active mask
+/// and where its buffer starts (headers checked, data skipped). Values are decoded
+/// later, leaf by leaf, by [`GridTopology::decoder`].
+pub(crate) fn read_topology<'a>(
+    data: &'a [u8],
+    path: &'a Path,
     gd: &GridDescriptor,
     tree_gd: &GridDescriptor,
-) -> Result<VdbGrid, VdbError> {
+) -> Result<GridTopology<'a>, VdbError> {
     let mut r = Reader::new(data, path);
     let (value_type, half) = parse_grid_type(&r, tree_gd)?;
     let compression = tree_gd.compression;
@@ -351,7 +362,8 @@ fn read_grid(
             });
         }
     }
-    let mut children: Vec<([i32; 3], Vec<Leaf>)> = Vec::with_capacity(n_children);
+    let mut children: Vec<([i32; 3], Vec<LeafTopology>)> = Vec::with_capacity(n_children);
+    let mut scratch = Scratch::default();
     for _ in 0..n_children {
         let origin = r.coord("a root child's origin")?;
         if origin
@@ -363,7 +375,15 @@ fn read_grid(
             )));
         }
         let mut leaves = Vec::new();
-        read_internal(&mut r, &codec, origin, 5, &mut leaves, &mut tiles)?;
+        read_internal(
+            &mut r,
+            &codec,
+            origin,
+            5,
+            &mut leaves,
+            &mut tiles,
+            &mut scratch,
+        )?;
         children.push((origin, leaves));
     }
     // Buffers follow in the root's (sorted) order of children
@@ -371,46 +391,21 @@ fn read_grid(
     if let Some(w) = children.windows(2).find(|w| w[0].0 == w[1].0) {
         return Err(r.corrupt(format!("two root children at {:?}", w[0].0)));
     }
-    let mut leaves: Vec<Leaf> = children.into_iter().flat_map(|c| c.1).collect();
+    let mut leaves: Vec<LeafTopology> = children.into_iter().flat_map(|c| c.1).collect();
     r.seek(tree_gd.block_pos, "the grid's leaf buffers")?;
-    // Where each leaf's buffer starts (its header read, its data skipped), then the
-    // buffers decoded in parallel, each by a reader of its own.
-    let mut starts = Vec::with_capacity(leaves.len());
+    // Where each leaf's buffer starts (its header read, its data skipped)
     for leaf in &mut leaves {
         let mask = r.mask(8, "a leaf's value mask")?;
         leaf.value_mask.copy_from_slice(&mask);
-        starts.push(r.pos());
+        leaf.start = r.pos();
         read_values(
             &mut r,
             &codec,
-            LEAF_VOXELS,
             &leaf.value_mask,
             "a leaf buffer",
-            Decode::Skip,
+            None,
+            &mut scratch,
         )?;
-    }
-    let decode = |leaf: &mut Leaf, start: u64| -> Result<(), VdbError> {
-        let mut r = r.clone();
-        r.seek(start, "a leaf buffer")?;
-        let values = read_values(
-            &mut r,
-            &codec,
-            LEAF_VOXELS,
-            &leaf.value_mask,
-            "a leaf buffer",
-            Decode::Values,
-        )?;
-        leaf.values.copy_from_slice(&values);
-        Ok(())
-    };
-    // The first error in file order, whatever the threads.
-    let errors: Vec<Option<VdbError>> = leaves
-        .par_iter_mut()
-        .zip(starts)
-        .map(|(leaf, start)| decode(leaf, start).err())
-        .collect();
-    if let Some(e) = errors.into_iter().flatten().next() {
-        return Err(e);
     }
     if r.pos() > tree_gd.end_pos {
         return Err(r.corrupt(format!(
@@ -418,23 +413,46 @@ fn read_grid(
             gd.name, tree_gd.end_pos
         )));
     }
-    VdbGrid::build(
-        gd.name.clone(),
-        transform,
-        gd.metadata.clone(),
-        value_type,
-        half,
-        compression,
-        codec.background,
-        leaves,
-        tiles,
-        path.to_owned(),
-    )
-    .map_err(|message| VdbError::Corrupt {
+    check_tree(leaves.iter().map(|l| l.origin), &tiles).map_err(|message| VdbError::Corrupt {
         path: path.to_owned(),
         offset: tree_gd.grid_pos,
         message: format!("grid \"{}\": {message}", gd.name),
+    })?;
+    Ok(GridTopology {
+        name: gd.name.clone(),
+        transform,
+        metadata: gd.metadata.clone(),
+        value_type,
+        saved_as_half: half,
+        compression,
+        background: codec.background,
+        leaves,
+        tiles,
+        data,
+        path,
+        codec,
     })
+}
+
+/// Decodes the values of the leaf whose buffer starts at `start` into `out`.
+pub(crate) fn decode_leaf(
+    data: &[u8],
+    path: &Path,
+    codec: &Codec,
+    leaf: &LeafTopology,
+    out: &mut [f32; LEAF_VOXELS],
+    scratch: &mut Scratch,
+) -> Result<(), VdbError> {
+    let mut r = Reader::new(data, path);
+    r.seek(leaf.start, "a leaf buffer")?;
+    read_values(
+        &mut r,
+        codec,
+        &leaf.value_mask,
+        "a leaf buffer",
+        Some(out),
+        scratch,
+    )
 }
 
 /// Reads an internal node's topology (log2 dimension `log2`: 5 or 4) and, below it,
@@ -444,8 +462,9 @@ fn read_internal(
     codec: &Codec,
     origin: [i32; 3],
     log2: u32,
-    leaves: &mut Vec<Leaf>,
+    leaves: &mut Vec<LeafTopology>,
     tiles: &mut Vec<Tile>,
+    scratch: &mut Scratch,
 ) -> Result<(), VdbError> {
     let size = 1usize << (3 * log2);
     let words = size / 64;
@@ -456,7 +475,8 @@ fn read_internal(
     };
     let child_mask = r.mask(words, what)?;
     let value_mask = r.mask(words, what)?;
-    let values = read_values(r, codec, size, &value_mask, what, Decode::Values)?;
+    let mut values = vec![0.0f32; size];
+    read_values(r, codec, &value_mask, what, Some(&mut values), scratch)?;
     // Children cover 2^child_log2 voxels: 128 under the upper node, 8 under the lower
     let child_log2 = if log2 == 5 { 7 } else { 3 };
     let dim = 1u32 << log2;
@@ -476,9 +496,13 @@ fn read_internal(
     for (n, &value) in values.iter().enumerate() {
         if bit(&child_mask, n) {
             if log2 == 5 {
-                read_internal(r, codec, child_origin(n), 4, leaves, tiles)?;
+                read_internal(r, codec, child_origin(n), 4, leaves, tiles, scratch)?;
             } else {
-                let mut leaf = Leaf::new(child_origin(n), codec.background);
+                let mut leaf = LeafTopology {
+                    origin: child_origin(n),
+                    value_mask: [0; 8],
+                    start: 0,
+                };
                 let mask = r.mask(8, "a leaf's topology")?;
                 leaf.value_mask.copy_from_slice(&mask);
                 leaves.push(leaf);
@@ -502,26 +526,38 @@ fn read_internal(
     Ok(())
 }
 
-/// `io::readCompressedValues`: a node's `count` values, of which only the active ones
-/// may be stored (mask compression), the others rebuilt from the background, one or
-/// two stored inactive values and a selection mask.
-/// Whether [`read_values`] decodes a buffer or only moves past it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Decode {
-    Values,
-    Skip,
+/// Reusable buffers for decoding value buffers: the inflated bytes, the stored
+/// values, and the inflater.
+pub(crate) struct Scratch {
+    bytes: Vec<u8>,
+    values: Vec<f32>,
+    inflater: Inflater,
 }
 
-/// A value buffer of `count` values (OpenVDB's `readCompressedValues`); with
-/// [`Decode::Skip`] its header is checked and its data skipped, and nothing returned.
+impl Default for Scratch {
+    fn default() -> Self {
+        Self {
+            bytes: Vec::new(),
+            values: Vec::new(),
+            inflater: Inflater::new(),
+        }
+    }
+}
+
+/// A node's value buffer of `value_mask.len() * 64` values (OpenVDB's
+/// `readCompressedValues`): only the active ones may be stored (mask compression),
+/// the others rebuilt from the background, one or two stored inactive values and a
+/// selection mask. With `out` given the values are decoded into it; without, the
+/// header is checked and the data skipped.
 fn read_values(
     r: &mut Reader,
     codec: &Codec,
-    count: usize,
     value_mask: &[u64],
     what: &str,
-    decode: Decode,
-) -> Result<Vec<f32>, VdbError> {
+    out: Option<&mut [f32]>,
+    scratch: &mut Scratch,
+) -> Result<(), VdbError> {
+    let count = value_mask.len() * 64;
     let start = r.pos();
     let meta = r.u8(what)?;
     if meta > NO_MASK_AND_ALL_VALS {
@@ -548,9 +584,9 @@ fn read_values(
         meta,
         MASK_AND_NO_INACTIVE_VALS | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS
     ) {
-        r.mask(words, what)?
+        Some(r.mask(words, what)?)
     } else {
-        vec![0; words]
+        None
     };
     let mask_compressed = codec.compression & COMPRESS_ACTIVE_MASK != 0;
     let stored = if mask_compressed && meta != NO_MASK_AND_ALL_VALS {
@@ -560,64 +596,88 @@ fn read_values(
     };
     let width = if codec.half { 2 } else { codec.width() };
     // OpenVDB's HalfReader reads nothing at all for zero values (not even a size)
-    let bytes = if codec.half && stored == 0 {
-        Vec::new()
+    let bytes: &[u8] = if codec.half && stored == 0 {
+        &[]
     } else {
-        read_data(r, codec.compression, stored * width, what, start, decode)?
+        match read_data(
+            r,
+            codec.compression,
+            stored * width,
+            what,
+            start,
+            out.is_some(),
+            scratch,
+        )? {
+            Some(Chunk::File(b)) => b,
+            Some(Chunk::Scratch) => &scratch.bytes,
+            None => return Ok(()),
+        }
     };
-    if decode == Decode::Skip {
-        return Ok(Vec::new());
+    let Some(out) = out else {
+        return Ok(());
+    };
+    let vals: &mut [f32] = if stored == count {
+        &mut out[..count]
+    } else {
+        scratch.values.clear();
+        scratch.values.resize(stored, 0.0);
+        &mut scratch.values
+    };
+    match (codec.half, codec.value_type) {
+        (true, _) => {
+            for (v, b) in vals.iter_mut().zip(bytes.chunks_exact(2)) {
+                *v = half::f16::from_le_bytes([b[0], b[1]]).to_f32();
+            }
+        }
+        (false, ValueType::Float) => {
+            for (v, b) in vals.iter_mut().zip(bytes.chunks_exact(4)) {
+                *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            }
+        }
+        (false, ValueType::Double) => {
+            for (v, b) in vals.iter_mut().zip(bytes.chunks_exact(8)) {
+                *v = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32;
+            }
+        }
     }
-    let vals: Vec<f32> = match (codec.half, codec.value_type) {
-        (true, _) => bytes
-            .chunks_exact(2)
-            .map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32())
-            .collect(),
-        (false, ValueType::Float) => bytes
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect(),
-        (false, ValueType::Double) => bytes
-            .chunks_exact(8)
-            .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32)
-            .collect(),
-    };
     if stored == count {
-        return Ok(vals);
+        return Ok(());
     }
     // Put the active values back in place and rebuild the inactive ones
     let bit = |m: &[u64], n: usize| m[n >> 6] >> (n & 63) & 1 == 1;
-    let mut next = vals.into_iter();
-    Ok((0..count)
-        .map(|n| {
-            if bit(value_mask, n) {
-                next.next().unwrap_or(bg)
-            } else if bit(&selection, n) {
-                inactive1
-            } else {
-                inactive0
-            }
-        })
-        .collect())
+    let mut next = scratch.values.iter();
+    for (n, o) in out[..count].iter_mut().enumerate() {
+        *o = if bit(value_mask, n) {
+            next.next().copied().unwrap_or(bg)
+        } else if selection.as_deref().is_some_and(|s| bit(s, n)) {
+            inactive1
+        } else {
+            inactive0
+        };
+    }
+    Ok(())
+}
+
+/// Where a chunk's bytes lie: in the file (stored raw) or in the scratch buffer.
+enum Chunk<'a> {
+    File(&'a [u8]),
+    Scratch,
 }
 
 /// `io::readData`: `n` bytes, Blosc- or zlib-compressed behind an i64 size (negative:
-/// stored raw), or raw.
-fn read_data(
-    r: &mut Reader,
+/// stored raw), or raw. Without `decode`, only moves past them (and returns `None`).
+fn read_data<'a>(
+    r: &mut Reader<'a>,
     compression: u32,
     n: usize,
     what: &str,
     start: u64,
-    decode: Decode,
-) -> Result<Vec<u8>, VdbError> {
-    let uncompressed = |r: &mut Reader| -> Result<Vec<u8>, VdbError> {
+    decode: bool,
+    scratch: &mut Scratch,
+) -> Result<Option<Chunk<'a>>, VdbError> {
+    let uncompressed = |r: &mut Reader<'a>| -> Result<Option<Chunk<'a>>, VdbError> {
         let b = r.bytes(n, what)?;
-        Ok(if decode == Decode::Skip {
-            Vec::new()
-        } else {
-            b.to_vec()
-        })
+        Ok(decode.then_some(Chunk::File(b)))
     };
     if compression & (COMPRESS_BLOSC | COMPRESS_ZIP) == 0 {
         return uncompressed(r);
@@ -641,13 +701,15 @@ fn read_data(
         });
     }
     let chunk = r.bytes(size as usize, what)?;
-    if decode == Decode::Skip {
-        return Ok(Vec::new());
+    if !decode {
+        return Ok(None);
     }
     let decoded = if compression & COMPRESS_BLOSC != 0 {
-        codec::blosc_decompress(chunk, n)
+        codec::blosc_decompress(chunk, n).map(|v| scratch.bytes = v)
     } else {
-        codec::zlib_decompress(chunk, n)
+        scratch.bytes.clear();
+        scratch.bytes.resize(n, 0);
+        scratch.inflater.inflate_into(chunk, &mut scratch.bytes)
     };
     decoded.map_err(|e| match e {
         CodecError::Corrupt(m) => VdbError::Corrupt {
@@ -656,5 +718,6 @@ fn read_data(
             message: format!("{what}: {m}"),
         },
         CodecError::Unsupported(m) => r.unsupported(format!("{what}: {m}")),
-    })
+    })?;
+    Ok(Some(Chunk::Scratch))
 }

@@ -53,12 +53,15 @@ impl DenseGrid {
         // order).
         const CHUNK: usize = 1 << 16;
         let bad = |v: &f32| !v.is_finite() || *v < 0.0;
+        // Written to vectorise: no short circuit, `v > m` for the maximum, and a value
+        // is good when 0 <= v <= f32::MAX (false for NaN and the infinities).
         let chunks: Vec<(f32, bool)> = data
             .par_chunks(CHUNK)
             .map(|chunk| {
-                chunk
-                    .iter()
-                    .fold((0.0f32, false), |(m, b), v| (m.max(*v), b || bad(v)))
+                let (m, good) = chunk.iter().fold((0.0f32, true), |(m, g), &v| {
+                    (if v > m { v } else { m }, g & (0.0..=f32::MAX).contains(&v))
+                });
+                (m, !good)
             })
             .collect();
         if let Some(c) = chunks.iter().position(|&(_, b)| b) {

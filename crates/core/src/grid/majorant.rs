@@ -63,22 +63,33 @@ impl MajorantGrid {
             let hi = ((b + 1) * block + apron - 1).min(n - 1);
             lo..=hi
         };
-        // One plane of blocks per task (a maximum does not depend on the order).
+        // The maximum of a run of values: `v > m` rather than `f32::max` so that it
+        // vectorises (NaNs are skipped either way).
+        let run_max = |run: &[f32]| run.iter().fold(0.0f32, |m, &v| if v > m { v } else { m });
+        // One plane of blocks per task (a maximum does not depend on the order): each
+        // row of the slab's planes is read once, its maxima over the blocks' x ranges
+        // taken into every block row whose y range holds it.
         max.par_chunks_mut(bdims[0] * bdims[1])
             .enumerate()
             .for_each(|(bz, plane)| {
-                for by in 0..bdims[1] {
-                    for bx in 0..bdims[0] {
-                        let mut m = 0.0f32;
-                        for z in range(bz, dims[2]) {
-                            for y in range(by, dims[1]) {
-                                let row = (z * dims[1] + y) * dims[0];
-                                for x in range(bx, dims[0]) {
-                                    m = m.max(data[row + x]);
+                let mut row_max = vec![0.0f32; bdims[0]];
+                for z in range(bz, dims[2]) {
+                    for y in 0..dims[1] {
+                        let by_lo = (y + 1).saturating_sub(apron + block).div_ceil(block);
+                        let by_hi = ((y + apron) / block).min(bdims[1] - 1);
+                        let row = &data[(z * dims[1] + y) * dims[0]..][..dims[0]];
+                        for (bx, m) in row_max.iter_mut().enumerate() {
+                            *m = run_max(&row[range(bx, dims[0])]);
+                        }
+                        for by in by_lo..=by_hi {
+                            for (m, &r) in
+                                plane[by * bdims[0]..][..bdims[0]].iter_mut().zip(&row_max)
+                            {
+                                if r > *m {
+                                    *m = r;
                                 }
                             }
                         }
-                        plane[by * bdims[0] + bx] = m;
                     }
                 }
             });
@@ -178,32 +189,26 @@ impl MajorantBuilder {
         }
     }
 
-    /// Voxel `(x, y, z)` (inside the lattice) holds `v`: it raises its own block and,
+    /// The blocks along axis `a` that a voxel at coordinate `p` raises: its own and,
     /// on a block face, the neighbour across it (whose trilinear field it reaches).
     #[inline]
-    pub fn add(&mut self, p: [usize; 3], v: f32) {
+    pub fn blocks_of(&self, p: usize, a: usize) -> std::ops::RangeInclusive<usize> {
         let b = self.block;
-        let range = |a: usize| {
-            let q = p[a] / b;
-            let r = p[a] % b;
-            let lo = if r == 0 && q > 0 { q - 1 } else { q };
-            let hi = if r == b - 1 && q + 1 < self.bdims[a] {
-                q + 1
-            } else {
-                q
-            };
-            lo..=hi
+        let q = p / b;
+        let r = p % b;
+        let lo = if r == 0 && q > 0 { q - 1 } else { q };
+        let hi = if r == b - 1 && q + 1 < self.bdims[a] {
+            q + 1
+        } else {
+            q
         };
-        let (rx, ry, rz) = (range(0), range(1), range(2));
-        for z in rz {
-            for y in ry.clone() {
-                let row = (z * self.bdims[1] + y) * self.bdims[0];
-                for x in rx.clone() {
-                    let m = &mut self.max[row + x];
-                    *m = m.max(v);
-                }
-            }
-        }
+        lo..=hi
+    }
+
+    /// Raises block `(x, y, z)` to at least `v`.
+    pub fn raise(&mut self, block: [usize; 3], v: f32) {
+        let m = &mut self.max[(block[2] * self.bdims[1] + block[1]) * self.bdims[0] + block[0]];
+        *m = m.max(v);
     }
 
     /// Every voxel of the inclusive box `lo..=hi` (inside the lattice) holds `v`: as
@@ -335,6 +340,49 @@ mod tests {
             segs.iter().any(|s| s.max == 0.0),
             "empty blocks exist to skip"
         );
+    }
+
+    #[test]
+    fn block_maxima_are_the_maxima_over_each_block_and_its_apron() {
+        // Brute force over every block's voxels and apron, on a box whose edges are
+        // not block multiples, NaNs skipped
+        let dims = [13, 7, 10];
+        let mut s = 7u64;
+        let data: Vec<f32> = (0..dims[0] * dims[1] * dims[2])
+            .map(|i| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                if i % 97 == 5 {
+                    f32::NAN
+                } else {
+                    (s >> 40) as f32 / (1u64 << 24) as f32
+                }
+            })
+            .collect();
+        let b = Bounds3::new(Vec3::ZERO, Vec3::ONE);
+        for (block, apron) in [(1, 1), (2, 1), (3, 2), (4, 1), (8, 1), (8, 2), (16, 1)] {
+            let g = MajorantGrid::build_with_apron(dims, &data, block, b, apron).unwrap();
+            let bd = g.dims();
+            for bz in 0..bd[2] {
+                for by in 0..bd[1] {
+                    for bx in 0..bd[0] {
+                        let r = |b: usize, n: usize| {
+                            (b * block).saturating_sub(apron)..((b + 1) * block + apron).min(n)
+                        };
+                        let mut m = 0.0f32;
+                        for z in r(bz, dims[2]) {
+                            for y in r(by, dims[1]) {
+                                for x in r(bx, dims[0]) {
+                                    m = m.max(data[(z * dims[1] + y) * dims[0] + x]);
+                                }
+                            }
+                        }
+                        assert_eq!(g.block_max(bx, by, bz), m, "block {block} apron {apron}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

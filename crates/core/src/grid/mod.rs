@@ -79,15 +79,26 @@ pub(crate) fn check_len(dims: [usize; 3], len: usize) -> Result<(), GridError> {
     }
 }
 
-/// Allocates a zeroed buffer, reporting failure instead of aborting.
-pub(crate) fn try_zeroed(len: usize) -> Result<Vec<f32>, GridError> {
-    let mut v = Vec::new();
-    v.try_reserve_exact(len)
-        .map_err(|_| GridError::OutOfMemory {
-            bytes: len as u64 * 4,
-        })?;
-    v.resize(len, 0.0);
-    Ok(v)
+/// A buffer of `len` zeros, or an error instead of an abort when the memory is not
+/// there. The zeros come from the allocator's zeroed pages (`alloc_zeroed`), so a large
+/// buffer is not written before its first use, and its pages are first touched by
+/// whichever threads fill it.
+pub fn try_zeroed(len: usize) -> Result<Vec<f32>, GridError> {
+    let oom = || GridError::OutOfMemory {
+        bytes: len as u64 * 4,
+    };
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f32>(len).map_err(|_| oom())?;
+    // SAFETY: the layout's size is not zero; a non-null pointer from `alloc_zeroed`
+    // with this layout is `len` f32 zeros (0.0 is all zero bits), allocated by the
+    // global allocator with the alignment and capacity `Vec` frees it with.
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<f32>();
+    if ptr.is_null() {
+        return Err(oom());
+    }
+    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
 }
 
 /// Reads `n` values of `item` bytes each from `r`, decoding each with `decode`, into a

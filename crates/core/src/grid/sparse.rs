@@ -38,6 +38,7 @@ use super::majorant::MajorantBuilder;
 use super::{check_dims, max_voxels, try_zeroed, DenseGrid, GridError, MajorantGrid};
 use crate::math::Bounds3;
 use glam::Vec3;
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Voxels along a brick edge.
@@ -297,6 +298,82 @@ impl SparseGrid {
     }
 }
 
+/// One brick's check and summary for [`SparseGridBuilder::build`].
+struct BrickSummary {
+    /// Its first voxel (z, y, x order) that is negative or not finite.
+    bad: Option<([usize; 3], f32)>,
+    /// The maximum of its voxels in the lattice.
+    max: f32,
+    /// Whether all its voxels hold one value.
+    uniform: bool,
+    /// The first majorant block its voxels raise, and how many along each axis.
+    blocks_lo: [usize; 3],
+    blocks_n: [usize; 3],
+    /// The maxima it gives those blocks (x fastest, 3 per axis).
+    block_max: [f32; 27],
+}
+
+// A brick's voxels raise at most three majorant blocks along an axis
+const _: () = assert!(MAJORANT_BLOCK >= BRICK_DIM);
+
+/// Sets the voxels of `brick` outside the lattice ranges `r` to the background,
+/// checks the others and gathers their maxima per majorant block.
+fn summarise(
+    brick: &mut [f32; BRICK_VOXELS],
+    r: [(usize, usize); 3],
+    shift: [u32; 3],
+    background: f32,
+    majorant: &MajorantBuilder,
+) -> BrickSummary {
+    // Lattice coordinate of the brick's voxel 0 along each axis (may be "negative")
+    let origin = [0, 1, 2].map(|a| (r[a].0 + shift[a] as usize) / BRICK_DIM * BRICK_DIM);
+    let blocks_lo = [0, 1, 2].map(|a| *majorant.blocks_of(r[a].0, a).start());
+    let blocks_n = [0, 1, 2].map(|a| majorant.blocks_of(r[a].1, a).end() - blocks_lo[a] + 1);
+    let mut sum = BrickSummary {
+        bad: None,
+        max: 0.0,
+        uniform: false,
+        blocks_lo,
+        blocks_n,
+        block_max: [0.0; 27],
+    };
+    for lz in 0..BRICK_DIM {
+        for ly in 0..BRICK_DIM {
+            for lx in 0..BRICK_DIM {
+                let n = brick_offset(lx, ly, lz);
+                let l = [lx, ly, lz];
+                let p = [0, 1, 2].map(|a| (origin[a] + l[a]).wrapping_sub(shift[a] as usize));
+                if (0..3).any(|a| p[a] < r[a].0 || p[a] > r[a].1) {
+                    brick[n] = background;
+                    continue;
+                }
+                let value = brick[n];
+                if !(value.is_finite() && value >= 0.0) {
+                    sum.bad.get_or_insert((p, value));
+                    continue;
+                }
+                sum.max = sum.max.max(value);
+                if value > background {
+                    let [bx, by, bz] = [0, 1, 2].map(|a| majorant.blocks_of(p[a], a));
+                    for z in bz {
+                        for y in by.clone() {
+                            for x in bx.clone() {
+                                let k = ((z - blocks_lo[2]) * 3 + y - blocks_lo[1]) * 3 + x
+                                    - blocks_lo[0];
+                                let m = &mut sum.block_max[k];
+                                *m = m.max(value);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let first = brick[0].to_bits();
+    sum.uniform = brick.iter().all(|v| v.to_bits() == first);
+    sum
+}
+
 /// Table entries at or above this hold a constant (a tile), not a brick.
 const CONSTANT_TAG: u32 = 1 << 31;
 
@@ -418,6 +495,73 @@ impl SparseGridBuilder {
         Ok(&mut self.bricks[self.table[cell] as usize])
     }
 
+    /// Bricks for the brick cells `cells`, none of which may hold a brick yet,
+    /// allocated at once (filled with the background, or the cell's constant, in
+    /// parallel) and returned in the order of `cells`, to be filled in parallel.
+    /// Counts them against the voxel limit (`VOLTRACE_MAX_VOXELS`).
+    pub fn add_bricks(
+        &mut self,
+        cells: &[[usize; 3]],
+    ) -> Result<&mut [[f32; BRICK_VOXELS]], GridError> {
+        use rayon::prelude::*;
+        let first = self.bricks.len();
+        let total = first as u64 + cells.len() as u64;
+        let limit = max_voxels()?;
+        if total * BRICK_VOXELS as u64 > limit || total >= CONSTANT_TAG as u64 - 1 {
+            return Err(GridError::TooLarge {
+                dims: self.lattice.dims,
+                voxels: total * BRICK_VOXELS as u64,
+                limit,
+            });
+        }
+        let oom = || GridError::OutOfMemory {
+            bytes: total * BRICK_VOXELS as u64 * 4,
+        };
+        self.bricks
+            .try_reserve_exact(cells.len())
+            .map_err(|_| oom())?;
+        self.cell_of
+            .try_reserve_exact(cells.len())
+            .map_err(|_| oom())?;
+        // Checked first, so that an error leaves the builder as it was
+        let mut found = Vec::new();
+        found.try_reserve_exact(cells.len()).map_err(|_| oom())?;
+        for &b in cells {
+            let cell = self.cell(b)?;
+            let slot = self.table[cell];
+            if slot != 0 && slot < CONSTANT_TAG {
+                return Err(GridError::Format {
+                    path: Default::default(),
+                    message: format!("brick {b:?} is stored already"),
+                });
+            }
+            found.push((cell, slot));
+        }
+        let mut sorted: Vec<usize> = found.iter().map(|&(c, _)| c).collect();
+        sorted.par_sort_unstable();
+        if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+            return Err(GridError::Format {
+                path: Default::default(),
+                message: format!("brick cell {} is given twice", w[0]),
+            });
+        }
+        drop(sorted);
+        let mut fills = Vec::new();
+        fills.try_reserve_exact(cells.len()).map_err(|_| oom())?;
+        for (cell, slot) in found {
+            fills.push(if slot == 0 {
+                self.background
+            } else {
+                self.constants[(slot - CONSTANT_TAG) as usize]
+            });
+            self.table[cell] = self.cell_of.len() as u32;
+            self.cell_of.push(cell as u32);
+        }
+        self.bricks
+            .par_extend(fills.into_par_iter().map(|v| [v; BRICK_VOXELS]));
+        Ok(&mut self.bricks[first..])
+    }
+
     /// Makes every voxel of brick cell `b` hold `value` (an OpenVDB tile), without
     /// storing a brick.
     pub fn fill(&mut self, b: [usize; 3], value: f32) -> Result<(), GridError> {
@@ -499,53 +643,58 @@ impl SparseGridBuilder {
         let mut new_index = vec![0u32; bricks.len()];
         let mut write = 1;
         let mut varying = 0;
-        for i in 1..bricks.len() {
-            let cell = cell_of[i] as usize;
-            let r = voxels_of(cell);
-            let b = [
-                cell % bdims[0],
-                (cell / bdims[0]) % bdims[1],
-                cell / (bdims[0] * bdims[1]),
-            ];
-            let brick = &mut bricks[i];
-            // Check the values and gather the maxima over the voxels in the lattice
-            for lz in 0..BRICK_DIM {
-                for ly in 0..BRICK_DIM {
-                    for lx in 0..BRICK_DIM {
-                        let n = brick_offset(lx, ly, lz);
-                        let g = [b[0] * 8 + lx, b[1] * 8 + ly, b[2] * 8 + lz];
-                        let p = [0, 1, 2].map(|a| g[a].wrapping_sub(shift[a] as usize));
-                        if (0..3).any(|a| p[a] < r[a].0 || p[a] > r[a].1) {
-                            brick[n] = background;
-                            continue;
-                        }
-                        let value = brick[n];
-                        if !(value.is_finite() && value >= 0.0) {
-                            return Err(bad(p, value));
-                        }
-                        max_value = max_value.max(value);
-                        if value > background {
-                            majorant.add(p, value);
+        // Bricks in batches: each brick of a batch checked and summarised in
+        // parallel, then the batch merged in order (majorant, sharing, compaction)
+        const BATCH: usize = 1 << 14;
+        let mut start = 1;
+        while start < bricks.len() {
+            let end = (start + BATCH).min(bricks.len());
+            let summaries: Vec<BrickSummary> = bricks[start..end]
+                .par_iter_mut()
+                .zip(&cell_of[start..end])
+                .map(|(brick, &cell)| {
+                    summarise(
+                        brick,
+                        voxels_of(cell as usize),
+                        shift,
+                        background,
+                        &majorant,
+                    )
+                })
+                .collect();
+            for (i, sum) in (start..end).zip(summaries) {
+                if let Some((p, value)) = sum.bad {
+                    return Err(bad(p, value));
+                }
+                max_value = max_value.max(sum.max);
+                for z in 0..sum.blocks_n[2] {
+                    for y in 0..sum.blocks_n[1] {
+                        for x in 0..sum.blocks_n[0] {
+                            let m = sum.block_max[(z * 3 + y) * 3 + x];
+                            if m > background {
+                                let lo = sum.blocks_lo;
+                                majorant.raise([lo[0] + x, lo[1] + y, lo[2] + z], m);
+                            }
                         }
                     }
                 }
+                // Keep it (moved down), or share the kept brick of its one value
+                let first = bricks[i][0].to_bits();
+                new_index[i] = match (sum.uniform, constant.get(&first)) {
+                    (true, Some(&k)) => k,
+                    _ => {
+                        if sum.uniform {
+                            constant.insert(first, write as u32);
+                        } else {
+                            varying += 1;
+                        }
+                        bricks.swap(write, i);
+                        write += 1;
+                        (write - 1) as u32
+                    }
+                };
             }
-            // Keep it (moved down), or share the kept brick of its one value
-            let first = brick[0].to_bits();
-            let uniform = brick.iter().all(|v| v.to_bits() == first);
-            new_index[i] = match (uniform, constant.get(&first)) {
-                (true, Some(&k)) => k,
-                _ => {
-                    if uniform {
-                        constant.insert(first, write as u32);
-                    } else {
-                        varying += 1;
-                    }
-                    bricks.swap(write, i);
-                    write += 1;
-                    (write - 1) as u32
-                }
-            };
+            start = end;
         }
         bricks.truncate(write);
         // Constant cells: one brick per value, the maxima over their voxels
@@ -624,6 +773,40 @@ mod tests {
             (0.6 - (p - c).length()).max(0.0) * (3.0 + (p.x * 9.0).sin())
         })
         .unwrap()
+    }
+
+    #[test]
+    fn bricks_added_at_once_come_back_in_order_over_tiles_and_background() {
+        let bounds = Bounds3::new(Vec3::ZERO, Vec3::splat(3.0));
+        let mut b = SparseGridBuilder::new([24, 24, 24], bounds, 0.5, [0; 3]).unwrap();
+        b.fill([2, 2, 2], 4.0).unwrap();
+        let cells = [[1, 0, 0], [2, 2, 2], [0, 1, 2]];
+        let bricks = b.add_bricks(&cells).unwrap();
+        assert_eq!(bricks.len(), 3);
+        // Filled with the background, or the tile's value under it
+        assert!(bricks[0].iter().all(|&v| v == 0.5) && bricks[1].iter().all(|&v| v == 4.0));
+        for (k, brick) in bricks.iter_mut().enumerate() {
+            brick[brick_offset(1, 2, 3)] = k as f32 + 10.0;
+        }
+        assert!(
+            b.add_bricks(&[[0, 0, 0], [0, 0, 0]]).is_err(),
+            "a cell twice"
+        );
+        assert!(
+            b.add_bricks(&[[1, 0, 0]]).is_err(),
+            "a cell that has a brick"
+        );
+        assert!(
+            b.add_bricks(&[[3, 0, 0]]).is_err(),
+            "outside the brick grid"
+        );
+        let g = b.build().unwrap();
+        for (k, c) in cells.iter().enumerate() {
+            let v = g.value(c[0] * 8 + 1, c[1] * 8 + 2, c[2] * 8 + 3);
+            assert_eq!(v, k as f32 + 10.0);
+        }
+        assert_eq!(g.value(17, 17, 17), 4.0);
+        assert_eq!(g.value(0, 0, 0), 0.5);
     }
 
     #[test]

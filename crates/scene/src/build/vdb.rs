@@ -8,9 +8,9 @@ use crate::error::{SceneError, Source};
 use glam::{Affine3A, DAffine3, DMat3, DVec3};
 use rayon::prelude::*;
 use std::path::Path;
-use voltrace_core::grid::{SparseGrid, SparseGridBuilder};
+use voltrace_core::grid::{check_dims, try_zeroed, SparseGrid, SparseGridBuilder};
 use voltrace_core::{Bounds3, DenseGrid, DensityGrid, GridError};
-use voltrace_vdb::{IndexBounds, VdbError, VdbFile};
+use voltrace_vdb::{GridTopology, IndexBounds, Leaf, LeafDecoder, VdbError, VdbFile, LEAF_VOXELS};
 
 /// An OpenVDB grid's voxels and placement, which its side grids must share.
 #[derive(Clone, Debug)]
@@ -132,7 +132,7 @@ pub(crate) fn vdb_density(
             )
         })?,
     };
-    let g = f.read_grid(&name).map_err(vdb_err)?;
+    let g = f.read_topology(&name).map_err(vdb_err)?;
     let what = format!("{}: grid \"{}\"", file.display(), g.name);
     let bad = |m: String| src.error(&file_key, format!("{what}: {m}"));
     if g.class() == Some("level set") {
@@ -198,22 +198,6 @@ pub(crate) fn vdb_density(
             )))
         }
     };
-    let inside = |p: [i32; 3]| (0..3).all(|a| p[a] >= voxels.min[a] && p[a] <= voxels.max[a]);
-    // The first bad voxel in the leaves' order, the leaves scanned in parallel.
-    let valid = |v: f32| v.is_finite() && v >= 0.0;
-    let first_bad = g.leaves().par_iter().find_map_first(|l| {
-        if l.values.iter().all(|&v| valid(v)) {
-            return None;
-        }
-        l.values
-            .iter()
-            .enumerate()
-            .map(|(n, &v)| (l.coord(n), v))
-            .find(|&(ijk, v)| inside(ijk) && !valid(v))
-    });
-    if let Some((ijk, v)) = first_bad {
-        check(ijk, v)?;
-    }
     for t in g.tiles() {
         let hi = t.origin.map(|o| o.saturating_add(t.dim as i32 - 1));
         if (0..3).all(|a| t.origin[a] <= voxels.max[a] && hi[a] >= voxels.min[a]) {
@@ -246,22 +230,27 @@ pub(crate) fn vdb_density(
                 || (box_voxels > AUTO_SPARSE_VOXELS && 2 * stored_voxels(&g, &voxels) < box_voxels)
         }
     };
+    // The leaves decoded straight into the grid; the first bad voxel or corrupt
+    // leaf in the leaves' order is the error
+    let problem = |p: LeafProblem| match p {
+        LeafProblem::Bad(ijk, v) => check(ijk, v).err(),
+        LeafProblem::File(e) => Some(src.error(&file_key, e.to_string())),
+        LeafProblem::Grid(e) => Some(src.error(&file_key, format!("{what}: {e}"))),
+    };
     let grid: DensityGrid = if sparse {
         vdb_sparse(&g, &voxels, bounds)
-            .map_err(|e| src.error(&file_key, format!("{what}: {e}")))?
+            .map_err(|p| problem(p).unwrap_or_else(|| bad("unreadable".into())))?
             .into()
     } else {
-        let d = g.to_dense_in(voxels).map_err(|e| {
-            let hint = match e {
-                VdbError::Dense {
-                    source: GridError::TooLarge { .. } | GridError::OutOfMemory { .. },
-                    ..
-                } => "; layout = \"sparse\" stores only the bricks present",
-                _ => "",
-            };
-            src.error(&file_key, format!("{e}{hint}"))
+        let data = vdb_dense(&g, &voxels).map_err(|p| match p {
+            LeafProblem::Grid(e @ (GridError::TooLarge { .. } | GridError::OutOfMemory { .. })) => {
+                bad(format!(
+                    "{e}; layout = \"sparse\" stores only the bricks present"
+                ))
+            }
+            p => problem(p).unwrap_or_else(|| bad("unreadable".into())),
         })?;
-        DenseGrid::new(d.dims, d.data, bounds)
+        DenseGrid::new(voxels.dims(), data, bounds)
             .map_err(|e| src.error(&file_key, format!("{what}: {e}")))?
             .into()
     };
@@ -277,7 +266,7 @@ pub(crate) fn vdb_density(
 }
 
 /// Voxels the leaves and tiles of `g` store inside `voxels` (whole leaves).
-fn stored_voxels(g: &voltrace_vdb::VdbGrid, voxels: &IndexBounds) -> u64 {
+fn stored_voxels(g: &GridTopology, voxels: &IndexBounds) -> u64 {
     let overlap = |lo: [i32; 3], dim: i64| -> u64 {
         (0..3)
             .map(|a| {
@@ -301,17 +290,164 @@ fn stored_voxels(g: &voltrace_vdb::VdbGrid, voxels: &IndexBounds) -> u64 {
     leaves.saturating_add(tiles)
 }
 
+/// Why the leaves could not fill a grid.
+enum LeafProblem {
+    /// An invalid value at an index coordinate inside the box.
+    Bad([i32; 3], f32),
+    /// A leaf buffer that does not decode.
+    File(VdbError),
+    /// The grid itself (too large, out of memory).
+    Grid(GridError),
+}
+
+/// Decodes leaf `i` into `out` and checks its values inside `voxels`: the first
+/// problem, if any.
+fn decode_checked(
+    d: &mut LeafDecoder,
+    g: &GridTopology,
+    i: usize,
+    voxels: &IndexBounds,
+    out: &mut [f32; LEAF_VOXELS],
+) -> Option<LeafProblem> {
+    if let Err(e) = d.decode(i, out) {
+        return Some(LeafProblem::File(e));
+    }
+    let valid = |v: f32| v.is_finite() && v >= 0.0;
+    if out.iter().all(|&v| valid(v)) {
+        return None;
+    }
+    let o = g.leaves()[i].origin;
+    out.iter().enumerate().find_map(|(n, &v)| {
+        let ijk = [
+            o[0] + (n >> 6) as i32,
+            o[1] + ((n >> 3) & 7) as i32,
+            o[2] + (n & 7) as i32,
+        ];
+        let inside = (0..3).all(|a| ijk[a] >= voxels.min[a] && ijk[a] <= voxels.max[a]);
+        (inside && !valid(v)).then_some(LeafProblem::Bad(ijk, v))
+    })
+}
+
+/// The first problem by leaf index among `(leaf, problem)` pairs.
+fn first_problem(found: impl Iterator<Item = (usize, LeafProblem)>) -> Result<(), LeafProblem> {
+    match found.min_by_key(|(i, _)| *i) {
+        Some((_, p)) => Err(p),
+        None => Ok(()),
+    }
+}
+
+/// The grid's values over `voxels`, x fastest: tiles, then leaves decoded into their
+/// place, by slabs of eight planes (one row of leaves) in parallel.
+fn vdb_dense(g: &GridTopology, voxels: &IndexBounds) -> Result<Vec<f32>, LeafProblem> {
+    let dims = voxels.dims();
+    let n = check_dims(dims).map_err(LeafProblem::Grid)?;
+    let mut data = try_zeroed(n).map_err(LeafProblem::Grid)?;
+    let plane = dims[0] * dims[1];
+    // Slab k holds planes z in [base + 8k, base + 8k + 8) of the box
+    let base = voxels.min[2] as i64 - voxels.min[2].rem_euclid(8) as i64;
+    let slab_of = |z: i64| ((z - base) / 8) as usize;
+    let slab_count = slab_of(voxels.max[2] as i64) + 1;
+    let mut leaves_of: Vec<Vec<usize>> = vec![Vec::new(); slab_count];
+    for (i, l) in g.leaves().iter().enumerate() {
+        let (lo, hi) = (l.origin, l.origin.map(|o| o as i64 + 7));
+        if (0..3).all(|a| hi[a] >= voxels.min[a] as i64 && lo[a] as i64 <= voxels.max[a] as i64) {
+            leaves_of[slab_of(lo[2] as i64)].push(i);
+        }
+    }
+    let mut slabs = Vec::with_capacity(slab_count);
+    let mut rest = data.as_mut_slice();
+    for k in 0..slab_count {
+        let z0 = (base + 8 * k as i64).max(voxels.min[2] as i64);
+        let z1 = (base + 8 * k as i64 + 7).min(voxels.max[2] as i64);
+        let (slab, tail) = rest.split_at_mut((z1 - z0 + 1) as usize * plane);
+        slabs.push((z0, z1, slab));
+        rest = tail;
+    }
+    let background = g.background();
+    let found = slabs
+        .into_par_iter()
+        .zip(leaves_of)
+        .map_init(
+            || g.decoder(),
+            |d, ((z0, z1, slab), leaves)| {
+                let box_z = IndexBounds {
+                    min: [voxels.min[0], voxels.min[1], z0 as i32],
+                    max: [voxels.max[0], voxels.max[1], z1 as i32],
+                };
+                let at = |x: i32, y: i32, z: i32| {
+                    ((z as i64 - z0) as usize * dims[1] + (y - voxels.min[1]) as usize) * dims[0]
+                        + (x - voxels.min[0]) as usize
+                };
+                if background != 0.0 {
+                    slab.fill(background);
+                }
+                for t in g.tiles() {
+                    let hi = t
+                        .origin
+                        .map(|o| (o as i64 + t.dim as i64 - 1).min(i32::MAX as i64) as i32);
+                    let Some(b) = overlap(&box_z, t.origin, hi) else {
+                        continue;
+                    };
+                    for z in b.min[2]..=b.max[2] {
+                        for y in b.min[1]..=b.max[1] {
+                            slab[at(b.min[0], y, z)..=at(b.max[0], y, z)].fill(t.value);
+                        }
+                    }
+                }
+                let mut values = [0.0f32; LEAF_VOXELS];
+                let mut problem = None;
+                for i in leaves {
+                    if let Some(p) = decode_checked(d, g, i, voxels, &mut values) {
+                        problem = Some((i, p));
+                        break;
+                    }
+                    let o = g.leaves()[i].origin;
+                    let hi = o.map(|v| v + 7);
+                    let Some(b) = overlap(&box_z, o, hi) else {
+                        continue;
+                    };
+                    for z in b.min[2]..=b.max[2] {
+                        for y in b.min[1]..=b.max[1] {
+                            let row = at(b.min[0], y, z);
+                            for x in b.min[0]..=b.max[0] {
+                                slab[row + (x - b.min[0]) as usize] = values[Leaf::offset(
+                                    (x - o[0]) as usize,
+                                    (y - o[1]) as usize,
+                                    (z - o[2]) as usize,
+                                )];
+                            }
+                        }
+                    }
+                }
+                problem
+            },
+        )
+        .flatten()
+        .collect::<Vec<_>>();
+    first_problem(found.into_iter())?;
+    Ok(data)
+}
+
+/// The part of the box `b` inside the inclusive box `lo..=hi`, if any.
+fn overlap(b: &IndexBounds, lo: [i32; 3], hi: [i32; 3]) -> Option<IndexBounds> {
+    let r = IndexBounds {
+        min: [0, 1, 2].map(|a| b.min[a].max(lo[a])),
+        max: [0, 1, 2].map(|a| b.max[a].min(hi[a])),
+    };
+    (0..3).all(|a| r.min[a] <= r.max[a]).then_some(r)
+}
+
 /// The grid's values over `voxels` as 8³ bricks on its 8-aligned leaves (tiles as
-/// constant bricks), over `bounds`.
+/// constant bricks), over `bounds`; the leaves decoded into their bricks in parallel.
 fn vdb_sparse(
-    g: &voltrace_vdb::VdbGrid,
+    g: &GridTopology,
     voxels: &IndexBounds,
     bounds: Bounds3,
-) -> Result<SparseGrid, GridError> {
+) -> Result<SparseGrid, LeafProblem> {
     use voltrace_core::grid::sparse::brick_offset;
-    use voltrace_vdb::Leaf;
     let shift = voxels.min.map(|m| m.rem_euclid(8) as u32);
-    let mut b = SparseGridBuilder::new(voxels.dims(), bounds, g.background(), shift)?;
+    let mut b = SparseGridBuilder::new(voxels.dims(), bounds, g.background(), shift)
+        .map_err(LeafProblem::Grid)?;
     let bd = b.brick_dims();
     // Brick cell of index coordinate c along axis a: (c - floor8(min)) / 8
     let origin = voxels.min.map(|m| m as i64 - m.rem_euclid(8) as i64);
@@ -326,27 +462,49 @@ fn vdb_sparse(
         for z in lo[2]..=hi[2] {
             for y in lo[1]..=hi[1] {
                 for x in lo[0]..=hi[0] {
-                    b.fill([x as usize, y as usize, z as usize], t.value)?;
+                    b.fill([x as usize, y as usize, z as usize], t.value)
+                        .map_err(LeafProblem::Grid)?;
                 }
             }
         }
     }
-    for l in g.leaves() {
-        let c = [0, 1, 2].map(|a| cell_of(l.origin[a] as i64, a));
-        if (0..3).any(|a| c[a] < 0 || c[a] >= bd[a] as i64) {
-            continue;
-        }
-        let brick = b.brick_mut(c.map(|v| v as usize))?;
-        // OpenVDB leaves run z fastest, bricks x fastest
-        for x in 0..8 {
-            for y in 0..8 {
+    let (cells, leaves): (Vec<[usize; 3]>, Vec<usize>) = g
+        .leaves()
+        .iter()
+        .enumerate()
+        .filter_map(|(i, l)| {
+            let c = [0, 1, 2].map(|a| cell_of(l.origin[a] as i64, a));
+            (0..3)
+                .all(|a| c[a] >= 0 && c[a] < bd[a] as i64)
+                .then(|| (c.map(|v| v as usize), i))
+        })
+        .unzip();
+    let bricks = b.add_bricks(&cells).map_err(LeafProblem::Grid)?;
+    let found = bricks
+        .par_iter_mut()
+        .zip(leaves)
+        .map_init(
+            || g.decoder(),
+            |d, (brick, i)| {
+                let mut values = [0.0f32; LEAF_VOXELS];
+                if let Some(p) = decode_checked(d, g, i, voxels, &mut values) {
+                    return Some((i, p));
+                }
+                // OpenVDB leaves run z fastest, bricks x fastest
                 for z in 0..8 {
-                    brick[brick_offset(x, y, z)] = l.values[Leaf::offset(x, y, z)];
+                    for y in 0..8 {
+                        for x in 0..8 {
+                            brick[brick_offset(x, y, z)] = values[Leaf::offset(x, y, z)];
+                        }
+                    }
                 }
-            }
-        }
-    }
-    b.build()
+                None
+            },
+        )
+        .flatten()
+        .collect::<Vec<_>>();
+    first_problem(found.into_iter())?;
+    b.build().map_err(LeafProblem::Grid)
 }
 
 /// The grid a `vdb` density reads by default: `"density"`, else the first float grid.

@@ -399,6 +399,43 @@ fn grids_that_are_not_densities_are_refused() {
         e.contains("voxel [11, 12, 11] is -2: values must be finite and >= 0"),
         "{e}"
     );
+    // Leaves are decoded in parallel, dense or into bricks: the first bad voxel in
+    // the file's order of leaves is the one named
+    let mut leaves = Vec::new();
+    for (k, origin) in [[8, 8, 8], [64, 8, 8], [8, 64, 8], [8, 8, 64]]
+        .into_iter()
+        .enumerate()
+    {
+        let mut l = fog("density", origin, 0.0, t.clone()).leaves()[0].clone();
+        if k > 0 {
+            l.values[Leaf::offset(1, 2, 3)] = -(k as f32);
+        }
+        leaves.push(l);
+    }
+    let bad = VdbGrid::from_leaves("density", t.clone(), 0.0, leaves, vec![]).unwrap();
+    write(&base.join("bad.vdb"), &[bad]);
+    let first = voltrace_vdb::read(base.join("bad.vdb"), "density").unwrap();
+    let named = first
+        .leaves()
+        .iter()
+        .find(|l| l.values.iter().any(|v| *v < 0.0))
+        .map(|l| {
+            (
+                l.coord(Leaf::offset(1, 2, 3)),
+                l.values[Leaf::offset(1, 2, 3)],
+            )
+        })
+        .unwrap();
+    for layout in ["dense", "sparse"] {
+        let e = err(
+            &scene(&format!(
+                r#"density = {{ type = "vdb", file = "bad.vdb", layout = "{layout}" }}"#
+            )),
+            base,
+        );
+        let want = format!("voxel {:?} is {}: values must be", named.0, named.1);
+        assert!(e.contains(&want), "{layout}: {e}");
+    }
     // No active voxel
     let empty = VdbGrid::from_leaves("density", t.clone(), 0.0, vec![], vec![]).unwrap();
     write(&base.join("empty.vdb"), &[empty]);

@@ -165,3 +165,37 @@ fn fixtures_survive_our_writer() {
         }
     }
 }
+
+#[test]
+fn leaves_decoded_one_by_one_are_the_grid_read_whole() {
+    // Every fixture grid (level set, instance, half floats with tiles), one decoder
+    // reused over all leaves; the active boxes computed from the masks alone
+    let f = fixtures();
+    let mut compared = 0;
+    for d in &f.grids {
+        let name = d.unique_name.clone();
+        let (Ok(whole), Ok(topology)) = (f.read_grid(&name), f.read_topology(&name)) else {
+            continue;
+        };
+        assert_eq!(topology.leaves().len(), whole.leaves().len(), "{name}");
+        assert_eq!(topology.tiles(), whole.tiles(), "{name}");
+        assert_eq!(topology.active_bounds(), whole.active_bounds(), "{name}");
+        assert_eq!(topology.background(), whole.background(), "{name}");
+        let mut decoder = topology.decoder();
+        let mut values = [0.0f32; voltrace_vdb::LEAF_VOXELS];
+        for (i, (t, l)) in topology.leaves().iter().zip(whole.leaves()).enumerate() {
+            assert_eq!((t.origin, t.value_mask), (l.origin, l.value_mask), "{name}");
+            assert_eq!(t.active_count(), l.active_count());
+            decoder.decode(i, &mut values).unwrap();
+            assert!(
+                values
+                    .iter()
+                    .zip(&l.values)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{name}: leaf {i}"
+            );
+        }
+        compared += 1;
+    }
+    assert_eq!(compared, f.grids.len());
+}
