@@ -379,6 +379,24 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 stats.density_lookups as f64,
             );
         }
+        for (i, m) in loaded.scene.media.iter().enumerate() {
+            if let Some(g) = m.as_grid() {
+                let d = &g.density;
+                let [x, y, z] = d.dims();
+                let bricks = match &**d {
+                    voltrace_core::DensityGrid::Sparse(s) => {
+                        format!(", {} bricks", s.brick_count())
+                    }
+                    _ => String::new(),
+                };
+                eprintln!(
+                    "medium {i}: {} density of {x} x {y} x {z} voxels{bricks}, {:.1} MB held \
+                     (majorant included)",
+                    d.layout(),
+                    d.memory_bytes() as f64 / 1e6
+                );
+            }
+        }
         if stats.light_grid_coarsened > 1.0 {
             eprintln!(
                 "light grids: spacing widened {:.2}x from one cell per voxel to fit \

@@ -121,7 +121,14 @@ pub fn read(path: &Path) -> Result<NpyGrid, GridError> {
     }
 
     // Stream the values in, converting to f32.
-    let data = read_values(&mut r, n, item, |c| dtype.decode(c)).map_err(io)?;
+    let data = match (dtype.kind, dtype.size, dtype.big_endian) {
+        // float32 as numpy writes it on every common machine: no per-value dispatch
+        (Kind::Float, 4, false) => read_values(&mut r, n, 4, |c| {
+            f32::from_le_bytes([c[0], c[1], c[2], c[3]])
+        }),
+        _ => read_values(&mut r, n, item, |c| dtype.decode(c)),
+    }
+    .map_err(io)?;
     // Fortran order stores the first index (z) fastest: transpose to x fastest
     let data = if fortran {
         from_fortran_order(dims, &data).map_err(io)?
