@@ -122,10 +122,11 @@ def main():
         if vdb_print:
             wall, cpu, mb, text = timed([vdb_print, "-stats", vdb])
             active = re.search(r"Number of active voxels:\s+([\d,]+)", text)
-            actual = re.search(r"Actual:\s+([\d.]+) MB", text)
+            actual = re.search(r"Actual:\s+([\d.]+) ([KMG])B", text)
             row["vdb_print"] = (wall, mb)
             row["active"] = int(active.group(1).replace(",", "")) if active else 0
-            row["openvdb_mb"] = float(actual.group(1)) if actual else 0.0
+            unit = {"K": 1e-3, "M": 1.0, "G": 1e3}
+            row["openvdb_mb"] = float(actual.group(1)) * unit[actual.group(2)] if actual else 0.0
         load = scene(n, "path", size=1, spp=1)
         row["load"] = min((timed([exe, "render", load, "-o", os.path.join(out, "load.exr"),
                                   "--force", "-q"])[0::2] for _ in range(3)))

@@ -189,13 +189,16 @@ pub(crate) fn vdb_density(
         }
     };
     // Every value in the box must be a density: finite and >= 0
+    let bad_voxel = |ijk: [i32; 3], v: f32| {
+        bad(format!(
+            "voxel {ijk:?} is {v}: values must be finite and >= 0"
+        ))
+    };
     let check = |ijk: [i32; 3], v: f32| -> Result<(), SceneError> {
         if v.is_finite() && v >= 0.0 {
             Ok(())
         } else {
-            Err(bad(format!(
-                "voxel {ijk:?} is {v}: values must be finite and >= 0"
-            )))
+            Err(bad_voxel(ijk, v))
         }
     };
     for t in g.tiles() {
@@ -233,14 +236,12 @@ pub(crate) fn vdb_density(
     // The leaves decoded straight into the grid; the first bad voxel or corrupt
     // leaf in the leaves' order is the error
     let problem = |p: LeafProblem| match p {
-        LeafProblem::Bad(ijk, v) => check(ijk, v).err(),
-        LeafProblem::File(e) => Some(src.error(&file_key, e.to_string())),
-        LeafProblem::Grid(e) => Some(src.error(&file_key, format!("{what}: {e}"))),
+        LeafProblem::Bad(ijk, v) => bad_voxel(ijk, v),
+        LeafProblem::File(e) => src.error(&file_key, e.to_string()),
+        LeafProblem::Grid(e) => bad(e.to_string()),
     };
     let grid: DensityGrid = if sparse {
-        vdb_sparse(&g, &voxels, bounds)
-            .map_err(|p| problem(p).unwrap_or_else(|| bad("unreadable".into())))?
-            .into()
+        vdb_sparse(&g, &voxels, bounds).map_err(problem)?.into()
     } else {
         let data = vdb_dense(&g, &voxels).map_err(|p| match p {
             LeafProblem::Grid(e @ (GridError::TooLarge { .. } | GridError::OutOfMemory { .. })) => {
@@ -248,7 +249,7 @@ pub(crate) fn vdb_density(
                     "{e}; layout = \"sparse\" stores only the bricks present"
                 ))
             }
-            p => problem(p).unwrap_or_else(|| bad("unreadable".into())),
+            p => problem(p),
         })?;
         DenseGrid::new(voxels.dims(), data, bounds)
             .map_err(|e| src.error(&file_key, format!("{what}: {e}")))?
