@@ -4,8 +4,7 @@
 //! `readBuffers`, and `io::readCompressedValues`.
 
 use crate::bytes::Reader;
-use crate::codec::Inflater;
-use crate::codec::{self, CodecError};
+use crate::codec::{self, CodecError, Inflater};
 use crate::grid::{
     Tile, ValueType, VdbGrid, LEAF_VOXELS, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT,
 };
@@ -434,7 +433,7 @@ pub(crate) fn read_topology<'a>(
     })
 }
 
-/// Decodes the values of the leaf whose buffer starts at `start` into `out`.
+/// Decodes the values of `leaf` (its buffer found by [`read_topology`]) into `out`.
 pub(crate) fn decode_leaf(
     data: &[u8],
     path: &Path,
