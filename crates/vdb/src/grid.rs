@@ -53,7 +53,8 @@ impl IndexBounds {
         }
     }
 
-    fn intersect(&self, o: &IndexBounds) -> Option<IndexBounds> {
+    /// The voxels in both boxes, or `None` if they do not meet.
+    pub fn intersect(&self, o: &IndexBounds) -> Option<IndexBounds> {
         let b = IndexBounds {
             min: [0, 1, 2].map(|a| self.min[a].max(o.min[a])),
             max: [0, 1, 2].map(|a| self.max[a].min(o.max[a])),
@@ -149,7 +150,8 @@ pub struct Tile {
 }
 
 impl Tile {
-    pub(crate) fn bounds(&self) -> IndexBounds {
+    /// The voxels it covers (clamped at the end of index space).
+    pub fn bounds(&self) -> IndexBounds {
         IndexBounds {
             min: self.origin,
             max: self

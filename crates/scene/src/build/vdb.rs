@@ -383,10 +383,7 @@ fn vdb_dense(g: &GridTopology, voxels: &IndexBounds) -> Result<Vec<f32>, LeafPro
                     slab.fill(background);
                 }
                 for t in g.tiles() {
-                    let hi = t
-                        .origin
-                        .map(|o| (o as i64 + t.dim as i64 - 1).min(i32::MAX as i64) as i32);
-                    let Some(b) = overlap(&box_z, t.origin, hi) else {
+                    let Some(b) = box_z.intersect(&t.bounds()) else {
                         continue;
                     };
                     for z in b.min[2]..=b.max[2] {
@@ -403,8 +400,11 @@ fn vdb_dense(g: &GridTopology, voxels: &IndexBounds) -> Result<Vec<f32>, LeafPro
                         break;
                     }
                     let o = g.leaves()[i].origin;
-                    let hi = o.map(|v| v + 7);
-                    let Some(b) = overlap(&box_z, o, hi) else {
+                    let leaf = IndexBounds {
+                        min: o,
+                        max: o.map(|v| v + 7),
+                    };
+                    let Some(b) = box_z.intersect(&leaf) else {
                         continue;
                     };
                     for z in b.min[2]..=b.max[2] {
@@ -427,15 +427,6 @@ fn vdb_dense(g: &GridTopology, voxels: &IndexBounds) -> Result<Vec<f32>, LeafPro
         .collect::<Vec<_>>();
     first_problem(found.into_iter())?;
     Ok(data)
-}
-
-/// The part of the box `b` inside the inclusive box `lo..=hi`, if any.
-fn overlap(b: &IndexBounds, lo: [i32; 3], hi: [i32; 3]) -> Option<IndexBounds> {
-    let r = IndexBounds {
-        min: [0, 1, 2].map(|a| b.min[a].max(lo[a])),
-        max: [0, 1, 2].map(|a| b.max[a].min(hi[a])),
-    };
-    (0..3).all(|a| r.min[a] <= r.max[a]).then_some(r)
 }
 
 /// The grid's values over `voxels` as 8³ bricks on its 8-aligned leaves (tiles as
