@@ -1,9 +1,10 @@
 //! # voltrace-geometry
 //!
 //! The surfaces that share a scene with the density (paper §1, §3.2): spheres, boxes,
-//! infinite planes, triangle meshes (OBJ files, height-field terrain), gathered into
+//! infinite planes, triangle meshes (OBJ and PLY files, height-field terrain), gathered into
 //! one [`Geometry`] whose bounded primitives sit in a [`Bvh`], and the materials that
-//! shade them ([`Material`]: Lambertian, mirror, glass).
+//! shade them ([`Material`]: Lambertian, mirror, conductors, glass, plastic; smooth or
+//! rough).
 //!
 //! # Example
 //! ```
@@ -20,13 +21,24 @@
 #![deny(missing_docs)]
 
 mod bvh;
+mod conductors;
+mod fresnel;
 mod material;
 mod mesh;
+mod microfacet;
+mod plastic;
+mod ply;
+mod rough;
 mod shape;
 
 pub use bvh::Bvh;
+pub use conductors::{named_conductor, CONDUCTORS};
+pub use fresnel::{fresnel_conductor, fresnel_dielectric, fresnel_diffuse_reflectance};
 pub use material::{BsdfSample, Material};
 pub use mesh::{MeshError, ObjError, TriangleMesh};
+pub use microfacet::{Microfacet, MicrofacetKind, ALPHA_RANGE};
+pub use plastic::Plastic;
+pub use ply::PlyError;
 pub use shape::{Plane, Prim, PrimHit, PrimKind, T_EPSILON};
 
 use glam::{Affine3A, Vec3};
@@ -46,6 +58,22 @@ pub enum GeometryError {
     /// An OBJ file that cannot be read.
     #[error("{path}: {message}")]
     Obj {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A PLY file that cannot be read.
+    #[error("{path}: {message}")]
+    Ply {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A mesh file of neither known kind ([`TriangleMesh::load_mesh`]).
+    #[error("{path}: {message}")]
+    MeshFile {
         /// The file.
         path: PathBuf,
         /// What is wrong.

@@ -30,11 +30,12 @@
 //! std::fs::write(&path, format!(r#"<scene version="3.0.0">
 //!   <default name="spp" value="16"/>
 //!   {sensor}
-//!   <shape type="sphere"><bsdf type="plastic"/></shape>
+//!   <shape type="sphere"><bsdf type="principled"/></shape>
 //! </scene>"#))?;
 //! let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
-//! assert!(e.ends_with("s.xml:10: <bsdf type=\"plastic\">: bsdf \"plastic\" is not supported yet \
-//!     (supported: diffuse, twosided around diffuse, conductor with material none, dielectric, thindielectric, null)"), "{e}");
+//! assert!(e.ends_with("s.xml:10: <bsdf type=\"principled\">: bsdf \"principled\" is not supported yet \
+//!     (supported: diffuse, conductor, roughconductor, dielectric, roughdielectric, thindielectric, \
+//!     plastic, roughplastic, twosided around the opaque ones, null)"), "{e}");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]

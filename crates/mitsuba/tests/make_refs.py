@@ -20,7 +20,7 @@ import numpy as np
 import mitsuba as mi
 
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
-SCENES = ["homogeneous_box", "thinlens_box", "gaussian_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog", "glass_box_fog", "sphere_in_fog"]
+SCENES = ["homogeneous_box", "thinlens_box", "gaussian_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "ply_smooth", "rough_surfaces"]
 
 
 def write_vol(path, data, bbox=(0, 0, 0, 1, 1, 1)):
@@ -62,6 +62,53 @@ def make_inputs():
             f.write("v %d %d %d\n" % c)
         for a_, b, c, d in quads:
             f.write(f"f {a_ + 1} {b + 1} {c + 1}\nf {a_ + 1} {c + 1} {d + 1}\n")
+    write_smooth_meshes()
+
+
+def write_smooth_meshes():
+    """ply_smooth.xml's meshes, without normals (Mitsuba computes them): a low-poly UV
+    sphere as binary PLY (triangles: Mitsuba's PLY reader takes no quads), and a
+    low-poly torus as OBJ quads whose texture coordinates have seams (a position used
+    with two of them is two vertices in Mitsuba's reader, each normal of one side)."""
+    rings, segs = 7, 12
+    verts = [(0.0, 0.0, 1.0)]
+    for i in range(1, rings):
+        th = np.pi * i / rings
+        verts += [(np.sin(th) * np.cos(2 * np.pi * j / segs), np.sin(th) * np.sin(2 * np.pi * j / segs), np.cos(th)) for j in range(segs)]
+    verts.append((0.0, 0.0, -1.0))
+    at = lambda i, j: 1 + (i - 1) * segs + j % segs
+    south = len(verts) - 1
+    tris = []
+    for j in range(segs):
+        tris += [(0, at(1, j), at(1, j + 1)), (south, at(rings - 1, j + 1), at(rings - 1, j))]
+        for i in range(1, rings - 1):
+            a_, b, c, d = at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)
+            tris += [(a_, b, c), (a_, c, d)]
+    with open(os.path.join(HERE, "lowpoly_sphere.ply"), "wb") as f:
+        f.write(b"ply\nformat binary_little_endian 1.0\ncomment a low-poly sphere (make_refs.py)\n")
+        f.write(b"element vertex %d\nproperty float x\nproperty float y\nproperty float z\n" % len(verts))
+        f.write(b"element face %d\nproperty list uchar int vertex_indices\nend_header\n" % len(tris))
+        f.write(np.asarray(verts, "<f4").tobytes())
+        for t in tris:
+            f.write(struct.pack("<B3i", 3, *t))
+    n_u, n_v, big, small = 12, 8, 1.0, 0.4
+    with open(os.path.join(HERE, "lowpoly_torus.obj"), "w") as f:
+        f.write("# a low-poly torus, quads, texture seams, no normals (make_refs.py)\n")
+        for i in range(n_u):
+            u = 2 * np.pi * i / n_u
+            for j in range(n_v):
+                v = 2 * np.pi * j / n_v
+                r = big + small * np.cos(v)
+                f.write("v %.6f %.6f %.6f\n" % (r * np.cos(u), r * np.sin(u), small * np.sin(v)))
+        for i in range(n_u + 1):
+            for j in range(n_v + 1):
+                f.write("vt %.6f %.6f\n" % (i / n_u, j / n_v))
+        p = lambda i, j: (i % n_u) * n_v + j % n_v + 1
+        t = lambda i, j: i * (n_v + 1) + j + 1
+        for i in range(n_u):
+            for j in range(n_v):
+                c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+                f.write("f " + " ".join(f"{p(*k)}/{t(*k)}" for k in c) + "\n")
 
 
 def main():

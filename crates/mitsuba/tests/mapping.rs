@@ -175,7 +175,7 @@ fn shapes_and_bsdfs_become_surfaces() {
   <bsdf type="dielectric"><string name="int_ior" value="water"/></bsdf></shape>
 <shape type="rectangle"><transform name="to_world"><scale x="2" y="3"/></transform>
   <bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="0.1, 0.2, 0.3"/></bsdf></bsdf></shape>
-<shape type="disk"><bsdf type="conductor"/><emitter type="area"><rgb name="radiance" value="4"/></emitter></shape>
+<shape type="disk"><bsdf type="twosided"><bsdf type="conductor"/></bsdf><emitter type="area"><rgb name="radiance" value="4"/></emitter></shape>
 <shape type="cube"><transform name="to_world"><translate z="5"/></transform></shape>"#,
     )
     .unwrap()
@@ -292,10 +292,34 @@ fn ids_refs_and_parameters() {
 #[test]
 fn what_is_not_supported_is_an_error_at_its_element() {
     let cases = [
-        (r#"<shape type="ply"/>"#, r#"8: <shape type="ply">: shape "ply" is not supported yet"#),
+        (r#"<shape type="serialized"/>"#, r#"8: <shape type="serialized">: shape "serialized" is not supported yet"#),
         (
-            r#"<shape type="sphere"><bsdf type="roughplastic"/></shape>"#,
-            r#"8: <bsdf type="roughplastic">: bsdf "roughplastic" is not supported yet"#,
+            r#"<shape type="sphere"><bsdf type="principled"/></shape>"#,
+            r#"8: <bsdf type="principled">: bsdf "principled" is not supported yet"#,
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf></shape>"#,
+            r#"8: <float name="alpha_u">: anisotropic roughness (alpha_u != alpha_v) is not supported yet"#,
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="conductor"><string name="material" value="Xx"/></bsdf></shape>"#,
+            r#"8: <string name="material">: "Xx" is not one of Mitsuba's conductors (a-C, Ag, Al,"#,
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="conductor"><string name="material" value="Au"/><float name="eta" value="2"/></bsdf></shape>"#,
+            r#"8: <bsdf type="conductor">: give either (eta, k) or a material, not both"#,
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="roughplastic"><string name="distribution" value="phong"/></bsdf></shape>"#,
+            r#"8: <string name="distribution">: distribution "phong": Mitsuba's are beckmann and ggx"#,
+        ),
+        (
+            r#"<shape type="rectangle"><bsdf type="roughconductor"/></shape>"#,
+            r#"8: <shape type="rectangle">: a one-sided opaque bsdf on a rectangle"#,
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="twosided"><bsdf type="dielectric"/></bsdf></shape>"#,
+            r#"8: <bsdf type="dielectric">: twosided is supported around diffuse, conductor"#,
         ),
         (
             "<shape type=\"sphere\">\n<float name=\"radius\" value=\"1\"/>\n<float name=\"radiuss\" value=\"2\"/></shape>",
@@ -304,7 +328,7 @@ fn what_is_not_supported_is_an_error_at_its_element() {
         (r#"<emitter type="area"/>"#, r#"8: <emitter type="area">: an area emitter belongs inside a <shape>"#),
         (
             r#"<shape type="rectangle"/>"#,
-            r#"8: <shape type="rectangle">: a one-sided diffuse rectangle"#,
+            r#"8: <shape type="rectangle">: a one-sided opaque bsdf on a rectangle"#,
         ),
         (
             r#"<shape type="sphere"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>"#,
@@ -357,12 +381,19 @@ fn what_is_not_supported_is_an_error_at_its_element() {
 #[test]
 fn a_mesh_needs_normals_mitsuba_and_voltrace_agree_on() {
     let tri = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    // Without normals: the vertex normals Mitsuba computes.
     let (_dir, path) = scene(
         r#"<shape type="obj"><string name="filename" value="t.obj"/></shape>"#,
         &[("t.obj", tri)],
     );
-    let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
-    assert!(e.contains("s.xml:8: <shape type=\"obj\">: a mesh without normals: Mitsuba shades it by vertex normals"), "{e}");
+    let d = voltrace_mitsuba::read(&path, &[]).unwrap().desc;
+    assert!(matches!(
+        d.surfaces[0],
+        SurfaceDesc::Mesh {
+            smooth_normals: true,
+            ..
+        }
+    ));
     let (_dir, path) = scene(
         r#"<shape type="obj"><string name="filename" value="t.obj"/><boolean name="face_normals" value="true"/></shape>"#,
         &[("t.obj", tri)],
@@ -381,6 +412,71 @@ fn a_mesh_needs_normals_mitsuba_and_voltrace_agree_on() {
     assert_eq!(
         transform.as_ref().unwrap(),
         &voltrace_scene::desc::TransformDesc::default()
+    );
+    assert!(matches!(
+        d.surfaces[0],
+        SurfaceDesc::Mesh {
+            smooth_normals: false,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn ply_meshes_map_as_obj_do() {
+    let header = |normals: &str| {
+        format!(
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+             property float z\n{normals}element face 1\nproperty list uchar int vertex_indices\n\
+             end_header\n"
+        )
+    };
+    let plain = header("") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    let normals = header("property float nx\nproperty float ny\nproperty float nz\n")
+        + "0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n";
+    let map = |shape: &str| {
+        let (_dir, path) = scene(
+            shape,
+            &[("t.ply", plain.as_bytes()), ("n.ply", normals.as_bytes())],
+        );
+        voltrace_mitsuba::read(&path, &[])
+            .map(|i| i.desc.surfaces)
+            .map_err(|e| e.to_string())
+    };
+    let smooth = |surfaces: &[SurfaceDesc]| match &surfaces[0] {
+        SurfaceDesc::Mesh {
+            file,
+            smooth_normals,
+            transform,
+            ..
+        } => {
+            assert!(std::path::Path::new(file).is_absolute(), "{file}");
+            assert!(transform.is_some());
+            *smooth_normals
+        }
+        other => panic!("{other:?}"),
+    };
+    let ply = |name: &str, extra: &str| {
+        format!(
+            r#"<shape type="ply"><string name="filename" value="{name}"/>{extra}<transform name="to_world"><scale x="2" y="1" z="1"/></transform></shape>"#
+        )
+    };
+    // Without normals: computed (smooth) unless face_normals; with normals: the file's.
+    assert!(smooth(&map(&ply("t.ply", "")).unwrap()));
+    let flat = r#"<boolean name="face_normals" value="true"/>"#;
+    assert!(!smooth(&map(&ply("t.ply", flat)).unwrap()));
+    assert!(!smooth(&map(&ply("n.ply", "")).unwrap()));
+    let e = map(&ply("n.ply", flat)).unwrap_err();
+    assert!(
+        e.contains("face_normals true on a mesh with normals"),
+        "{e}"
+    );
+    let e = map(r#"<shape type="ply"/>"#).unwrap_err();
+    assert!(e.contains("ply needs <string name=\"filename\">"), "{e}");
+    let e = map(r#"<shape type="serialized"/>"#).unwrap_err();
+    assert!(
+        e.contains("(supported: sphere, rectangle, disk, cube, obj, ply)"),
+        "{e}"
     );
 }
 

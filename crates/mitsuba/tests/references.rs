@@ -182,6 +182,12 @@ fn compare_with(name: &str, spp: usize, per_pixel: bool) {
             let vb = r[3 * n + i * 3 + c] as f64;
             let va = va.max(vb * ref_samples / spp as f64);
             sum_var[c] += va + vb;
+            // Both means are float32 sums of hundreds of samples, exact to about
+            // n eps = 256 x 6e-8 = 1.5e-5 of the value: where a pixel's estimates hardly
+            // vary (a smooth mirror showing a constant sky), rounding is all that
+            // differs, and it is no bias.
+            let rounding = (1.5e-5 * a.abs().max(b.abs())).powi(2);
+            let (va, vb) = (va + rounding, vb + rounding);
             sum_a[c] += a;
             sum_b[c] += b;
             if va + vb == 0.0 {
@@ -284,4 +290,14 @@ fn a_medium_inside_a_dielectric_cube_matches_mitsuba() {
 #[test]
 fn an_opaque_sphere_in_fog_matches_mitsuba() {
     compare("sphere_in_fog", 256);
+}
+
+#[test]
+fn ply_and_obj_meshes_with_computed_normals_match_mitsuba() {
+    compare("ply_smooth", 256);
+}
+
+#[test]
+fn rough_conductors_plastics_and_rough_glass_match_mitsuba() {
+    compare("rough_surfaces", 256);
 }

@@ -361,14 +361,11 @@ pub fn guides(scene: &Scene, settings: &RenderSettings) -> (Vec<Rgb>, Vec<Rgb>) 
                 *nrm = Rgb::new(l[3], l[4], l[5]);
                 // The surface behind, seen through the media
                 if let Some(s) = surface {
-                    let colour = match scene.surfaces.materials.get(s.surface as usize) {
-                        Some(Material::Diffuse { albedo }) => *albedo,
-                        Some(Material::Mirror { reflectance }) => *reflectance,
-                        Some(Material::Glass { tint, .. } | Material::ThinGlass { tint, .. }) => {
-                            *tint
-                        }
-                        _ => Rgb::ONE,
-                    };
+                    let colour = scene
+                        .surfaces
+                        .materials
+                        .get(s.surface as usize)
+                        .map_or(Rgb::ONE, Material::colour);
                     let facing = if s.shading_n.dot(ray.d) > 0.0 {
                         -s.shading_n
                     } else {

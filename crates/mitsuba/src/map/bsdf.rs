@@ -1,12 +1,14 @@
 //! BSDFs as voltrace materials: `diffuse` (voltrace's Lambertian, which is two-sided;
-//! `twosided` around it), `conductor` with material `none` (a mirror), `dielectric`
-//! (glass, the ratio of the two indices, named ones from Mitsuba's table),
-//! `thindielectric` (voltrace's thin glass, the same ratio), and `null`
-//! (no surface: the shape only bounds a medium).
+//! `twosided` around it and the other opaque ones), `conductor` and `roughconductor`
+//! (a mirror for material `none`, else voltrace's conductor with eta and k, given or
+//! named), `dielectric` and `roughdielectric` (glass, the ratio of the two indices,
+//! named ones from Mitsuba's table), `thindielectric` (voltrace's thin glass, the same
+//! ratio), `plastic` and `roughplastic` (voltrace's plastic), and `null` (no surface:
+//! the shape only bounds a medium).
 
 use crate::error::MitsubaError;
 use crate::plugin::Plugin;
-use voltrace_scene::desc::{MaterialDesc, Spectrum};
+use voltrace_scene::desc::{DistributionDesc, MaterialDesc, Spectrum};
 
 /// What a BSDF becomes.
 pub(crate) enum Bsdf {
@@ -38,35 +40,75 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
             };
             match bsdf(b)? {
                 Bsdf::Surface {
-                    material: material @ MaterialDesc::Diffuse { .. },
+                    material:
+                        material @ (MaterialDesc::Diffuse { .. }
+                        | MaterialDesc::Mirror { .. }
+                        | MaterialDesc::Conductor { .. }
+                        | MaterialDesc::Plastic { .. }),
                     ..
                 } => Bsdf::Surface {
                     material,
                     two_sided: true,
                 },
-                _ => return Err(b.error("twosided is supported around diffuse only")),
+                _ => {
+                    return Err(b.error(
+                        "twosided is supported around diffuse, conductor, roughconductor, \
+                         plastic and roughplastic (opaque BSDFs)",
+                    ))
+                }
             }
         }
         "null" => Bsdf::Null,
-        "conductor" => {
+        "conductor" | "roughconductor" => {
             let material = p.string("material")?.unwrap_or("none");
-            if material != "none" {
-                return Err(p.error(format!(
-                    "conductor material \"{material}\": only \"none\" (a perfect mirror) is supported"
-                )));
+            let specular = Some(Spectrum::Rgb(p.rgb_or(
+                "specular_reflectance",
+                [1.0; 3],
+                false,
+            )?));
+            let explicit = p.prop_element("eta").is_some() || p.prop_element("k").is_some();
+            if explicit && material != "none" {
+                return Err(p.error("give either (eta, k) or a material, not both (as Mitsuba)"));
             }
+            let alpha = roughness(p, kind == "roughconductor")?;
+            let material = if explicit || (material == "none" && alpha.is_some()) {
+                // Mitsuba's eta 0 and k 1 without them: everything reflects.
+                let eta = p.rgb_or("eta", [0.0; 3], true)?;
+                let k = p.rgb_or("k", [1.0; 3], true)?;
+                MaterialDesc::Conductor {
+                    name: None,
+                    eta: Some(Spectrum::Rgb(eta)),
+                    k: Some(Spectrum::Rgb(k)),
+                    albedo: specular,
+                    alpha: alpha.map(|a| a.0),
+                    distribution: alpha.map(|a| a.1),
+                }
+            } else if material == "none" {
+                MaterialDesc::Mirror { albedo: specular }
+            } else {
+                if voltrace_geometry::named_conductor(material).is_none() {
+                    let names: Vec<&str> =
+                        voltrace_geometry::CONDUCTORS.iter().map(|c| c.0).collect();
+                    return Err(p.prop_element("material").unwrap_or(p.el).error(format!(
+                        "\"{material}\" is not one of Mitsuba's conductors ({})",
+                        names.join(", ")
+                    )));
+                }
+                MaterialDesc::Conductor {
+                    name: Some(material.to_owned()),
+                    eta: None,
+                    k: None,
+                    albedo: specular,
+                    alpha: alpha.map(|a| a.0),
+                    distribution: alpha.map(|a| a.1),
+                }
+            };
             Bsdf::Surface {
-                material: MaterialDesc::Mirror {
-                    albedo: Some(Spectrum::Rgb(p.rgb_or(
-                        "specular_reflectance",
-                        [1.0; 3],
-                        false,
-                    )?)),
-                },
-                two_sided: true,
+                material,
+                two_sided: false,
             }
         }
-        "dielectric" | "thindielectric" => {
+        "dielectric" | "thindielectric" | "roughdielectric" => {
             let int = ior(p, "int_ior", 1.5046)?;
             let ext = ior(p, "ext_ior", 1.000277)?;
             for name in ["specular_reflectance", "specular_transmittance"] {
@@ -77,24 +119,90 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                 }
             }
             let ior = Some((int / ext) as f32);
+            let alpha = roughness(p, kind == "roughdielectric")?;
             Bsdf::Surface {
-                material: if kind == "dielectric" {
-                    MaterialDesc::Glass { ior, tint: None }
-                } else {
+                material: if kind == "thindielectric" {
                     MaterialDesc::ThinGlass { ior, tint: None }
+                } else {
+                    MaterialDesc::Glass {
+                        ior,
+                        tint: None,
+                        alpha: alpha.map(|a| a.0),
+                        distribution: alpha.map(|a| a.1),
+                    }
                 },
                 two_sided: true,
             }
         }
+        "plastic" | "roughplastic" => {
+            let int = ior(p, "int_ior", 1.49)?;
+            let ext = ior(p, "ext_ior", 1.000277)?;
+            let alpha = roughness(p, kind == "roughplastic")?;
+            Bsdf::Surface {
+                material: MaterialDesc::Plastic {
+                    albedo: Some(Spectrum::Rgb(p.rgb_or(
+                        "diffuse_reflectance",
+                        [0.5; 3],
+                        false,
+                    )?)),
+                    specular: Some(Spectrum::Rgb(p.rgb_or(
+                        "specular_reflectance",
+                        [1.0; 3],
+                        false,
+                    )?)),
+                    ior: Some((int / ext) as f32),
+                    alpha: alpha.map(|a| a.0),
+                    distribution: alpha.map(|a| a.1),
+                    nonlinear: p.boolean("nonlinear")?,
+                },
+                two_sided: false,
+            }
+        }
         other => {
             return Err(p.error(format!(
-                "bsdf \"{other}\" is not supported yet (supported: diffuse, twosided around \
-                 diffuse, conductor with material none, dielectric, thindielectric, null)"
+                "bsdf \"{other}\" is not supported yet (supported: diffuse, conductor, \
+                 roughconductor, dielectric, roughdielectric, thindielectric, plastic, \
+                 roughplastic, twosided around the opaque ones, null)"
             )))
         }
     };
     p.finish()?;
     Ok(out)
+}
+
+/// A rough BSDF's `alpha` (default 0.1) and `distribution` (default beckmann), as
+/// Mitsuba reads them; `None` for a smooth one. `sample_visible` changes only the
+/// noise (voltrace draws GGX's visible normals, and Beckmann's by D cos theta).
+fn roughness(p: &Plugin, rough: bool) -> Result<Option<(f32, DistributionDesc)>, MitsubaError> {
+    if !rough {
+        return Ok(None);
+    }
+    let distribution = match p.string("distribution")?.unwrap_or("beckmann") {
+        "beckmann" => DistributionDesc::Beckmann,
+        "ggx" => DistributionDesc::Ggx,
+        other => {
+            return Err(p
+                .prop_element("distribution")
+                .unwrap_or(p.el)
+                .error(format!(
+                    "distribution \"{other}\": Mitsuba's are beckmann and ggx"
+                )))
+        }
+    };
+    let (u, v) = (p.float("alpha_u")?, p.float("alpha_v")?);
+    let alpha = match (u, v) {
+        (None, None) => p.float_or("alpha", 0.1)?,
+        (Some(u), Some(v)) if u == v && p.prop_element("alpha").is_none() => u,
+        _ => {
+            return Err(p
+                .prop_element("alpha_u")
+                .or(p.prop_element("alpha_v"))
+                .unwrap_or(p.el)
+                .error("anisotropic roughness (alpha_u != alpha_v) is not supported yet"))
+        }
+    };
+    p.boolean("sample_visible")?;
+    Ok(Some((alpha as f32, distribution)))
 }
 
 /// An index of refraction: a number or a name from Mitsuba's table.

@@ -185,7 +185,8 @@ fn integrator_of(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
                 matches!(
                     s.material(),
                     MaterialDesc::Mirror { .. }
-                        | MaterialDesc::Glass { .. }
+                        | MaterialDesc::Conductor { alpha: None, .. }
+                        | MaterialDesc::Glass { alpha: None, .. }
                         | MaterialDesc::ThinGlass { .. }
                 )
             });

@@ -1,7 +1,8 @@
 //! Shapes: `sphere`, `rectangle`, `disk` and `cube` as voltrace's analytic surfaces,
-//! `obj` as a mesh; an `area` emitter inside one makes it emissive (one-sided, toward
-//! its normal, as Mitsuba's); an `interior` medium inside a cube fills the cube's box
-//! (media.rs).
+//! `obj` and `ply` as meshes (without normals in the file and without `face_normals`:
+//! smooth normals computed as Mitsuba computes them); an `area` emitter inside one
+//! makes it emissive (one-sided, toward its normal, as Mitsuba's); an `interior` medium
+//! inside a cube fills the cube's box (media.rs).
 
 use super::bsdf::{bsdf, Bsdf};
 use super::{aligned_box, f32x3, transform_desc, Mapper};
@@ -45,14 +46,17 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         let opaque = matches!(
             &surface,
             Bsdf::Surface {
-                material: MaterialDesc::Diffuse { .. } | MaterialDesc::Mirror { .. },
+                material: MaterialDesc::Diffuse { .. }
+                    | MaterialDesc::Mirror { .. }
+                    | MaterialDesc::Conductor { .. }
+                    | MaterialDesc::Plastic { .. },
                 ..
             }
         );
         if !opaque || p.object_named("interior").is_some() {
             return Err(ext.used_at.error(
-                "an exterior medium is supported around an opaque shape (diffuse, conductor) \
-                 only: nested media and media around glass are not supported yet",
+                "an exterior medium is supported around an opaque shape (diffuse, conductor, \
+                 plastic) only: nested media and media around glass are not supported yet",
             ));
         }
         let cube = m
@@ -99,10 +103,18 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         return p.finish();
     };
     let open = matches!(kind, "rectangle" | "disk");
-    if open && !two_sided && matches!(material, MaterialDesc::Diffuse { .. }) {
+    let opaque = matches!(
+        material,
+        MaterialDesc::Diffuse { .. }
+            | MaterialDesc::Mirror { .. }
+            | MaterialDesc::Conductor { .. }
+            | MaterialDesc::Plastic { .. }
+    );
+    if open && !two_sided && opaque {
         return Err(p.error(format!(
-            "a one-sided diffuse {kind}: Mitsuba's is black seen from behind, voltrace's \
-             diffuse is two-sided; wrap the bsdf in <bsdf type=\"twosided\">"
+            "a one-sided opaque bsdf on a {kind}: Mitsuba's is black seen from behind, \
+             voltrace's opaque materials shade both sides; wrap the bsdf in <bsdf \
+             type=\"twosided\">"
         )));
     }
     let normal_of = |local: DVec3| {
@@ -167,28 +179,25 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
                 material,
             }
         }
-        "obj" => {
+        "obj" | "ply" => {
             let file = p
                 .file("filename")?
-                .ok_or_else(|| p.error("obj needs <string name=\"filename\">"))?;
+                .ok_or_else(|| p.error(format!("{kind} needs <string name=\"filename\">")))?;
             // Mitsuba shades a mesh by the file's normals, or by vertex normals it
-            // computes where the file has none, unless face_normals; voltrace by the
-            // file's normals, or flat.
+            // computes where the file has none, unless face_normals (flat); voltrace
+            // the same (smooth_normals computes them as Mitsuba does).
             let face_normals = p.boolean("face_normals")?.unwrap_or(false);
-            let has_normals = std::fs::read_to_string(&file)
-                .map(|t| t.lines().any(|l| l.trim_start().starts_with("vn ")))
-                .unwrap_or(false);
+            let has_normals = if kind == "obj" {
+                std::fs::read_to_string(&file)
+                    .map(|t| t.lines().any(|l| l.trim_start().starts_with("vn ")))
+                    .unwrap_or(false)
+            } else {
+                ply_has_normals(&file)
+            };
             if face_normals && has_normals {
                 return Err(p.error(
                     "face_normals true on a mesh with normals: voltrace shades by the file's normals; \
                      remove them from the file or set face_normals false",
-                ));
-            }
-            if !face_normals && !has_normals {
-                return Err(p.error(
-                    "a mesh without normals: Mitsuba shades it by vertex normals it computes, \
-                     voltrace flat; give <boolean name=\"face_normals\" value=\"true\"/> (flat \
-                     in both) or normals in the file",
                 ));
             }
             SurfaceDesc::Mesh {
@@ -197,11 +206,12 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
                 material,
                 emission,
                 two_sided: false,
+                smooth_normals: !face_normals && !has_normals,
             }
         }
         other => {
             return Err(p.error(format!(
-                "shape \"{other}\" is not supported yet (supported: sphere, rectangle, disk, cube, obj)"
+                "shape \"{other}\" is not supported yet (supported: sphere, rectangle, disk, cube, obj, ply)"
             )))
         }
     };
@@ -247,6 +257,30 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         .add(format!("surface[{}]", m.desc.surfaces.len()), p.el);
     m.desc.surfaces.push(desc);
     p.finish()
+}
+
+/// Whether the vertex element of the PLY file's header has `nx`, `ny` and `nz` (as
+/// Mitsuba's reader asks). A file that cannot be read or has no header says no: the
+/// scene's loader reports what is wrong with it.
+fn ply_has_normals(path: &std::path::Path) -> bool {
+    use std::io::{BufRead, BufReader, Read};
+    let Ok(f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let (mut vertex, mut found) = (false, 0);
+    // The header is text lines up to end_header; a few KiB in practice.
+    for line in BufReader::new(f).take(1 << 20).split(b'\n') {
+        let Ok(line) = line else { return false };
+        let line = String::from_utf8_lossy(&line);
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words[..] {
+            ["end_header"] => break,
+            ["element", name, ..] => vertex = name == "vertex",
+            ["property", _, name] if vertex && matches!(name, "nx" | "ny" | "nz") => found += 1,
+            _ => {}
+        }
+    }
+    found == 3
 }
 
 /// Where the medium element of `m.interiors` is, for messages.

@@ -454,7 +454,9 @@ impl PathTracer {
                                 continue;
                             };
                             let f = material.eval_cos(wo, ls.wi, n);
-                            if f == Vec3::ZERO || wo.dot(hit.n) * ls.wi.dot(hit.n) <= 0.0 {
+                            let leaks =
+                                !material.transmits() && wo.dot(hit.n) * ls.wi.dot(hit.n) <= 0.0;
+                            if f == Vec3::ZERO || leaks {
                                 continue;
                             }
                             let shadow = Ray::new(p, ls.wi);
@@ -500,8 +502,11 @@ impl PathTracer {
                     let Some(bs) = bs else {
                         break;
                     };
-                    // Paths that leak through a surface (shading normals) end.
-                    if !bs.specular && bs.wi.dot(hit.n) * wo.dot(hit.n) <= 0.0 {
+                    // Paths that leak through an opaque surface (shading normals) end.
+                    if !bs.specular
+                        && !material.transmits()
+                        && bs.wi.dot(hit.n) * wo.dot(hit.n) <= 0.0
+                    {
                         break;
                     }
                     beta *= bs.weight;

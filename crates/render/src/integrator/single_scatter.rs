@@ -278,9 +278,10 @@ impl<'a> EyeRays<'a> {
         }
     }
 
-    /// Light leaving a surface point toward `wo`: direct light for diffuse surfaces
-    /// (shadowed by surfaces and attenuated by the media), Whitted recursion for
-    /// mirrors and glass up to `render.specular_depth`.
+    /// Light leaving a surface point toward `wo`: direct light through the non-delta
+    /// lobes (diffuse, rough, a plastic's base; shadowed by surfaces and attenuated by
+    /// the media), Whitted recursion along delta lobes (mirrors, glass, a smooth
+    /// coating) up to `render.specular_depth`.
     fn shade(
         &self,
         hit: &voltrace_geometry::SurfaceHit,
@@ -299,24 +300,25 @@ impl<'a> EyeRays<'a> {
             return emitted;
         };
         let n = hit.shading_n;
-        if material.is_specular() {
-            if depth >= self.settings.specular_depth {
-                return Vec3::ZERO;
-            }
-            let mut l = Vec3::ZERO;
+        let mut l = emitted;
+        // Delta lobes (mirrors, glass, a smooth coating): followed, by Whitted recursion.
+        if depth < self.settings.specular_depth {
             for lobe in material.specular_lobes(wo, n).into_iter().flatten() {
                 if lobe.weight.max_element() > 0.0 {
                     let (li, _) = self.li(&Ray::new(hit.p, lobe.wi), depth + 1, s, counts);
                     l += lobe.weight * li;
                 }
             }
-            return emitted + l;
         }
-        let mut l = emitted;
+        if material.is_specular() {
+            return l;
+        }
+        // The other lobes: direct light only.
         for (li, light) in scene.lights.iter().enumerate() {
             let ls = light.sample(hit.p);
             let f = material.eval_cos(wo, ls.wi, n);
-            if f == Vec3::ZERO || (wo.dot(hit.n) * ls.wi.dot(hit.n)) <= 0.0 {
+            let leaks = !material.transmits() && wo.dot(hit.n) * ls.wi.dot(hit.n) <= 0.0;
+            if f == Vec3::ZERO || leaks {
                 continue;
             }
             let shadow = Ray::new(hit.p, ls.wi);

@@ -3,12 +3,15 @@
 
 use super::transform::transform;
 use crate::checks::{colour, finite, vec3};
-use crate::desc::{MaterialDesc, SceneDesc, Spectrum, SurfaceDesc};
+use crate::desc::{DistributionDesc, MaterialDesc, SceneDesc, Spectrum, SurfaceDesc};
 use crate::error::{SceneError, Source};
 use glam::{Affine3A, Vec3};
 use std::path::Path;
 use std::sync::Arc;
-use voltrace_geometry::{GeometryBuilder, Material, TriangleMesh};
+use voltrace_geometry::{
+    named_conductor, GeometryBuilder, Material, Microfacet, MicrofacetKind, Plastic, TriangleMesh,
+    CONDUCTORS,
+};
 use voltrace_media::{AreaLight, Light};
 use voltrace_render::Surfaces;
 
@@ -114,24 +117,112 @@ fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneE
             Err(src.error(&key, format!("{v:?}: each channel must lie in [0, 1]")))
         }
     };
-    match *m {
+    // An index of refraction in `range` at `key`, else `default`
+    let ior = |v: Option<f32>, default: f32, above_one: bool| -> Result<f32, SceneError> {
+        let ior = v.unwrap_or(default);
+        let ok = ior.is_finite() && ior <= 4.0 && if above_one { ior > 1.0 } else { ior >= 1.0 };
+        if ok {
+            Ok(ior)
+        } else {
+            let range = if above_one { "(1, 4]" } else { "[1, 4]" };
+            Err(src.error(&format!("{at}.ior"), format!("{ior}: must lie in {range}")))
+        }
+    };
+    // The microfacet distribution of `alpha`, if any
+    let rough = |alpha: Option<f32>,
+                 d: Option<DistributionDesc>|
+     -> Result<Option<Microfacet>, SceneError> {
+        let kind = match d.unwrap_or(DistributionDesc::Ggx) {
+            DistributionDesc::Beckmann => MicrofacetKind::Beckmann,
+            DistributionDesc::Ggx => MicrofacetKind::Ggx,
+        };
+        alpha
+            .map(|a| Microfacet::new(kind, a))
+            .transpose()
+            .map_err(|e| src.error(&format!("{at}.alpha"), e))
+    };
+    match m {
         MaterialDesc::Diffuse { albedo } => Ok(Material::Diffuse {
-            albedo: unit("albedo", albedo, 0.8)?,
+            albedo: unit("albedo", *albedo, 0.8)?,
         }),
         MaterialDesc::Mirror { albedo } => Ok(Material::Mirror {
-            reflectance: unit("albedo", albedo, 1.0)?,
+            reflectance: unit("albedo", *albedo, 1.0)?,
         }),
-        MaterialDesc::Glass { ior, tint } | MaterialDesc::ThinGlass { ior, tint } => {
-            let ior = ior.unwrap_or(1.5);
-            if !(ior.is_finite() && (1.0..=4.0).contains(&ior)) {
-                return Err(src.error(&format!("{at}.ior"), format!("{ior}: must lie in [1, 4]")));
-            }
-            let tint = unit("tint", tint, 1.0)?;
-            Ok(match m {
-                MaterialDesc::ThinGlass { .. } => Material::ThinGlass { ior, tint },
-                _ => Material::Glass { ior, tint },
+        MaterialDesc::Glass {
+            ior: i,
+            tint,
+            alpha,
+            distribution,
+        } => {
+            let (ior, tint) = (ior(*i, 1.5, false)?, unit("tint", *tint, 1.0)?);
+            Ok(match rough(*alpha, *distribution)? {
+                None => Material::Glass { ior, tint },
+                Some(microfacet) => Material::RoughGlass {
+                    ior,
+                    tint,
+                    microfacet,
+                },
             })
         }
+        MaterialDesc::ThinGlass { ior: i, tint } => Ok(Material::ThinGlass {
+            ior: ior(*i, 1.5, false)?,
+            tint: unit("tint", *tint, 1.0)?,
+        }),
+        MaterialDesc::Conductor {
+            name,
+            eta,
+            k,
+            albedo,
+            alpha,
+            distribution,
+        } => {
+            let (eta, k) = match (name, eta, k) {
+                (Some(name), None, None) => named_conductor(name).ok_or_else(|| {
+                    let names: Vec<&str> = CONDUCTORS.iter().map(|c| c.0).collect();
+                    src.error(
+                        &format!("{at}.name"),
+                        format!(
+                            "\"{name}\" is not a named conductor (one of {})",
+                            names.join(", ")
+                        ),
+                    )
+                })?,
+                (None, None, None) => named_conductor("Cu").expect("copper is in the table"),
+                (None, Some(eta), Some(k)) => (
+                    colour(src, &format!("{at}.eta"), *eta)?,
+                    colour(src, &format!("{at}.k"), *k)?,
+                ),
+                _ => {
+                    return Err(
+                        src.error(at, "give either a conductor's `name` or both `eta` and `k`")
+                    )
+                }
+            };
+            let specular = unit("albedo", *albedo, 1.0)?;
+            Ok(match rough(*alpha, *distribution)? {
+                None => Material::Conductor { eta, k, specular },
+                Some(microfacet) => Material::RoughConductor {
+                    eta,
+                    k,
+                    specular,
+                    microfacet,
+                },
+            })
+        }
+        MaterialDesc::Plastic {
+            albedo,
+            specular,
+            ior: i,
+            alpha,
+            distribution,
+            nonlinear,
+        } => Ok(Material::Plastic(Plastic::new(
+            unit("albedo", *albedo, 0.5)?,
+            unit("specular", *specular, 1.0)?,
+            ior(*i, 1.49, true)?,
+            rough(*alpha, *distribution)?,
+            nonlinear.unwrap_or(false),
+        ))),
     }
 }
 
@@ -217,15 +308,25 @@ fn shape(
             file,
             transform: t,
             emission,
+            smooth_normals,
             ..
         } => {
-            let mesh = TriangleMesh::load_obj(&base.join(file))
+            let mut mesh = TriangleMesh::load_mesh(&base.join(file))
                 .map_err(|e| src.error(&format!("{at}.file"), e.to_string()))?;
-            let place = t
+            let mut place = t
                 .as_ref()
                 .map(|t| transform(t, src, &format!("{at}.transform")))
                 .transpose()?
                 .unwrap_or(Affine3A::IDENTITY);
+            if *smooth_normals {
+                // Mitsuba computes them on the placed positions (a non-uniform scale
+                // changes the angles that weight them): place the mesh first.
+                for p in &mut mesh.positions {
+                    *p = place.transform_point3(*p);
+                }
+                place = Affine3A::IDENTITY;
+                mesh.compute_smooth_normals();
+            }
             b.mesh(&mesh, &place, surface)
                 .map_err(|e| invalid("file", e))?;
             if emission.is_none() {
@@ -421,6 +522,72 @@ mod tests {
                 },
             ]
         );
+    }
+
+    #[test]
+    fn conductors_plastics_and_rough_glass_build_and_check_their_keys() {
+        let sphere = |m: &str| {
+            format!("[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nmaterial = {m}\n")
+        };
+        let s = surfaces_of(&[
+            sphere("{ type = \"conductor\", name = \"Au\" }"),
+            sphere("{ type = \"conductor\", eta = [0.2, 0.9, 1.1], k = 3, alpha = 0.2, distribution = \"beckmann\" }"),
+            sphere("{ type = \"plastic\", albedo = [0.1, 0.2, 0.3], alpha = 0.1 }"),
+            sphere("{ type = \"glass\", ior = 1.33, alpha = 0.3 }"),
+            sphere("{ type = \"conductor\" }"),
+        ]
+        .concat())
+        .unwrap();
+        let (au_eta, au_k) = voltrace_geometry::named_conductor("Au").unwrap();
+        assert_eq!(
+            s.materials[0],
+            Material::Conductor {
+                eta: au_eta,
+                k: au_k,
+                specular: Vec3::ONE
+            }
+        );
+        let Material::RoughConductor {
+            eta, k, microfacet, ..
+        } = s.materials[1]
+        else {
+            panic!("{:?}", s.materials[1]);
+        };
+        assert_eq!((eta, k), (Vec3::new(0.2, 0.9, 1.1), Vec3::splat(3.0)));
+        assert_eq!(
+            (microfacet.kind, microfacet.alpha),
+            (MicrofacetKind::Beckmann, 0.2)
+        );
+        let Material::Plastic(p) = s.materials[2] else {
+            panic!("{:?}", s.materials[2]);
+        };
+        assert_eq!(
+            (p.ior, p.microfacet.map(|m| m.kind)),
+            (1.49, Some(MicrofacetKind::Ggx))
+        );
+        assert!(matches!(s.materials[3], Material::RoughGlass { ior, .. } if ior == 1.33));
+        // Copper when nothing names the metal.
+        let (cu_eta, _) = voltrace_geometry::named_conductor("Cu").unwrap();
+        assert!(matches!(s.materials[4], Material::Conductor { eta, .. } if eta == cu_eta));
+        for (m, want) in [
+            ("{ type = \"conductor\", name = \"Unobtainium\" }", "surface[0].material.name: \"Unobtainium\" is not a named conductor (one of a-C, Ag, Al,"),
+            ("{ type = \"conductor\", name = \"Au\", eta = 1 }", "surface[0].material: give either a conductor's `name` or both `eta` and `k`"),
+            ("{ type = \"conductor\", eta = -1, k = 1 }", "surface[0].material.eta: "),
+            ("{ type = \"plastic\", ior = 1 }", "surface[0].material.ior: 1: must lie in (1, 4]"),
+            ("{ type = \"glass\", alpha = 0 }", "surface[0].material.alpha: 0: alpha must lie in [0.0001, 2]"),
+            ("{ type = \"plastic\", albedo = 1.5 }", "surface[0].material.albedo: "),
+        ] {
+            let e = surfaces_of(&sphere(m)).unwrap_err();
+            assert!(e.contains(want), "{m}: {e}");
+        }
+        let text = format!(
+            "{MINIMAL}{}",
+            sphere("{ type = \"glass\", alpha = 0.1, distribution = \"phong\" }")
+        );
+        let e = crate::parse(&text, "s.toml".as_ref())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown variant `phong`"), "{e}");
     }
 
     #[test]

@@ -19,7 +19,7 @@ pub use density::{DensityDesc, EnvelopeDesc, FileDensity, Layout, NoiseDesc, Par
 pub use lights::LightDesc;
 pub use media::{DetailDesc, InterpolationDesc, MediumDesc, PhaseDesc};
 pub use render::{FilterDesc, OutputDesc, RenderDesc, ToneCurve};
-pub use surfaces::{MaterialDesc, SurfaceDesc, TerrainDesc};
+pub use surfaces::{DistributionDesc, MaterialDesc, SurfaceDesc, TerrainDesc};
 
 use serde::Deserialize;
 
@@ -209,7 +209,9 @@ mod tests {
             d.surfaces[0].material(),
             &MaterialDesc::Glass {
                 ior: None,
-                tint: None
+                tint: None,
+                alpha: None,
+                distribution: None
             }
         );
     }

@@ -75,9 +75,10 @@ pub enum SurfaceDesc {
         #[serde(default)]
         material: MaterialDesc,
     },
-    /// `"mesh"`: the triangles of an OBJ file.
+    /// `"mesh"`: the triangles of an OBJ or PLY file.
     Mesh {
-        /// OBJ file, relative to the scene file.
+        /// OBJ or PLY file (by its extension, `.obj` or `.ply`), relative to the scene
+        /// file.
         file: String,
         /// Placement.
         transform: Option<TransformDesc>,
@@ -89,6 +90,13 @@ pub enum SurfaceDesc {
         /// Whether both sides emit. Default false.
         #[serde(default)]
         two_sided: bool,
+        /// `smooth_normals = true`: shade by smooth vertex normals computed from the
+        /// placed positions as Mitsuba 3 computes them where a mesh file has no
+        /// normals (each vertex averages its triangles' normals weighted by their
+        /// angles there), the file's normals ignored. Default false: the file's
+        /// normals where it has them, flat shading where it has none.
+        #[serde(default)]
+        smooth_normals: bool,
     },
     /// `"terrain"`: a generated height field.
     Terrain(TerrainDesc),
@@ -150,12 +158,34 @@ pub enum MaterialDesc {
         /// Reflectance in [0, 1]. Default 1.
         albedo: Option<Spectrum>,
     },
-    /// `"glass"`: a dielectric interface.
+    /// `"conductor"`: a metal's Fresnel reflectance from its complex index of
+    /// refraction, smooth or rough.
+    Conductor {
+        /// A named conductor (`"Au"`, `"Cu"`, `"Ag"`, `"Al"`, ...: the list of
+        /// `voltrace_geometry::CONDUCTORS`), instead of `eta` and `k`. Default `"Cu"`
+        /// when neither is given.
+        name: Option<String>,
+        /// Real part of the index per channel, >= 0.
+        eta: Option<Spectrum>,
+        /// Extinction coefficient per channel, >= 0.
+        k: Option<Spectrum>,
+        /// A tint of the reflection in [0, 1]. Default 1.
+        albedo: Option<Spectrum>,
+        /// Microfacet roughness alpha; absent: a smooth mirror-like surface.
+        alpha: Option<f32>,
+        /// The microfacet distribution. Default `"ggx"`.
+        distribution: Option<DistributionDesc>,
+    },
+    /// `"glass"`: a dielectric interface, smooth or rough.
     Glass {
         /// Index of refraction in [1, 4]. Default 1.5.
         ior: Option<f32>,
         /// Transmission colour in [0, 1]. Default 1.
         tint: Option<Spectrum>,
+        /// Microfacet roughness alpha; absent: smooth.
+        alpha: Option<f32>,
+        /// The microfacet distribution. Default `"ggx"`.
+        distribution: Option<DistributionDesc>,
     },
     /// `"thin_glass"`: a pane of dielectric with no thickness (undeflected
     /// transmission, both faces' reflections summed).
@@ -165,7 +195,33 @@ pub enum MaterialDesc {
         /// Transmission colour in [0, 1]. Default 1.
         tint: Option<Spectrum>,
     },
+    /// `"plastic"`: a diffuse base under a dielectric coating, smooth or rough.
+    Plastic {
+        /// The base's albedo in [0, 1]. Default 0.5.
+        albedo: Option<Spectrum>,
+        /// A tint of the coating's reflection in [0, 1]. Default 1.
+        specular: Option<Spectrum>,
+        /// The coating's index of refraction in (1, 4]. Default 1.49 (polypropylene).
+        ior: Option<f32>,
+        /// Microfacet roughness alpha of the coating; absent: smooth.
+        alpha: Option<f32>,
+        /// The microfacet distribution. Default `"ggx"`.
+        distribution: Option<DistributionDesc>,
+        /// Whether the bounces under the coating deepen the colour. Default false.
+        nonlinear: Option<bool>,
+    },
 }
+
+/// `distribution = "ggx" | "beckmann"`: a rough material's microfacet normals.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DistributionDesc {
+    /// Beckmann (Mitsuba's default).
+    Beckmann,
+    /// GGX / Trowbridge-Reitz (pbrt-v4's), longer-tailed highlights.
+    Ggx,
+}
+
 voltrace_toml::impl_by_type!(MaterialDesc);
 
 impl Default for MaterialDesc {
