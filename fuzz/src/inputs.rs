@@ -1,4 +1,4 @@
-//! The text inputs beside scenes: Wavefront OBJ meshes, simulation set-up files and the
+//! The inputs beside scenes: Wavefront OBJ and PLY meshes, simulation set-up files and the
 //! values of the `VOLTRACE_MAX_*` environment variables. Arbitrary bytes; invalid UTF-8
 //! is skipped for the text files (their readers refuse it before parsing, tested in
 //! `voltrace_core::input`) but fed as it is to the variables.
@@ -11,6 +11,13 @@ pub fn obj_parse(data: &[u8]) -> Result<(), String> {
         return Ok(());
     };
     voltrace_geometry::TriangleMesh::parse_obj(text)
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+/// `TriangleMesh::parse_ply`: any bytes (ascii or binary PLY).
+pub fn ply_parse(data: &[u8]) -> Result<(), String> {
+    voltrace_geometry::TriangleMesh::parse_ply(data)
         .map(drop)
         .map_err(|e| e.to_string())
 }

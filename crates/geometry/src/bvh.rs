@@ -4,7 +4,7 @@
 //! traversal with a fixed stack.
 
 use crate::shape::{Prim, PrimHit};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use voltrace_core::{Bounds3, Ray};
 
 /// SAH bins per axis.
@@ -218,6 +218,7 @@ impl Bvh {
         t_min: f32,
         mut t_max: f32,
         normals: &[Vec3],
+        uvs: &[Vec2],
         any: bool,
     ) -> Option<(PrimHit, u32)> {
         if self.nodes.is_empty() {
@@ -241,7 +242,7 @@ impl Bvh {
             if n.count > 0 {
                 let first = n.offset as usize;
                 for p in &self.prims[first..first + n.count as usize] {
-                    if let Some(h) = p.kind.intersect(ray, t_min, t_max, normals) {
+                    if let Some(h) = p.kind.intersect(ray, t_min, t_max, normals, uvs) {
                         t_max = h.t;
                         best = Some((h, p.surface));
                         if any {
@@ -330,12 +331,12 @@ mod tests {
                     .iter()
                     .filter_map(|p| {
                         p.kind
-                            .intersect(&ray, 0.0, f32::INFINITY, &[])
+                            .intersect(&ray, 0.0, f32::INFINITY, &[], &[])
                             .map(|h| (h.t, p.surface))
                     })
                     .min_by(|a, b| a.0.total_cmp(&b.0));
                 let fast = bvh
-                    .intersect(&ray, 0.0, f32::INFINITY, &[], false)
+                    .intersect(&ray, 0.0, f32::INFINITY, &[], &[], false)
                     .map(|(h, s)| (h.t, s));
                 assert_eq!(brute.is_some(), fast.is_some(), "ray {k}");
                 if let (Some(a), Some(b)) = (brute, fast) {
@@ -357,11 +358,11 @@ mod tests {
     fn any_hit_finds_an_occluder() {
         let bvh = Bvh::new(random_spheres(500));
         let ray = Ray::new(Vec3::new(-1.0, 5.0, 5.0), Vec3::X);
-        let nearest = bvh.intersect(&ray, 0.0, f32::INFINITY, &[], false);
-        let any = bvh.intersect(&ray, 0.0, f32::INFINITY, &[], true);
+        let nearest = bvh.intersect(&ray, 0.0, f32::INFINITY, &[], &[], false);
+        let any = bvh.intersect(&ray, 0.0, f32::INFINITY, &[], &[], true);
         assert_eq!(nearest.is_some(), any.is_some());
         assert!(Bvh::new(vec![])
-            .intersect(&ray, 0.0, 1.0, &[], false)
+            .intersect(&ray, 0.0, 1.0, &[], &[], false)
             .is_none());
     }
 }

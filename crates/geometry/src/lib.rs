@@ -30,6 +30,7 @@ mod plastic;
 mod ply;
 mod rough;
 mod shape;
+mod texture;
 
 pub use bvh::Bvh;
 pub use conductors::{named_conductor, CONDUCTORS};
@@ -40,8 +41,9 @@ pub use microfacet::{Microfacet, MicrofacetKind, ALPHA_RANGE};
 pub use plastic::Plastic;
 pub use ply::PlyError;
 pub use shape::{Plane, Prim, PrimHit, PrimKind, T_EPSILON};
+pub use texture::{Bitmap, Texture, TextureFilter, TextureKind, WrapMode};
 
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, Vec2, Vec3};
 use std::path::PathBuf;
 use voltrace_core::Ray;
 
@@ -92,6 +94,8 @@ pub struct SurfaceHit {
     pub n: Vec3,
     /// Shading normal.
     pub shading_n: Vec3,
+    /// Surface coordinates ([`PrimHit::uv`]).
+    pub uv: Vec2,
     /// Index of the surface (its material) in the scene.
     pub surface: u32,
 }
@@ -102,6 +106,7 @@ pub struct Geometry {
     bvh: Bvh,
     planes: Vec<(Plane, u32)>,
     normals: Vec<Vec3>,
+    uvs: Vec<Vec2>,
 }
 
 impl Geometry {
@@ -118,7 +123,7 @@ impl Geometry {
     fn nearest(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(PrimHit, u32)> {
         let mut best = self
             .bvh
-            .intersect(ray, T_EPSILON, t_max, &self.normals, any);
+            .intersect(ray, T_EPSILON, t_max, &self.normals, &self.uvs, any);
         for (plane, surface) in &self.planes {
             if any && best.is_some() {
                 break;
@@ -143,6 +148,7 @@ impl Geometry {
                 p: ray.at(h.t),
                 n: h.n,
                 shading_n: h.shading_n,
+                uv: h.uv,
                 surface,
             })
     }
@@ -160,6 +166,7 @@ pub struct GeometryBuilder {
     prims: Vec<Prim>,
     planes: Vec<(Plane, u32)>,
     normals: Vec<Vec3>,
+    uvs: Vec<Vec2>,
 }
 
 impl GeometryBuilder {
@@ -218,6 +225,7 @@ impl GeometryBuilder {
         // Normals transform by the inverse transpose.
         let normal_matrix = transform.matrix3.inverse().transpose();
         let smooth = !mesh.normals.is_empty();
+        let textured = !mesh.texcoords.is_empty();
         self.prims.reserve(mesh.triangles());
         for tri in mesh.indices.chunks_exact(3) {
             let [a, b, c] = [tri[0], tri[1], tri[2]].map(|i| i as usize);
@@ -234,12 +242,20 @@ impl GeometryBuilder {
             } else {
                 u32::MAX
             };
+            let uvs = if textured {
+                let k = (self.uvs.len() / 3) as u32;
+                self.uvs.extend([a, b, c].map(|i| mesh.texcoords[i]));
+                k
+            } else {
+                u32::MAX
+            };
             self.prims.push(Prim {
                 kind: PrimKind::Triangle {
                     p0: p[a],
                     e1,
                     e2,
                     normals,
+                    uvs,
                 },
                 surface,
             });
@@ -253,6 +269,7 @@ impl GeometryBuilder {
             bvh: Bvh::new(self.prims),
             planes: self.planes,
             normals: self.normals,
+            uvs: self.uvs,
         }
     }
 }

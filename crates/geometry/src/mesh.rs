@@ -2,7 +2,7 @@
 //! from a height field (terrain), with optional per-vertex normals, read or computed
 //! as Mitsuba 3 computes them ([`TriangleMesh::compute_smooth_normals`]).
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::path::Path;
 
 use crate::GeometryError;
@@ -31,6 +31,14 @@ pub enum MeshError {
     NormalCount {
         /// How many normals the mesh has.
         normals: usize,
+        /// How many vertices it has.
+        vertices: usize,
+    },
+    /// Texture coordinates are given, but not one pair per vertex.
+    #[error("{texcoords} texture coordinates for {vertices} vertices")]
+    TexcoordCount {
+        /// How many texture coordinates the mesh has.
+        texcoords: usize,
         /// How many vertices it has.
         vertices: usize,
     },
@@ -78,6 +86,10 @@ pub struct TriangleMesh {
     pub positions: Vec<Vec3>,
     /// Per-vertex normals (empty: flat shading).
     pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates (empty: none), with v running down the image as
+    /// textures read it: a file's (u, v) is stored as (u, 1 - v), as Mitsuba's
+    /// `flip_tex_coords` (its default) does.
+    pub texcoords: Vec<Vec2>,
     /// Three vertex indices per triangle.
     pub indices: Vec<u32>,
 }
@@ -102,6 +114,12 @@ impl TriangleMesh {
         if !self.normals.is_empty() && self.normals.len() != n {
             return Err(MeshError::NormalCount {
                 normals: self.normals.len(),
+                vertices: n,
+            });
+        }
+        if !self.texcoords.is_empty() && self.texcoords.len() != n {
+            return Err(MeshError::TexcoordCount {
+                texcoords: self.texcoords.len(),
                 vertices: n,
             });
         }
@@ -170,7 +188,7 @@ impl TriangleMesh {
     pub fn parse_obj(text: &str) -> Result<Self, ObjError> {
         let mut positions = Vec::new();
         let mut file_normals: Vec<Vec3> = Vec::new();
-        let mut texcoords = 0usize;
+        let mut file_texcoords: Vec<Vec2> = Vec::new();
         // Per emitted vertex: position, texture coordinate and normal index (if any).
         let mut corners: Vec<(u32, Option<u32>, Option<u32>)> = Vec::new();
         let mut indices = Vec::new();
@@ -184,7 +202,24 @@ impl TriangleMesh {
             let rec = raw.split('#').next().unwrap_or("").trim();
             let mut parts = rec.split_whitespace();
             match parts.next() {
-                Some("vt") => texcoords += 1,
+                Some("vt") => {
+                    let uv: Vec<f32> = parts
+                        .take(2)
+                        .map(|t| {
+                            t.parse::<f32>()
+                                .map_err(|_| bad(format!("vt: \"{t}\" is not a number")))
+                        })
+                        .collect::<Result<_, _>>()?;
+                    let uv = match uv[..] {
+                        [u, v] => Vec2::new(u, v),
+                        [u] => Vec2::new(u, 0.0),
+                        _ => return Err(bad("vt needs a coordinate".into())),
+                    };
+                    if !uv.is_finite() {
+                        return Err(bad(format!("vt {} {} is not finite", uv.x, uv.y)));
+                    }
+                    file_texcoords.push(Vec2::new(uv.x, 1.0 - uv.y));
+                }
                 Some("v") | Some("vn") => {
                     let kind = if rec.starts_with("vn") { "vn" } else { "v" };
                     let xyz: Vec<f32> = parts
@@ -231,7 +266,7 @@ impl TriangleMesh {
                         };
                         let v = resolve(f.next(), positions.len(), "vertex")?
                             .ok_or_else(|| bad(format!("f: \"{t}\" has no vertex index")))?;
-                        let vt = resolve(f.next(), texcoords, "texture coordinate")?;
+                        let vt = resolve(f.next(), file_texcoords.len(), "texture coordinate")?;
                         let vn = resolve(f.next(), file_normals.len(), "normal")?;
                         let key = (v, vt, vn);
                         let id = *lookup.entry(key).or_insert_with(|| {
@@ -265,12 +300,21 @@ impl TriangleMesh {
             });
         }
         let all_normals = corners.iter().all(|c| c.2.is_some());
+        let all_texcoords = corners.iter().all(|c| c.1.is_some());
         let mesh = TriangleMesh {
             positions: corners.iter().map(|c| positions[c.0 as usize]).collect(),
             normals: if all_normals {
                 corners
                     .iter()
                     .map(|c| file_normals[c.2.unwrap_or(0) as usize])
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            texcoords: if all_texcoords {
+                corners
+                    .iter()
+                    .map(|c| file_texcoords[c.1.unwrap_or(0) as usize])
                     .collect()
             } else {
                 Vec::new()
@@ -373,6 +417,7 @@ impl TriangleMesh {
         Ok(Self {
             positions,
             normals,
+            texcoords: Vec::new(),
             indices,
         })
     }
@@ -460,6 +505,7 @@ mod tests {
         // Two triangles of a bent quad, placed (scaled by 5 along y) as Mitsuba places
         // them before it computes their normals.
         let mut m = TriangleMesh {
+            texcoords: Vec::new(),
             positions: vec![
                 Vec3::ZERO,
                 Vec3::X,
@@ -529,6 +575,7 @@ mod tests {
             [1, 3, 7, 5],
         ];
         let mut m = TriangleMesh {
+            texcoords: Vec::new(),
             positions: corners.clone(),
             normals: Vec::new(),
             indices: quads
@@ -575,6 +622,7 @@ mod tests {
             }
         }
         let mut m = TriangleMesh {
+            texcoords: Vec::new(),
             positions,
             normals: Vec::new(),
             indices,
@@ -635,6 +683,7 @@ mod tests {
     #[test]
     fn validate_names_what_is_wrong() {
         let tri = TriangleMesh {
+            texcoords: Vec::new(),
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
             normals: Vec::new(),
             indices: vec![0, 1, 2],

@@ -8,7 +8,7 @@
 //! and its index, and no buffer is sized by a count read from the file before that
 //! count is checked against the file's length.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 use crate::TriangleMesh;
 
@@ -384,6 +384,7 @@ fn parse_header(bytes: &[u8]) -> Result<(Format, Vec<Element>, usize), PlyError>
 struct VertexLayout {
     xyz: [usize; 3],
     normal: Option<[usize; 3]>,
+    texcoord: Option<[usize; 2]>,
 }
 
 fn vertex_layout(el: &Element) -> Result<VertexLayout, PlyError> {
@@ -417,7 +418,24 @@ fn vertex_layout(el: &Element) -> Result<VertexLayout, PlyError> {
         [Some(a), Some(b), Some(c)] => Some([a, b, c]),
         _ => None,
     };
-    Ok(VertexLayout { xyz, normal })
+    // Texture coordinates by any of the names Mitsuba's reader knows.
+    let mut texcoord = None;
+    for (u, v) in [
+        ("u", "v"),
+        ("s", "t"),
+        ("texture_u", "texture_v"),
+        ("texture_s", "texture_t"),
+    ] {
+        if let (Some(a), Some(b)) = (find(u)?, find(v)?) {
+            texcoord = Some([a, b]);
+            break;
+        }
+    }
+    Ok(VertexLayout {
+        xyz,
+        normal,
+        texcoord,
+    })
 }
 
 fn face_list(el: &Element) -> Result<usize, PlyError> {
@@ -488,6 +506,7 @@ impl TriangleMesh {
         };
         let mut positions = Vec::new();
         let mut normals = Vec::new();
+        let mut texcoords = Vec::new();
         let mut indices = Vec::new();
         let mut row: Vec<f64> = Vec::new();
         let mut corners: Vec<u32> = Vec::new();
@@ -523,6 +542,9 @@ impl TriangleMesh {
                 positions.reserve_exact(el.count);
                 if layout.normal.is_some() {
                     normals.reserve_exact(el.count);
+                }
+                if layout.texcoord.is_some() {
+                    texcoords.reserve_exact(el.count);
                 }
             } else if is_face {
                 indices.reserve(el.count.saturating_mul(3));
@@ -624,6 +646,18 @@ impl TriangleMesh {
                         }
                         normals.push(n);
                     }
+                    if let Some([u, v]) = layout.texcoord {
+                        let uv = Vec2::new(row[u] as f32, row[v] as f32);
+                        if !uv.is_finite() {
+                            return Err(element_error(
+                                &el.name,
+                                index,
+                                format!("texture coordinate {} {} is not finite", uv.x, uv.y),
+                            ));
+                        }
+                        // v down the image, as Mitsuba's flip_tex_coords.
+                        texcoords.push(Vec2::new(uv.x, 1.0 - uv.y));
+                    }
                 }
             }
         }
@@ -647,6 +681,7 @@ impl TriangleMesh {
         let mesh = TriangleMesh {
             positions,
             normals,
+            texcoords,
             indices,
         };
         mesh.validate().map_err(|e| PlyError {

@@ -2,7 +2,7 @@
 //! traced with the density): spheres, axis-aligned boxes, triangles (Möller-Trumbore)
 //! and infinite planes.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use voltrace_core::{Bounds3, Ray};
 
 /// Where a ray meets a primitive.
@@ -14,6 +14,10 @@ pub struct PrimHit {
     pub n: Vec3,
     /// Shading normal (interpolated vertex normals where a mesh has them).
     pub shading_n: Vec3,
+    /// Surface coordinates, as Mitsuba defines them: a sphere's (phi / 2 pi,
+    /// theta / pi) about +z, a triangle's interpolated texture coordinates or else its
+    /// barycentric (b1, b2); zero on boxes and planes.
+    pub uv: Vec2,
 }
 
 /// A bounded primitive.
@@ -44,6 +48,9 @@ pub enum PrimKind {
         /// Index of the vertex normals in [`crate::Geometry`]'s normal table, or
         /// `u32::MAX` for a flat triangle.
         normals: u32,
+        /// Index of the vertex texture coordinates in [`crate::Geometry`]'s table, or
+        /// `u32::MAX` for none.
+        uvs: u32,
     },
 }
 
@@ -74,8 +81,9 @@ impl PrimKind {
         }
     }
 
-    /// The nearest hit with `t` in `(t_min, t_max)`; shading normals of triangles are
-    /// looked up in `normals` (three per triangle).
+    /// The nearest hit with `t` in `(t_min, t_max)`; shading normals and texture
+    /// coordinates of triangles are looked up in `normals` and `uvs` (three per
+    /// triangle).
     #[inline]
     pub fn intersect(
         &self,
@@ -83,6 +91,7 @@ impl PrimKind {
         t_min: f32,
         t_max: f32,
         normals: &[Vec3],
+        uvs: &[Vec2],
     ) -> Option<PrimHit> {
         match *self {
             PrimKind::Sphere { center, radius } => {
@@ -105,7 +114,22 @@ impl PrimKind {
                     return None;
                 }
                 let n = (ray.at(t) - center) / radius;
-                Some(PrimHit { t, n, shading_n: n })
+                let phi = n.y.atan2(n.x);
+                let phi = if phi < 0.0 {
+                    phi + 2.0 * std::f32::consts::PI
+                } else {
+                    phi
+                };
+                let uv = Vec2::new(
+                    phi * (0.5 * std::f32::consts::FRAC_1_PI),
+                    n.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI,
+                );
+                Some(PrimHit {
+                    t,
+                    n,
+                    shading_n: n,
+                    uv,
+                })
             }
             PrimKind::Cuboid { min, max } => {
                 let inv = ray.d.recip();
@@ -137,13 +161,19 @@ impl PrimKind {
                 } else {
                     1.0
                 };
-                Some(PrimHit { t, n, shading_n: n })
+                Some(PrimHit {
+                    t,
+                    n,
+                    shading_n: n,
+                    uv: Vec2::ZERO,
+                })
             }
             PrimKind::Triangle {
                 p0,
                 e1,
                 e2,
                 normals: ni,
+                uvs: ti,
             } => {
                 let pvec = ray.d.cross(e2);
                 let det = e1.dot(pvec);
@@ -173,7 +203,18 @@ impl PrimKind {
                     let s = (1.0 - u - v) * normals[k] + u * normals[k + 1] + v * normals[k + 2];
                     s.try_normalize().unwrap_or(n)
                 };
-                Some(PrimHit { t, n, shading_n })
+                let uv = if ti == u32::MAX {
+                    Vec2::new(u, v)
+                } else {
+                    let k = ti as usize * 3;
+                    (1.0 - u - v) * uvs[k] + u * uvs[k + 1] + v * uvs[k + 2]
+                };
+                Some(PrimHit {
+                    t,
+                    n,
+                    shading_n,
+                    uv,
+                })
             }
         }
     }
@@ -201,6 +242,7 @@ impl Plane {
             t,
             n: self.normal,
             shading_n: self.normal,
+            uv: Vec2::ZERO,
         })
     }
 }
@@ -216,12 +258,12 @@ mod tests {
             radius: 1.0,
         };
         let ray = Ray::new(Vec3::ZERO, Vec3::Z);
-        let h = s.intersect(&ray, 0.0, f32::INFINITY, &[]).unwrap();
+        let h = s.intersect(&ray, 0.0, f32::INFINITY, &[], &[]).unwrap();
         assert!((h.t - 4.0).abs() < 1e-5 && (h.n - -Vec3::Z).length() < 1e-5);
         let inside = Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::Z);
-        let h = s.intersect(&inside, 0.0, f32::INFINITY, &[]).unwrap();
+        let h = s.intersect(&inside, 0.0, f32::INFINITY, &[], &[]).unwrap();
         assert!((h.t - 1.0).abs() < 1e-5 && (h.n - Vec3::Z).length() < 1e-5);
-        assert!(s.intersect(&ray, 0.0, 3.9, &[]).is_none());
+        assert!(s.intersect(&ray, 0.0, 3.9, &[], &[]).is_none());
     }
 
     #[test]
@@ -231,10 +273,10 @@ mod tests {
             max: Vec3::ONE,
         };
         let ray = Ray::new(Vec3::new(0.5, 0.5, -1.0), Vec3::Z);
-        let h = b.intersect(&ray, 0.0, f32::INFINITY, &[]).unwrap();
+        let h = b.intersect(&ray, 0.0, f32::INFINITY, &[], &[]).unwrap();
         assert!((h.t - 1.0).abs() < 1e-6 && h.n == -Vec3::Z, "{h:?}");
         let ray = Ray::new(Vec3::new(3.0, 0.5, 0.25), -Vec3::X);
-        let h = b.intersect(&ray, 0.0, f32::INFINITY, &[]).unwrap();
+        let h = b.intersect(&ray, 0.0, f32::INFINITY, &[], &[]).unwrap();
         assert!((h.t - 2.0).abs() < 1e-6 && h.n == Vec3::X, "{h:?}");
     }
 
@@ -245,16 +287,57 @@ mod tests {
             e1: Vec3::X,
             e2: Vec3::Y,
             normals: 0,
+            uvs: 0,
         };
         let normals = [Vec3::Z, Vec3::Z, Vec3::new(0.0, 1.0, 1.0).normalize()];
+        let uvs = [
+            Vec2::new(0.5, 0.5),
+            Vec2::new(1.5, 0.5),
+            Vec2::new(0.5, -1.5),
+        ];
         let down = |x, y| Ray::new(Vec3::new(x, y, 1.0), -Vec3::Z);
-        let h = t.intersect(&down(0.25, 0.25), 0.0, 10.0, &normals).unwrap();
+        let h = t
+            .intersect(&down(0.25, 0.25), 0.0, 10.0, &normals, &uvs)
+            .unwrap();
         assert!((h.t - 1.0).abs() < 1e-6);
         assert!(h.n == Vec3::Z && h.shading_n.y > 0.0);
-        assert!(t.intersect(&down(0.6, 0.6), 0.0, 10.0, &normals).is_none());
+        // (b1, b2) = (0.25, 0.25): 0.5 uv0 + 0.25 uv1 + 0.25 uv2.
+        assert!((h.uv - Vec2::new(0.75, 0.0)).length() < 1e-6, "{}", h.uv);
         assert!(t
-            .intersect(&down(-0.01, 0.5), 0.0, 10.0, &normals)
+            .intersect(&down(0.6, 0.6), 0.0, 10.0, &normals, &uvs)
             .is_none());
+        assert!(t
+            .intersect(&down(-0.01, 0.5), 0.0, 10.0, &normals, &uvs)
+            .is_none());
+        // Without texture coordinates: the barycentric coordinates, as Mitsuba's.
+        let flat = PrimKind::Triangle {
+            p0: Vec3::ZERO,
+            e1: Vec3::X,
+            e2: Vec3::Y,
+            normals: u32::MAX,
+            uvs: u32::MAX,
+        };
+        let h = flat
+            .intersect(&down(0.1, 0.3), 0.0, 10.0, &[], &[])
+            .unwrap();
+        assert!((h.uv - Vec2::new(0.1, 0.3)).length() < 1e-6, "{}", h.uv);
+    }
+
+    #[test]
+    fn sphere_coordinates_are_mitsubas() {
+        let s = PrimKind::Sphere {
+            center: Vec3::new(1.0, 2.0, 3.0),
+            radius: 2.0,
+        };
+        // Hit at the point of direction (0, -1, 0) from the centre: phi = 3 pi / 2,
+        // theta = pi / 2.
+        let ray = Ray::new(Vec3::new(1.0, -5.0, 3.0), Vec3::Y);
+        let h = s.intersect(&ray, 0.0, f32::INFINITY, &[], &[]).unwrap();
+        assert!((h.uv - Vec2::new(0.75, 0.5)).length() < 1e-6, "{}", h.uv);
+        // The north pole: v = 0.
+        let ray = Ray::new(Vec3::new(1.0, 2.0, 9.0), Vec3::NEG_Z);
+        let h = s.intersect(&ray, 0.0, f32::INFINITY, &[], &[]).unwrap();
+        assert!(h.uv.y.abs() < 1e-3, "{}", h.uv);
     }
 
     #[test]

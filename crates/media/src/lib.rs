@@ -6,7 +6,8 @@
 //! # Overview
 //! - [`Medium`] ([`GridMedium`]): a [`DensityGrid`](voltrace_core::DensityGrid) times
 //!   `kappa` (extinction per unit density), an albedo and a phase function, placed in
-//!   the world by an optional affine transform; [`AnalyticMedium`]: homogeneous and
+//!   the world by an optional affine transform, with an optional per-voxel
+//!   [`AlbedoGrid`] (grey or RGB); [`AnalyticMedium`]: homogeneous and
 //!   exponential height fog with exact transmittance, no grid.
 //! - [`Light`]: [`DirectionalLight`] (the sun, a delta or a disk), [`PointLight`] (1/r^2,
 //!   may sit inside the density), [`SpotLight`], a [`UniformSky`], an [`Envmap`]
@@ -24,11 +25,13 @@
 //! ```
 #![deny(missing_docs)]
 
+mod albedo;
 mod analytic;
 mod camera;
 mod light;
 mod medium;
 
+pub use albedo::AlbedoGrid;
 pub use analytic::{AnalyticMedium, Profile};
 pub use camera::{Camera, CameraError, Projection, ThinLens, MOTION_KNOTS};
 pub use light::{

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use voltrace_core::blackbody::BlackbodyTable;
 use voltrace_core::{Bounds3, DensityGrid, PhaseFunction, Ray, Rgb};
 
-use crate::AnalyticMedium;
+use crate::{AlbedoGrid, AnalyticMedium};
 
 /// Invalid medium parameters.
 #[derive(Debug, thiserror::Error)]
@@ -47,6 +47,17 @@ pub enum MediumError {
     /// A per-voxel albedo above 1.
     #[error("the albedo grid reaches {0}: albedo values must lie in [0, 1]")]
     AlbedoGrid(f32),
+    /// The channels of an RGB albedo grid differ in resolution or box.
+    #[error(
+        "an RGB albedo grid's channels must share their resolution and box: red {:?} over {:?} to {:?}, another {:?} over {:?} to {:?}",
+        red.0, red.1.min.to_array(), red.1.max.to_array(), other.0, other.1.min.to_array(), other.1.max.to_array()
+    )]
+    AlbedoChannels {
+        /// The red channel's resolution and box.
+        red: ([usize; 3], Bounds3),
+        /// The channel that differs: its resolution and box.
+        other: ([usize; 3], Bounds3),
+    },
     /// The transform cannot be inverted.
     #[error("the medium transform is singular (zero scale?)")]
     SingularTransform,
@@ -213,8 +224,9 @@ pub struct GridMedium {
     pub kappa: f32,
     /// Single-scattering albedo per RGB channel, in [0, 1].
     pub albedo: Rgb,
-    /// Optional per-voxel albedo factor in [0, 1] (same box), multiplying `albedo`.
-    pub albedo_grid: Option<DensityGrid>,
+    /// Optional per-voxel albedo factor in [0, 1] (same box), one channel or three
+    /// (RGB), multiplying `albedo`.
+    pub albedo_grid: Option<AlbedoGrid>,
     /// Emitted radiance Le, RGB: the medium emits j_e = sigma_a Le per unit length
     /// (Kirchhoff: a thick, purely absorbing medium glows at Le). Zero by default.
     pub emission: Rgb,
@@ -315,8 +327,8 @@ impl GridMedium {
     }
 
     /// Adds a per-voxel albedo factor (values in [0, 1], sampled trilinearly over the
-    /// same box as the density).
-    pub fn with_albedo_grid(mut self, grid: DensityGrid) -> Result<Self, MediumError> {
+    /// same box as the density): one channel for all three, or three (RGB) each its own.
+    pub fn with_albedo_grid(mut self, grid: AlbedoGrid) -> Result<Self, MediumError> {
         if grid.max_value() > 1.0 {
             return Err(MediumError::AlbedoGrid(grid.max_value()));
         }
@@ -450,5 +462,60 @@ impl GridMedium {
             .length()
             .min((m.y_axis * v.y).length())
             .min((m.z_axis * v.z).length())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrace_core::DenseGrid;
+
+    fn unit() -> Bounds3 {
+        Bounds3::new(Vec3::ZERO, Vec3::ONE)
+    }
+
+    fn medium() -> GridMedium {
+        let d = DenseGrid::constant(1.0, unit()).unwrap();
+        GridMedium::new(
+            d.into(),
+            2.0,
+            Vec3::new(1.0, 0.8, 0.5),
+            PhaseFunction::Isotropic,
+            None,
+        )
+        .unwrap()
+    }
+
+    fn ramp(f: fn(Vec3) -> f32) -> DensityGrid {
+        DenseGrid::from_fn([8, 6, 4], unit(), f).unwrap().into()
+    }
+
+    #[test]
+    fn an_rgb_albedo_grid_multiplies_each_channel_of_the_albedo() {
+        let (r, g, b) = (
+            ramp(|p| 0.9 * p.x),
+            ramp(|p| 1.0 - 0.5 * p.y),
+            ramp(|_| 0.25),
+        );
+        let grid = AlbedoGrid::rgb([r.clone(), g.clone(), b.clone()]).unwrap();
+        let m = medium().with_albedo_grid(grid).unwrap();
+        let world = Medium::Grid(m.clone());
+        for p in [Vec3::new(0.3, 0.6, 0.5), Vec3::new(0.9, 0.1, 0.2)] {
+            let want = Vec3::new(r.sample(p), 0.8 * g.sample(p), 0.5 * b.sample(p));
+            assert_eq!(m.albedo_at(p), want, "{p}");
+            assert_eq!(world.albedo_at(p), want, "{p}");
+        }
+        // A grey grid: the same factor in every channel.
+        let m = medium().with_albedo_grid(r.clone().into()).unwrap();
+        let p = Vec3::new(0.3, 0.6, 0.5);
+        assert_eq!(m.albedo_at(p), Vec3::new(1.0, 0.8, 0.5) * r.sample(p));
+    }
+
+    #[test]
+    fn an_albedo_grid_above_one_in_any_channel_is_an_error() {
+        let (ok, over) = (ramp(|_| 0.5), ramp(|p| 0.5 + p.z));
+        let grid = AlbedoGrid::rgb([ok.clone(), ok, over]).unwrap();
+        let e = medium().with_albedo_grid(grid).unwrap_err();
+        assert!(matches!(e, MediumError::AlbedoGrid(v) if v > 1.0), "{e}");
     }
 }

@@ -20,7 +20,7 @@ import numpy as np
 import mitsuba as mi
 
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
-SCENES = ["homogeneous_box", "thinlens_box", "gaussian_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "ply_smooth", "rough_surfaces"]
+SCENES = ["homogeneous_box", "thinlens_box", "gaussian_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "ply_smooth", "rough_surfaces", "envmap_direct", "textured", "rgb_albedo_vol"]
 
 
 def write_vol(path, data, bbox=(0, 0, 0, 1, 1, 1)):
@@ -29,6 +29,18 @@ def write_vol(path, data, bbox=(0, 0, 0, 1, 1, 1)):
     with open(path, "wb") as f:
         f.write(b"VOL" + bytes([3]))
         f.write(struct.pack("<iiiii", 1, nx, ny, nz, 1))
+        f.write(struct.pack("<6f", *bbox))
+        f.write(np.ascontiguousarray(data, dtype="<f4").tobytes())
+
+
+def write_vol_rgb(path, data, bbox=(0, 0, 0, 1, 1, 1)):
+    """A three-channel float32 .vol: data is (nz, ny, nx, 3), the channels of a voxel
+    together, x fastest (Mitsuba's data[((z * ny + y) * nx + x) * 3 + c])."""
+    nz, ny, nx, channels = data.shape
+    assert channels == 3
+    with open(path, "wb") as f:
+        f.write(b"VOL" + bytes([3]))
+        f.write(struct.pack("<iiiii", 1, nx, ny, nz, 3))
         f.write(struct.pack("<6f", *bbox))
         f.write(np.ascontiguousarray(data, dtype="<f4").tobytes())
 
@@ -42,6 +54,10 @@ def make_inputs():
     write_vol(os.path.join(HERE, "blob_density.vol"), density.astype(np.float32))
     albedo = 0.35 + 0.6 * x * (0.7 + 0.3 * z)
     write_vol(os.path.join(HERE, "blob_albedo.vol"), albedo.astype(np.float32))
+    # rgb_albedo_vol's albedo: three channels unlike each other (red falls along x, blue
+    # rises along it, green falls with z), so that channels out of place differ
+    rgb = np.stack([0.95 - 0.7 * x, 0.9 - 0.65 * z, 0.25 + 0.7 * x * (0.6 + 0.4 * y)], axis=-1)
+    write_vol_rgb(os.path.join(HERE, "blob_albedo_rgb.vol"), rgb.astype(np.float32))
     w, h = 128, 64
     v, u = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w, indexing="ij")
     sky = np.zeros((h, w, 3), np.float32)
@@ -53,6 +69,21 @@ def make_inputs():
     sun = np.exp(-(((u - 0.15) / 0.05) ** 2 + ((v - 0.22) / 0.06) ** 2))
     sky += 12.0 * sun[..., None] * np.array([1.0, 0.9, 0.75], np.float32)
     mi.Bitmap(sky).write(os.path.join(HERE, "sky_128x64.exr"))
+    # envmap_direct's map, seen directly: 32 x 16 texels of sharp texel-scale features
+    # (a checkerboard, single bright texels, one across the u seam, a bright polar row),
+    # so that a nearest-texel lookup differs from Mitsuba's bilinear one everywhere.
+    w, h = 32, 16
+    j, i = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")
+    sharp = np.zeros((h, w, 3), np.float32)
+    sharp[..., 0] = 0.25 + 0.5 * (1 - j / (h - 1))
+    sharp[..., 1] = 0.35 + 0.4 * (1 - j / (h - 1))
+    sharp[..., 2] = 0.6 + 0.6 * (1 - j / (h - 1))
+    sharp *= np.where((i + j) % 2 == 0, 2.5, 0.3)[..., None]
+    sharp[j >= h // 2] *= np.array([0.5, 0.35, 0.2], np.float32)  # a dim brown ground
+    sharp[0] = (3.0, 2.5, 1.5)  # the zenith row
+    for (tx, ty, c) in [(5, 4, (30.0, 24.0, 14.0)), (31, 6, (4.0, 12.0, 30.0)), (0, 9, (18.0, 4.0, 2.0)), (20, 7, (0.0, 9.0, 0.0))]:
+        sharp[ty, tx] = c
+    mi.Bitmap(sharp).write(os.path.join(HERE, "envmap_sharp_32x16.exr"))
     # A closed block [-1, 1]^3, faces wound counter-clockwise seen from outside.
     corners = [(x, y, z) for z in (-1, 1) for y in (-1, 1) for x in (-1, 1)]
     quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
@@ -63,6 +94,7 @@ def make_inputs():
         for a_, b, c, d in quads:
             f.write(f"f {a_ + 1} {b + 1} {c + 1}\nf {a_ + 1} {c + 1} {d + 1}\n")
     write_smooth_meshes()
+    write_textures()
 
 
 def write_smooth_meshes():
@@ -109,6 +141,27 @@ def write_smooth_meshes():
             for j in range(n_v):
                 c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
                 f.write("f " + " ".join(f"{p(*k)}/{t(*k)}" for k in c) + "\n")
+
+
+def write_textures():
+    """A 16 x 8 PNG of sharp, coloured texel-scale marks (so that a wrong filter, wrap
+    or orientation shows), and a quad OBJ with texture coordinates beyond [0, 1]."""
+    h, w = 8, 16
+    img = np.zeros((h, w, 3), np.uint8)
+    for y in range(h):
+        for x in range(w):
+            img[y, x] = (40 + 13 * x, 30 + 26 * y, 200 if (x + 2 * y) % 5 == 0 else 60)
+    img[0, :] = (250, 250, 40)  # the top row bright yellow: flips show
+    img[:, 0] = (30, 200, 230)  # the first column cyan
+    mi.Bitmap(img).write(os.path.join(HERE, "marks_16x8.png"))
+    with open(os.path.join(HERE, "textured_quad.obj"), "w") as f:
+        f.write("# a unit quad in the xz plane facing -y, uv over [0, 1.5] x [0, 1] (make_refs.py)\n")
+        for x, z in [(-1, -1), (1, -1), (1, 1), (-1, 1)]:
+            f.write(f"v {x} 0 {z}\n")
+        for u, v in [(0, 0), (1.5, 0), (1.5, 1), (0, 1)]:
+            f.write(f"vt {u} {v}\n")
+        f.write("vn 0 -1 0\n")
+        f.write("f 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
 
 
 def main():

@@ -201,7 +201,9 @@ fn shapes_and_bsdfs_become_surfaces() {
     assert_eq!(
         material,
         &MaterialDesc::Diffuse {
-            albedo: Some(Spectrum::Rgb([0.1, 0.2, 0.3]))
+            albedo: Some(Spectrum::Rgb([0.1, 0.2, 0.3])),
+            texture: None,
+            one_sided: false,
         }
     );
     let SurfaceDesc::Disk {
@@ -220,10 +222,12 @@ fn shapes_and_bsdfs_become_surfaces() {
     assert_eq!(
         material,
         &MaterialDesc::Mirror {
-            albedo: Some(Spectrum::Rgb([1.0; 3]))
+            albedo: Some(Spectrum::Rgb([1.0; 3])),
+            one_sided: false,
         }
     );
-    // Mitsuba's default BSDF: diffuse 0.5
+    // Mitsuba's default BSDF: diffuse 0.5, one-sided as Mitsuba's BSDFs are unless
+    // wrapped in twosided.
     let SurfaceDesc::Box { min, max, material } = &d.surfaces[3] else {
         panic!()
     };
@@ -231,7 +235,9 @@ fn shapes_and_bsdfs_become_surfaces() {
     assert_eq!(
         material,
         &MaterialDesc::Diffuse {
-            albedo: Some(Spectrum::Scalar(0.5))
+            albedo: Some(Spectrum::Scalar(0.5)),
+            texture: None,
+            one_sided: true,
         }
     );
 }
@@ -274,6 +280,91 @@ fn media_fill_their_cube() {
     );
 }
 
+/// A float32 `.vol` over the unit cube of `channels` values per voxel, voxel `i`'s
+/// channel `c` `f(i, c)` (channel fastest, x fastest among voxels).
+fn vol(dims: [i32; 3], channels: i32, f: impl Fn(usize, usize) -> f32) -> Vec<u8> {
+    let mut bytes = b"VOL\x03".to_vec();
+    for v in [1, dims[0], dims[1], dims[2], channels] {
+        bytes.extend(v.to_le_bytes());
+    }
+    for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0] {
+        bytes.extend(v.to_le_bytes());
+    }
+    let n = (dims[0] * dims[1] * dims[2]) as usize;
+    for i in 0..n {
+        for c in 0..channels as usize {
+            bytes.extend(f(i, c).to_le_bytes());
+        }
+    }
+    bytes
+}
+
+#[test]
+fn a_three_channel_gridvolume_albedo_is_an_rgb_albedo_grid() {
+    let medium = |sigma_t: &str, albedo: &str| {
+        format!(
+            r#"<integrator type="volpath"/>
+<medium type="heterogeneous" id="smoke">
+  <volume type="gridvolume" name="sigma_t"><string name="filename" value="{sigma_t}"/></volume>
+  <volume type="gridvolume" name="albedo"><string name="filename" value="{albedo}"/></volume>
+</medium>
+<shape type="cube"><transform name="to_world"><scale value="0.5"/><translate value="0.5, 0.5, 0.5"/></transform>
+  <bsdf type="null"/><ref name="interior" id="smoke"/></shape>"#
+        )
+    };
+    // 2 x 1 x 1 voxels: red 0.9 then 0.1, green 0.2 then 0.6, blue 0.5
+    let rgb = vol([2, 1, 1], 3, |i, c| {
+        [[0.9, 0.2, 0.5], [0.1, 0.6, 0.5]][i][c]
+    });
+    let files: [(&str, &[u8]); 4] = [
+        ("d.vol", &vol([2, 1, 1], 1, |_, _| 1.0)),
+        ("rgb.vol", &rgb),
+        ("d3.vol", &vol([2, 1, 1], 3, |_, _| 1.0)),
+        ("two.vol", &vol([2, 1, 1], 2, |_, _| 0.5)),
+    ];
+    let (_dir, path) = scene(&medium("d.vol", "rgb.vol"), &files);
+    let d = voltrace_mitsuba::read(&path, &[]).unwrap().desc;
+    let m = &d.media[0];
+    assert_eq!(m.albedo, Spectrum::Scalar(1.0));
+    assert!(
+        matches!(&m.albedo_grid, Some(DensityDesc::Vol(f)) if f.file.ends_with("rgb.vol")),
+        "{:?}",
+        m.albedo_grid
+    );
+    // Built: per channel, trilinear between the voxel centres at x = 0.25 and 0.75
+    let loaded = voltrace_mitsuba::load_with(&path, &[], |_| {}).unwrap();
+    let medium0 = &loaded.scene.media[0];
+    let grid = medium0.as_grid().unwrap().albedo_grid.as_ref().unwrap();
+    assert_eq!(grid.channels(), 3);
+    for (x, want) in [
+        (0.25, [0.9, 0.2, 0.5]),
+        (0.5, [0.5, 0.4, 0.5]),
+        (0.75, [0.1, 0.6, 0.5]),
+    ] {
+        let a = medium0.albedo_at(glam::Vec3::new(x, 0.5, 0.5));
+        assert!(
+            (a - glam::Vec3::from(want)).abs().max_element() < 1e-6,
+            "x = {x}: {a}"
+        );
+    }
+    // A 3-channel sigma_t is an error (voltrace's extinction is grey), and so is an
+    // albedo of other than 1 or 3 channels.
+    for (body, want) in [
+        (
+            medium("d3.vol", "rgb.vol"),
+            "10: <volume type=\"gridvolume\" name=\"sigma_t\">: sigma_t: a 3-channel .vol: voltrace's extinction is the same in every channel",
+        ),
+        (
+            medium("d.vol", "two.vol"),
+            "11: <volume type=\"gridvolume\" name=\"albedo\">: albedo: a 2-channel .vol: an albedo grid has one channel (grey) or three (RGB)",
+        ),
+    ] {
+        let (_dir, path) = scene(&body, &files);
+        let e = voltrace_mitsuba::read(&path, &[]).unwrap_err().to_string();
+        assert!(e.contains(want), "{e}\nshould contain\n{want}");
+    }
+}
+
 #[test]
 fn ids_refs_and_parameters() {
     let (_dir, path) = scene(
@@ -314,10 +405,6 @@ fn what_is_not_supported_is_an_error_at_its_element() {
             r#"8: <string name="distribution">: distribution "phong": Mitsuba's are beckmann and ggx"#,
         ),
         (
-            r#"<shape type="rectangle"><bsdf type="roughconductor"/></shape>"#,
-            r#"8: <shape type="rectangle">: a one-sided opaque bsdf on a rectangle"#,
-        ),
-        (
             r#"<shape type="sphere"><bsdf type="twosided"><bsdf type="dielectric"/></bsdf></shape>"#,
             r#"8: <bsdf type="dielectric">: twosided is supported around diffuse, conductor"#,
         ),
@@ -326,10 +413,6 @@ fn what_is_not_supported_is_an_error_at_its_element() {
             r#"10: <float name="radiuss">: <shape type="sphere"> has no parameter "radiuss" in voltrace (supported: to_world, flip_normals, <bsdf>, <emitter>, exterior, interior, center, radius)"#,
         ),
         (r#"<emitter type="area"/>"#, r#"8: <emitter type="area">: an area emitter belongs inside a <shape>"#),
-        (
-            r#"<shape type="rectangle"/>"#,
-            r#"8: <shape type="rectangle">: a one-sided opaque bsdf on a rectangle"#,
-        ),
         (
             r#"<shape type="sphere"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>"#,
             r#"8: <medium type="homogeneous" name="interior">: media bounded by a sphere are not supported yet"#,

@@ -244,7 +244,11 @@ fn compare_with(name: &str, spp: usize, per_pixel: bool) {
 
 #[test]
 fn homogeneous_box_under_sky_and_sun_matches_mitsuba() {
-    compare("homogeneous_box", 256);
+    // At 256 spp this scene's pixel means are skewed enough (a sun seen through thin
+    // fog, rare bright paths) that the t statistic's tail outgrows Student's: 2 of 41
+    // seeds passed the Bonferroni threshold somewhere, against the 1% stated. At 1024,
+    // none of 40 came within 0.6 of it.
+    compare("homogeneous_box", 1024);
 }
 
 #[test]
@@ -265,6 +269,13 @@ fn the_default_gaussian_filter_matches_mitsuba_in_the_mean() {
 #[test]
 fn heterogeneous_vol_grid_with_albedo_grid_matches_mitsuba() {
     compare("heterogeneous_vol", 256);
+}
+
+#[test]
+fn rgb_albedo_vol_grid_matches_mitsuba() {
+    // A 3-channel .vol albedo (trilinear per channel, channels unlike each other) over
+    // a .vol density in a stretched, moved box: voltrace's RGB albedo_grid.
+    compare("rgb_albedo_vol", 256);
 }
 
 #[test]
@@ -300,4 +311,16 @@ fn ply_and_obj_meshes_with_computed_normals_match_mitsuba() {
 #[test]
 fn rough_conductors_plastics_and_rough_glass_match_mitsuba() {
     compare("rough_surfaces", 256);
+}
+
+#[test]
+fn an_environment_map_seen_directly_matches_mitsuba() {
+    // A 32 x 16 map of texel-scale features, seen directly, across its u seam and in a
+    // mirror sphere (its poles), through a fog box: the bilinear lookup texel by texel.
+    compare("envmap_direct", 256);
+}
+
+#[test]
+fn checkerboard_and_bitmap_textures_match_mitsuba() {
+    compare("textured", 256);
 }

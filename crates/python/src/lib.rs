@@ -802,7 +802,7 @@ fn load_dict(scene: &Bound<'_, PyDict>, base: PathBuf, frame: Option<usize>) -> 
         };
         match s.key {
             "density" => m.density = std::sync::Arc::new(grid),
-            "albedo_grid" => m.albedo_grid = Some(grid),
+            "albedo_grid" => m.albedo_grid = Some(grid.into()),
             "emission_grid" => m.emission_grid = Some(grid),
             _ => match m.temperature.as_mut() {
                 Some(t) => t.grid = grid,

@@ -332,7 +332,6 @@ impl MarchSamples<2, 6> for GuideSamples<'_> {
 /// (facing the ray) times the transmittance to it, the normal made a unit vector; zero
 /// where the ray meets nothing.
 pub fn guides(scene: &Scene, settings: &RenderSettings) -> (Vec<Rgb>, Vec<Rgb>) {
-    use voltrace_geometry::Material;
     let [x0, y0, x1, y1] = settings.pixel_window();
     let (w, h) = (settings.width as f32, settings.height as f32);
     let step = step_length(scene, settings);
@@ -363,9 +362,8 @@ pub fn guides(scene: &Scene, settings: &RenderSettings) -> (Vec<Rgb>, Vec<Rgb>) 
                 if let Some(s) = surface {
                     let colour = scene
                         .surfaces
-                        .materials
-                        .get(s.surface as usize)
-                        .map_or(Rgb::ONE, Material::colour);
+                        .material_at(&s)
+                        .map_or(Rgb::ONE, |m| m.colour());
                     let facing = if s.shading_n.dot(ray.d) > 0.0 {
                         -s.shading_n
                     } else {

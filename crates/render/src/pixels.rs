@@ -85,7 +85,6 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                     return counts;
                 }
                 let mut scratch = S::default();
-                let mut offsets = Vec::with_capacity(spp);
                 // An interrupt inside the row puts it back as it was before this pass:
                 // every pixel of a row has the same samples.
                 let before = row.to_vec();
@@ -96,10 +95,11 @@ pub(crate) fn render_pixels<S: Default, C: Default + Send + std::ops::AddAssign>
                         break;
                     }
                     let x = x0 + column;
-                    let mut strata = rng::stream(settings.seed, &[x as u64, y as u64, STRATA_KEY]);
-                    film_samples(spp, &mut strata, &mut offsets);
-                    for (k, &(du, dv)) in offsets.iter().enumerate().take(k1).skip(k0) {
+                    let key =
+                        rng::stream(settings.seed, &[x as u64, y as u64, STRATA_KEY]).gen::<u32>();
+                    for k in k0..k1 {
                         let mut rng = rng::stream(settings.seed, &[x as u64, y as u64, k as u64]);
+                        let (du, dv) = film_sample(k, spp, key, &mut rng);
                         let (du, dv) = (filter.offset(du), filter.offset(dv));
                         let (u, v) = ((x as f32 + du) / w as f32, (y as f32 + dv) / h as f32);
                         let ray = if camera.is_pinhole() {
@@ -191,31 +191,98 @@ fn film_of(sums: &[Sums], row_samples: &[usize], fw: usize, variance: bool) -> F
     }
 }
 
-/// Sub-pixel offsets for one pixel: the centre for one sample, otherwise N-rooks
-/// stratified (each of spp rows and columns holds one jittered sample).
-fn film_samples(spp: usize, rng: &mut rng::Rng, out: &mut Vec<(f32, f32)>) {
-    out.clear();
+/// Sample `k` of a pixel's `spp`: the centre for one sample, otherwise N-rooks
+/// stratified (each of spp rows and columns holds one jittered sample): column k, row
+/// pi(k) of a permutation of the rows keyed by `key`, jittered by two draws from the
+/// sample's own stream `rng`. Any sample is found without the others.
+fn film_sample(k: usize, spp: usize, key: u32, rng: &mut rng::Rng) -> (f32, f32) {
     if spp == 1 {
-        out.push((0.5, 0.5));
-        return;
+        return (0.5, 0.5);
     }
     let n = spp as f32;
-    out.extend((0..spp).map(|k| ((k as f32 + rng.gen::<f32>()) / n, k as f32)));
-    // Shuffle the row strata (Fisher-Yates), then jitter inside them.
-    for i in (1..spp).rev() {
-        let j = rng.gen_range(0..=i);
-        let (a, b) = (out[i].1, out[j].1);
-        out[i].1 = b;
-        out[j].1 = a;
+    let row = permutation_element(k as u32, spp as u32, key);
+    (
+        (k as f32 + rng.gen::<f32>()) / n,
+        (row as f32 + rng.gen::<f32>()) / n,
+    )
+}
+
+/// Element `i` of a pseudo-random permutation of `0..n` chosen by `key` (Kensler 2013,
+/// "Correlated Multi-Jittered Sampling": a keyed bijection of the next power of two,
+/// cycle-walked into `0..n`).
+fn permutation_element(mut i: u32, n: u32, key: u32) -> u32 {
+    let mut w = n - 1;
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    loop {
+        i ^= key;
+        i = i.wrapping_mul(0xe170893d);
+        i ^= key >> 16;
+        i ^= (i & w) >> 4;
+        i ^= key >> 8;
+        i = i.wrapping_mul(0x0929eb3f);
+        i ^= key >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | key >> 27);
+        i = i.wrapping_mul(0x6935fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dcb303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e501cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < n {
+            break;
+        }
     }
-    for s in out.iter_mut() {
-        s.1 = (s.1 + rng.gen::<f32>()) / n;
-    }
+    ((i as u64 + key as u64) % n as u64) as u32
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn film_samples_are_n_rooks_and_found_one_by_one() {
+        for spp in [2usize, 3, 16, 100, 256, 1000] {
+            for key in [0u32, 1, 0xdead_beef, u32::MAX] {
+                // The permutation is a bijection of 0..spp.
+                let mut rows: Vec<u32> = (0..spp as u32)
+                    .map(|i| permutation_element(i, spp as u32, key))
+                    .collect();
+                rows.sort_unstable();
+                assert!(
+                    rows.iter().copied().eq(0..spp as u32),
+                    "spp {spp} key {key}"
+                );
+                // Sample k lies in column k and in row pi(k) (to rounding): with the
+                // bijection, each column and each row stratum holds one sample.
+                let n = spp as f32;
+                let within = |x: f32, stratum: u32| {
+                    let (lo, hi) = (stratum as f32 / n, (stratum + 1) as f32 / n);
+                    x >= lo - 1e-6 && x <= hi + 1e-6 && (0.0..=1.0).contains(&x)
+                };
+                for k in 0..spp {
+                    let mut rng = rng::stream(7, &[1, 2, k as u64]);
+                    let (u, v) = film_sample(k, spp, key, &mut rng);
+                    let row = permutation_element(k as u32, spp as u32, key);
+                    assert!(
+                        within(u, k as u32) && within(v, row),
+                        "spp {spp} key {key} k {k}"
+                    );
+                }
+            }
+        }
+        // Different keys, different permutations.
+        let a: Vec<u32> = (0..64).map(|i| permutation_element(i, 64, 1)).collect();
+        let b: Vec<u32> = (0..64).map(|i| permutation_element(i, 64, 2)).collect();
+        assert_ne!(a, b);
+    }
 
     /// An interrupt in the middle of a row stops that row within a pixel, and the film
     /// keeps only whole passes: here none, since the first pass is cut.
@@ -289,7 +356,10 @@ mod tests {
         let mean = |x: usize, y: usize, k: usize| {
             let sum: f64 = (0..k)
                 .map(|s| {
-                    rng::stream(settings.seed, &[x as u64, y as u64, s as u64]).gen::<f32>() as f64
+                    // The stream's first two draws place the sample in the pixel.
+                    let mut r = rng::stream(settings.seed, &[x as u64, y as u64, s as u64]);
+                    let _: (f32, f32) = (r.gen(), r.gen());
+                    r.gen::<f32>() as f64
                 })
                 .sum();
             (sum / k as f64) as f32

@@ -5,8 +5,9 @@
 //! (Mitsuba treats a thin dielectric's transmission the same way, as a null
 //! interaction that shadow rays pass).
 
+use std::borrow::Cow;
 use voltrace_core::{Ray, Rgb};
-use voltrace_geometry::{Geometry, Material};
+use voltrace_geometry::{Geometry, Material, SurfaceHit, Texture};
 
 /// Most thin glass panes a shadow ray passes before it counts as blocked.
 const MAX_PANES: usize = 16;
@@ -18,12 +19,38 @@ pub struct Surfaces {
     pub geometry: Geometry,
     /// `materials[surface]`.
     pub materials: Vec<Material>,
+    /// `textures[surface]`: the albedo texture of a diffuse surface, read at each hit
+    /// instead of its material's albedo (empty, or `None` for an untextured surface).
+    pub textures: Vec<Option<Texture>>,
+    /// `one_sided[surface]`: black seen from behind its shading normal (empty, or
+    /// false: both sides shade alike).
+    pub one_sided: Vec<bool>,
 }
 
 impl Surfaces {
     /// Whether the scene has no surface.
     pub fn is_empty(&self) -> bool {
         self.geometry.is_empty()
+    }
+
+    /// The material at `hit`: its surface's, with a texture's value at the hit's
+    /// coordinates where the surface has one.
+    #[inline]
+    pub fn material_at(&self, hit: &SurfaceHit) -> Option<Cow<'_, Material>> {
+        let material = self.materials.get(hit.surface as usize)?;
+        match (self.textures.get(hit.surface as usize), material) {
+            (Some(Some(t)), Material::Diffuse { .. }) => Some(Cow::Owned(Material::Diffuse {
+                albedo: t.eval(hit.uv),
+            })),
+            _ => Some(Cow::Borrowed(material)),
+        }
+    }
+
+    /// Whether `hit` is seen from the back of a one-sided surface along `wo` (toward
+    /// the viewer): it reflects nothing there.
+    #[inline]
+    pub fn seen_from_behind(&self, hit: &SurfaceHit, wo: glam::Vec3) -> bool {
+        self.one_sided.get(hit.surface as usize) == Some(&true) && wo.dot(hit.shading_n) <= 0.0
     }
 
     /// Whether some surface is thin glass (shadow rays pass it).

@@ -19,6 +19,12 @@ fn obj_corpus_never_panics() {
 }
 
 #[test]
+fn ply_corpus_never_panics() {
+    let (ok, n) = replay("ply_parse", entry::ply_parse);
+    assert!(ok >= 1 && ok < n, "{ok} of {n} PLY inputs parsed");
+}
+
+#[test]
 fn sim_config_corpus_never_panics() {
     let (ok, n) = replay("sim_config", entry::sim_config);
     assert!(ok >= 1 && ok < n, "{ok} of {n} set-ups accepted");

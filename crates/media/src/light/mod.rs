@@ -36,6 +36,7 @@
 //! environment as a set of directional lights ([`Light::directions`]).
 
 mod area;
+mod bilinear;
 mod envmap;
 mod sky;
 mod spot;
@@ -268,7 +269,12 @@ impl Light {
                 ];
                 let s = match self {
                     Light::Sky(sky) => sky.sample(u),
-                    Light::Envmap(map) => map.sample_uncompensated(u),
+                    // Shifted by half a point in u: u = 0 (i = 0) would land where a
+                    // bilinear map's density begins beside black texels, at 0, and the
+                    // direction would be lost with its share of the light.
+                    Light::Envmap(map) => {
+                        map.sample_uncompensated([((i as f32 + 0.5) * GOLDEN).fract(), u[1]])
+                    }
                     _ => None,
                 }?;
                 let cells = 4.0 * PI * s.pdf * k as f32;
@@ -390,5 +396,29 @@ mod tests {
             intensity: Vec3::ONE,
         });
         assert_eq!(sun.directions(16, 16), vec![sun]);
+        // A map of one bright texel among black ones: every direction finds it.
+        let (w, h) = (64, 32);
+        let mut rgb = vec![0.0f32; w * h * 3];
+        rgb[(9 * w + 40) * 3..][..3].copy_from_slice(&[100.0; 3]);
+        let map = Envmap::new(w, h, &rgb, 1.0, glam::Quat::from_rotation_x(0.5)).unwrap();
+        let exact = 100.0 * envmap::texel_solid_angles(w, h)[9] as f32;
+        for k in [1, 8, 64] {
+            let dirs = Light::Envmap(Arc::new(map.clone())).directions(k, 1);
+            assert_eq!(dirs.len(), k);
+            let fluence: f32 = dirs
+                .iter()
+                .map(|l| match l {
+                    Light::Directional(d) => d.irradiance.x,
+                    _ => unreachable!(),
+                })
+                .sum();
+            // One direction's weight is sin(theta) over its band's mean, within 4% of 1
+            // for this band; more directions average it out.
+            let tolerance = if k == 1 { 0.04 } else { 0.005 };
+            assert!(
+                (fluence / exact - 1.0).abs() < tolerance,
+                "{k}: {fluence} vs {exact}"
+            );
+        }
     }
 }

@@ -15,7 +15,7 @@
 //! - Units: the sky's luminance in kcd/m^2 and the sun's illuminance in klux, both times
 //!   `scale`, so that sun and sky keep the model's ratio.
 
-use super::envmap::{latlong_local, Envmap};
+use super::envmap::{latlong_local, texel_centre, texel_solid_angles, Envmap};
 use super::DirectionalLight;
 use glam::{Quat, Vec3};
 use std::f64::consts::PI;
@@ -156,31 +156,27 @@ impl SunSky {
         let to_world = Quat::from_rotation_arc(Vec3::Y, self.up);
         let (w, h) = (2 * SKY_ROWS, SKY_ROWS);
         let sun = self.sun_irradiance();
-        // The sky above the horizon, and its irradiance on the ground.
+        // The sky above the horizon at the map's texel centres, and its irradiance on the
+        // ground (each texel standing for its solid angle in the bilinear map).
         let mut rgb = vec![0.0f32; w * h * 3];
         let mut e_sky = Vec3::ZERO;
+        let omega = texel_solid_angles(w, h);
         for y in 0..h {
             for x in 0..w {
-                let uv = [(x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32];
-                let (local, sin_t) = latlong_local(uv);
-                let d = to_world * local;
+                let d = to_world * latlong_local(texel_centre(x, y, w, h)).0;
                 if d.dot(self.up) <= 0.0 {
                     continue;
                 }
                 let l = self.sky_radiance(d);
                 rgb[(y * w + x) * 3..][..3].copy_from_slice(&l.to_array());
-                let omega = sin_t
-                    * (2.0 * std::f32::consts::PI / w as f32)
-                    * (std::f32::consts::PI / h as f32);
-                e_sky += l * d.dot(self.up) * omega;
+                e_sky += l * d.dot(self.up) * omega[y] as f32;
             }
         }
         let cos_s = self.sun_direction.dot(self.up).max(0.0);
         let ground = (e_sky + sun * cos_s) * (self.ground_albedo / std::f32::consts::PI);
         for y in 0..h {
             for x in 0..w {
-                let uv = [(x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32];
-                if (to_world * latlong_local(uv).0).dot(self.up) <= 0.0 {
+                if (to_world * latlong_local(texel_centre(x, y, w, h)).0).dot(self.up) <= 0.0 {
                     rgb[(y * w + x) * 3..][..3].copy_from_slice(&ground.to_array());
                 }
             }

@@ -7,7 +7,7 @@
 //! the shape only bounds a medium).
 
 use crate::error::MitsubaError;
-use crate::plugin::Plugin;
+use crate::plugin::{Colour, Plugin};
 use voltrace_scene::desc::{DistributionDesc, MaterialDesc, Spectrum};
 
 /// What a BSDF becomes.
@@ -27,12 +27,21 @@ pub(crate) enum Bsdf {
 pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
     let kind = p.kind()?;
     let out = match kind {
-        "diffuse" => Bsdf::Surface {
-            material: MaterialDesc::Diffuse {
-                albedo: Some(Spectrum::Rgb(p.rgb_or("reflectance", [0.5; 3], false)?)),
-            },
-            two_sided: false,
-        },
+        "diffuse" => {
+            let (albedo, texture) = match p.colour("reflectance", false)? {
+                None => (Some(Spectrum::Rgb([0.5; 3])), None),
+                Some(Colour::Rgb(c)) => (Some(Spectrum::Rgb(c)), None),
+                Some(Colour::Texture(t)) => (None, Some(super::texture::texture(t)?)),
+            };
+            Bsdf::Surface {
+                material: MaterialDesc::Diffuse {
+                    albedo,
+                    texture,
+                    one_sided: true,
+                },
+                two_sided: false,
+            }
+        }
         "twosided" => {
             let mut inner = p.objects("bsdf");
             let (Some(b), None) = (inner.next(), inner.next()) else {
@@ -82,9 +91,13 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                     albedo: specular,
                     alpha: alpha.map(|a| a.0),
                     distribution: alpha.map(|a| a.1),
+                    one_sided: true,
                 }
             } else if material == "none" {
-                MaterialDesc::Mirror { albedo: specular }
+                MaterialDesc::Mirror {
+                    albedo: specular,
+                    one_sided: true,
+                }
             } else {
                 if voltrace_geometry::named_conductor(material).is_none() {
                     let names: Vec<&str> =
@@ -101,6 +114,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                     albedo: specular,
                     alpha: alpha.map(|a| a.0),
                     distribution: alpha.map(|a| a.1),
+                    one_sided: true,
                 }
             };
             Bsdf::Surface {
@@ -154,6 +168,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                     alpha: alpha.map(|a| a.0),
                     distribution: alpha.map(|a| a.1),
                     nonlinear: p.boolean("nonlinear")?,
+                    one_sided: true,
                 },
                 two_sided: false,
             }
@@ -167,7 +182,17 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
         }
     };
     p.finish()?;
-    Ok(out)
+    // Mitsuba's opaque BSDFs shade their front only, unless wrapped in twosided.
+    Ok(match out {
+        Bsdf::Surface {
+            material,
+            two_sided,
+        } => Bsdf::Surface {
+            material: material.with_one_sided(!two_sided),
+            two_sided,
+        },
+        Bsdf::Null => Bsdf::Null,
+    })
 }
 
 /// A rough BSDF's `alpha` (default 0.1) and `distribution` (default beckmann), as

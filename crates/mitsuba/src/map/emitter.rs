@@ -1,9 +1,9 @@
 //! Emitters: `constant` (voltrace's uniform sky), `envmap` (its lat-long map: the same
 //! frame, local +y up), `directional` (the sun: voltrace's direction points toward the
-//! light, Mitsuba's along the light), `point` and `spot`. voltrace looks an
-//! environment map up texel by texel where Mitsuba interpolates bilinearly: the same
-//! light, a smoother image of a small map (docs/MITSUBA.md). Units are the same: radiance,
-//! irradiance and intensity. `area` emitters belong to shapes (shape.rs).
+//! light, Mitsuba's along the light), `point` and `spot`. Both renderers
+//! interpolate an environment map bilinearly between the same texel centres
+//! (u = (x + 1/2) / W, v = y / (H - 1)), wrapping in u (docs/MITSUBA.md). Units are the
+//! same: radiance, irradiance and intensity. `area` emitters belong to shapes (shape.rs).
 
 use super::{f32x3, Mapper};
 use crate::error::MitsubaError;

@@ -1,8 +1,10 @@
 //! Media inside a cube: `homogeneous` (sigma_t times `scale`, albedo) as voltrace's
 //! analytic medium over the cube's box, `heterogeneous` with a `gridvolume` (.vol) or
 //! `constvolume` sigma_t (times `scale`, voltrace's kappa) over the volume's box, its
-//! albedo a constant or a one-channel grid over the same box; phase functions
-//! `isotropic`, `hg` (the same g: positive forward) and `rayleigh`.
+//! albedo a constant or a one-channel (grey) or three-channel (RGB, trilinear per
+//! channel) grid over the same box; phase functions `isotropic`, `hg` (the same g:
+//! positive forward) and `rayleigh`. A sigma_t grid of three channels is an error:
+//! voltrace's extinction is grey.
 //!
 //! Mitsuba's heterogeneous medium exists where the shape's interior and the sigma_t
 //! volume's box overlap (its bounding box is the volume's: `[0, 1]^3` under the
@@ -195,6 +197,9 @@ enum Source {
 
 struct Volume {
     source: Source,
+    /// A gridvolume's channel count, where its file's header can be read (else the
+    /// build reports the file).
+    channels: Option<i32>,
     to_world: DMat4,
     lo: DVec3,
     hi: DVec3,
@@ -209,6 +214,7 @@ fn volume(p: &Plugin, name: &str) -> Result<Volume, MitsubaError> {
         None if name == "sigma_t" => {
             return Ok(Volume {
                 source: Source::Constant(1.0),
+                channels: None,
                 to_world: DMat4::IDENTITY,
                 lo: unit.0,
                 hi: unit.1,
@@ -225,6 +231,7 @@ fn volume(p: &Plugin, name: &str) -> Result<Volume, MitsubaError> {
             };
             return Ok(Volume {
                 source,
+                channels: None,
                 to_world: DMat4::IDENTITY,
                 lo: unit.0,
                 hi: unit.1,
@@ -250,6 +257,7 @@ fn volume(p: &Plugin, name: &str) -> Result<Volume, MitsubaError> {
             };
             Volume {
                 source,
+                channels: None,
                 to_world,
                 lo: unit.0,
                 hi: unit.1,
@@ -279,6 +287,7 @@ fn volume(p: &Plugin, name: &str) -> Result<Volume, MitsubaError> {
                 unit
             };
             Volume {
+                channels: vol_channels(&file),
                 source: Source::File(file.to_string_lossy().into_owned()),
                 to_world,
                 lo,
@@ -299,8 +308,29 @@ fn volume(p: &Plugin, name: &str) -> Result<Volume, MitsubaError> {
                 "sigma_t {c:?}: voltrace's extinction is the same in every channel"
             )));
         }
+        if let Some(c) = out.channels.filter(|&c| c != 1) {
+            return Err(out.at.error(format!(
+                "sigma_t: a {c}-channel .vol: voltrace's extinction is the same in every \
+                 channel (give a one-channel grid)"
+            )));
+        }
+    } else if let Some(c) = out.channels.filter(|&c| c != 1 && c != 3) {
+        return Err(out.at.error(format!(
+            "{name}: a {c}-channel .vol: an albedo grid has one channel (grey) or three (RGB)"
+        )));
     }
     Ok(out)
+}
+
+/// The channel count a .vol file's header declares; `None` where the file or its
+/// header cannot be read (voltrace's build then says why, naming the file).
+fn vol_channels(path: &std::path::Path) -> Option<i32> {
+    use std::io::Read;
+    let mut head = [0u8; 24];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .ok()?;
+    (&head[..3] == b"VOL").then(|| i32::from_le_bytes(head[20..24].try_into().unwrap()))
 }
 
 /// The box a .vol file's header declares.

@@ -8,6 +8,7 @@ mod emitter;
 mod medium;
 mod sensor;
 mod shape;
+mod texture;
 
 use crate::error::{At, MitsubaError};
 use crate::plugin::{Ids, Plugin};

@@ -26,6 +26,8 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         None => Bsdf::Surface {
             material: MaterialDesc::Diffuse {
                 albedo: Some(Spectrum::Scalar(0.5)),
+                texture: None,
+                one_sided: true,
             },
             two_sided: false,
         },
@@ -91,32 +93,20 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         super::medium::medium(interior, &to_world, at, m)?;
         m.uses_media = true;
     }
-    let Bsdf::Surface {
-        material,
-        two_sided,
-    } = surface
-    else {
+    let Bsdf::Surface { material, .. } = surface else {
         if emission.is_some() {
             return Err(p.error("an emitting shape with a null bsdf is not supported"));
         }
         // A null surface draws nothing: it bounds its medium (or nothing at all).
         return p.finish();
     };
-    let open = matches!(kind, "rectangle" | "disk");
-    let opaque = matches!(
+    let textured = matches!(
         material,
-        MaterialDesc::Diffuse { .. }
-            | MaterialDesc::Mirror { .. }
-            | MaterialDesc::Conductor { .. }
-            | MaterialDesc::Plastic { .. }
+        MaterialDesc::Diffuse {
+            texture: Some(_),
+            ..
+        }
     );
-    if open && !two_sided && opaque {
-        return Err(p.error(format!(
-            "a one-sided opaque bsdf on a {kind}: Mitsuba's is black seen from behind, \
-             voltrace's opaque materials shade both sides; wrap the bsdf in <bsdf \
-             type=\"twosided\">"
-        )));
-    }
     let normal_of = |local: DVec3| {
         let n = DMat3::from_mat4(to_world).inverse().transpose() * local;
         n.normalize()
@@ -125,9 +115,17 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         "sphere" => {
             let c = p.vector("center")?.unwrap_or(DVec3::ZERO);
             let r = p.float_or("radius", 1.0)?;
-            let (s, _, _) = crate::transform::split_trs(&to_world)
+            let (s, rotation, _) = crate::transform::split_trs(&to_world)
                 .filter(|(s, _, _)| (s.abs().max_element() - s.abs().min_element()) < 1e-6 * s.abs().max_element())
                 .ok_or_else(|| at.error("a sphere's to_world must scale uniformly"))?;
+            // voltrace's sphere coordinates are about the world's +z.
+            let turned = rotation.w.abs() < 1.0 - 1e-9 || s.min_element() < 0.0;
+            if textured && turned {
+                return Err(at.error(
+                    "a textured sphere with a rotating or mirroring to_world is not supported yet \
+                     (voltrace's sphere coordinates are about the world's +z)",
+                ));
+            }
             SurfaceDesc::Sphere {
                 center: f32x3(to_world.transform_point3(c)),
                 radius: (r * s.x.abs()) as f32,
@@ -141,6 +139,11 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             let mut v = to_world.transform_vector3(DVec3::Y);
             let n = normal_of(DVec3::Z);
             if u.cross(v).dot(n) < 0.0 {
+                if textured {
+                    return Err(at.error(
+                        "a textured rectangle or disk with a mirroring to_world is not supported yet",
+                    ));
+                }
                 std::mem::swap(&mut u, &mut v);
             }
             if kind == "rectangle" {

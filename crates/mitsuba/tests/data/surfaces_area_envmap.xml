@@ -3,7 +3,7 @@
      light, an environment map, and a homogeneous fog box floating over the floor (a
      Mitsuba medium is known by its boundary: a box touching or crossing the floor
      would leave Mitsuba's rays from the floor outside it). The camera sees the floor
-     only, not the sky: voltrace looks the map up texel by texel, Mitsuba bilinearly.
+     and the objects, the map only in reflections (envmap_direct.xml shows it).
      References: crates/mitsuba/tests/make_refs.py. -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>

@@ -413,14 +413,18 @@ impl PathTracer {
                     last_vertex = p;
                 }
                 Err(hit) => {
-                    let Some(material) = scene.surfaces.materials.get(hit.surface as usize) else {
+                    let Some(material) = scene.surfaces.material_at(&hit) else {
                         break;
                     };
+                    // The back of a one-sided surface reflects nothing.
+                    if scene.surfaces.seen_from_behind(&hit, wo) {
+                        break;
+                    }
                     // Thin glass: transmitted (with probability 1 - R') the path goes on
                     // undeflected as if the pane were not there, keeping its last
                     // event's density and weights, the estimator light sampling's
                     // shadow rays use; reflected, it is a mirror bounce.
-                    if let Material::ThinGlass { .. } = material {
+                    if let Material::ThinGlass { .. } = *material {
                         let t = material.thin_transmission(ray.d, hit.shading_n);
                         let pt = 1.0
                             - material.specular_lobes(wo, hit.shading_n)[0]
@@ -489,7 +493,7 @@ impl PathTracer {
                             break;
                         }
                     }
-                    let bs = match material {
+                    let bs = match *material {
                         // The transmission was taken above: here the pane reflects.
                         Material::ThinGlass { .. } => {
                             material.specular_lobes(wo, n)[0].map(|r| BsdfSample {

@@ -296,9 +296,12 @@ impl<'a> EyeRays<'a> {
             .seen
             .area_light(hit.surface)
             .map_or(Vec3::ZERO, |a| a.radiance_toward(hit.n, wo));
-        let Some(material) = scene.surfaces.materials.get(hit.surface as usize) else {
+        let Some(material) = scene.surfaces.material_at(hit) else {
             return emitted;
         };
+        if scene.surfaces.seen_from_behind(hit, wo) {
+            return emitted;
+        }
         let n = hit.shading_n;
         let mut l = emitted;
         // Delta lobes (mirrors, glass, a smooth coating): followed, by Whitted recursion.

@@ -30,6 +30,7 @@ fn floor_scene(light: AreaLight, x: f32, eye: f32, view: f32) -> Scene {
         }
         voltrace_media::AreaShape::Triangles { triangles, .. } => {
             let mesh = TriangleMesh {
+                texcoords: Vec::new(),
                 positions: triangles.iter().flatten().copied().collect(),
                 normals: Vec::new(),
                 indices: (0..3 * triangles.len() as u32).collect(),
@@ -58,6 +59,7 @@ fn floor_scene(light: AreaLight, x: f32, eye: f32, view: f32) -> Scene {
                 },
                 black,
             ],
+            ..Default::default()
         },
     }
 }
@@ -242,6 +244,7 @@ fn a_spot_lights_its_cone_and_falls_off_at_its_edge() {
                 materials: vec![Material::Diffuse {
                     albedo: Vec3::splat(ALBEDO),
                 }],
+                ..Default::default()
             },
         };
         let c = t.cos();

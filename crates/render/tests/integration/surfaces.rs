@@ -86,6 +86,7 @@ fn surfaces(build: impl FnOnce(&mut GeometryBuilder), materials: Vec<Material>) 
     Surfaces {
         geometry: b.build(),
         materials,
+        ..Default::default()
     }
 }
 

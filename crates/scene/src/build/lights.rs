@@ -209,7 +209,7 @@ fn unit(src: &Source, key: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
 }
 
 /// The RGB texels of an OpenEXR or Radiance .hdr image: (width, height, RGB).
-fn read_image(path: &Path) -> Result<(usize, usize, Vec<f32>), String> {
+pub(super) fn read_image(path: &Path) -> Result<(usize, usize, Vec<f32>), String> {
     if !path.exists() {
         return Err(format!("{}: no such file", path.display()));
     }

@@ -1,7 +1,8 @@
-//! `[[medium]]`: a grid medium (a density source, optional albedo, emission and
-//! temperature grids, a placement) or an analytic one (homogeneous, height fog).
+//! `[[medium]]`: a grid medium (a density source, optional albedo (grey or RGB),
+//! emission and temperature grids, a placement) or an analytic one (homogeneous,
+//! height fog).
 
-use super::density::{density, Fill, GridSource};
+use super::density::{albedo_density, density, Fill, GridSource};
 use super::transform::{split_scale, transform};
 use crate::checks::{colour, finite, non_negative, vec3};
 use crate::desc::{BoundsDesc, DensityDesc, InterpolationDesc, MediumDesc, PhaseDesc, Spectrum};
@@ -93,7 +94,15 @@ pub(crate) fn medium(
             key,
         )))
     };
-    let albedo_grid = side_grid(&m.albedo_grid, "albedo_grid")?;
+    let albedo_grid = m
+        .albedo_grid
+        .as_ref()
+        .map(|d| {
+            let key = format!("{at}.albedo_grid");
+            let fill = Fill::Side(&box_desc, vdb.as_ref());
+            albedo_density(d, fill, src, &key, &format!("{at}.bounds"), base).map(|g| (g, key))
+        })
+        .transpose()?;
     let emission_grid = side_grid(&m.emission_grid, "emission_grid")?.map(|(g, _)| g);
     let temperature = side_grid(&m.temperature_grid, "temperature_grid")?;
     if temperature.is_some() && (m.emission.is_some() || emission_grid.is_some()) {
@@ -261,10 +270,53 @@ mod tests {
     use crate::build::tests::{desc_of, source, MINIMAL};
 
     fn medium_of(table: &str) -> Result<Medium, String> {
+        medium_in(table, Path::new("."))
+    }
+
+    /// [`medium_of`], files read from `base`.
+    fn medium_in(table: &str, base: &Path) -> Result<Medium, String> {
         let text = format!("{MINIMAL}[[medium]]\n{table}\n");
         let desc = desc_of(&text);
-        medium(&desc.media[0], &source(&text), "medium[0]", Path::new("."))
-            .map_err(|e| e.to_string())
+        medium(&desc.media[0], &source(&text), "medium[0]", base).map_err(|e| e.to_string())
+    }
+
+    /// An RGB albedo grid from a 3-channel .vol fills the density's box (not the
+    /// file's unit cube) and multiplies the albedo channel by channel.
+    #[test]
+    fn a_three_channel_vol_albedo_grid_is_rgb() {
+        let dir = tempfile::tempdir().unwrap();
+        // 2 x 1 x 1 voxels: red rises along x, green falls, blue stays
+        let values = [0.2f32, 0.9, 0.5, 0.8, 0.1, 0.5];
+        let mut bytes = b"VOL\x03".to_vec();
+        for v in [1i32, 2, 1, 1, 3] {
+            bytes.extend(v.to_le_bytes());
+        }
+        for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0].into_iter().chain(values) {
+            bytes.extend(v.to_le_bytes());
+        }
+        std::fs::write(dir.path().join("a.vol"), &bytes).unwrap();
+        let table = "albedo = [1, 0.5, 1]\ndensity = { type = \"constant\" }\nbounds = { min = [0, 0, 0], max = [2, 1, 1] }\nalbedo_grid = { type = \"vol\", file = \"a.vol\" }";
+        let m = medium_in(table, dir.path()).unwrap();
+        let g = m.as_grid().unwrap();
+        let a = g.albedo_grid.as_ref().unwrap();
+        assert_eq!((a.channels(), a.bounds()), (3, g.density.bounds()));
+        // At the voxel centres (x = 0.5 and 1.5) and halfway between them
+        let at = |x: f32| m.albedo_at(Vec3::new(x, 0.5, 0.5));
+        for (x, want) in [
+            (0.5, Vec3::new(0.2, 0.5 * 0.9, 0.5)),
+            (1.5, Vec3::new(0.8, 0.5 * 0.1, 0.5)),
+            (1.0, Vec3::new(0.5, 0.5 * 0.5, 0.5)),
+        ] {
+            assert!((at(x) - want).abs().max_element() < 1e-6, "{x}: {}", at(x));
+        }
+        // A channel above 1 is an error at the key
+        bytes[48 + 4 * 5..].copy_from_slice(&1.5f32.to_le_bytes());
+        std::fs::write(dir.path().join("a.vol"), &bytes).unwrap();
+        let e = medium_in(table, dir.path()).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:8: medium[0].albedo_grid: the albedo grid reaches 1.5"),
+            "{e}"
+        );
     }
 
     /// The phase function of a constant grid medium with `phase = {table}`, files
@@ -279,6 +331,46 @@ mod tests {
             panic!("a grid medium")
         };
         Ok(g.phase)
+    }
+
+    /// Every integrator that takes an albedo grid takes an RGB one, through the same
+    /// lookup: albedo 1 times a one-voxel RGB grid renders exactly as that RGB albedo.
+    #[test]
+    fn every_integrator_renders_an_rgb_albedo_grid_as_that_albedo() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut bytes = b"VOL\x03".to_vec();
+        for v in [1i32, 1, 1, 1, 3] {
+            bytes.extend(v.to_le_bytes());
+        }
+        for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0, 0.5, 0.8, 0.3] {
+            bytes.extend(v.to_le_bytes());
+        }
+        std::fs::write(dir.path().join("a.vol"), &bytes).unwrap();
+        let render = |integrator: &str, albedo: &str| {
+            let text = format!(
+                "{MINIMAL}[render]\nwidth = 8\nheight = 8\nspp = 2\nintegrator = \"{integrator}\"\n\
+                 [[light]]\ntype = \"point\"\nposition = [1.5, -1, 1.5]\nintensity = 4\n\
+                 [[medium]]\nkappa = 6\ndensity = {{ type = \"noise\", dims = [8, 8, 8], seed = 3 }}\n{albedo}\n"
+            );
+            let loaded = crate::build::build(&desc_of(&text), &source(&text), dir.path())
+                .unwrap_or_else(|e| panic!("{e}"));
+            let film = loaded
+                .integrator
+                .render(&loaded.scene, &loaded.settings, &|_| {})
+                .unwrap();
+            film.rgb
+        };
+        for integrator in ["path", "single_scatter", "p1"] {
+            let gridded = render(
+                integrator,
+                "albedo = 1\nalbedo_grid = { type = \"vol\", file = \"a.vol\" }",
+            );
+            let plain = render(integrator, "albedo = [0.5, 0.8, 0.3]");
+            assert!(gridded == plain, "{integrator}");
+            // Not the grey albedo of any one channel
+            let grey = render(integrator, "albedo = 0.5");
+            assert!(gridded != grey, "{integrator}");
+        }
     }
 
     #[test]

@@ -8,6 +8,7 @@ mod media;
 mod p1;
 mod settings;
 mod surfaces;
+mod textures;
 mod transform;
 mod vdb;
 

@@ -1,11 +1,12 @@
 //! `[[surface]]` tables into [`Surfaces`]: shapes (sphere, plane, box, OBJ mesh,
 //! generated terrain), one material each, gathered into one BVH.
 
+use super::textures::{texture, BitmapCache};
 use super::transform::transform;
 use crate::checks::{colour, finite, vec3};
 use crate::desc::{DistributionDesc, MaterialDesc, SceneDesc, Spectrum, SurfaceDesc};
 use crate::error::{SceneError, Source};
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, Vec2, Vec3};
 use std::path::Path;
 use std::sync::Arc;
 use voltrace_geometry::{
@@ -28,10 +29,37 @@ pub(crate) fn surfaces(
 ) -> Result<(Surfaces, Vec<Light>), SceneError> {
     let mut builder = GeometryBuilder::default();
     let mut materials = Vec::with_capacity(desc.surfaces.len());
+    let mut textures = Vec::with_capacity(desc.surfaces.len());
+    let mut one_sided = Vec::with_capacity(desc.surfaces.len());
+    let mut bitmaps = BitmapCache::default();
     let mut lights = Vec::new();
     for (i, s) in desc.surfaces.iter().enumerate() {
         let at = format!("surface[{i}]");
         materials.push(material(s.material(), src, &format!("{at}.material"))?);
+        one_sided.push(s.material().one_sided());
+        textures.push(match s.material() {
+            MaterialDesc::Diffuse {
+                texture: Some(t),
+                albedo,
+                ..
+            } => {
+                let key = format!("{at}.material.texture");
+                if albedo.is_some() {
+                    return Err(src.error(&key, "give either an albedo or a texture, not both"));
+                }
+                if !matches!(
+                    s,
+                    SurfaceDesc::Sphere { .. } | SurfaceDesc::Rectangle { .. } | SurfaceDesc::Mesh { .. }
+                ) {
+                    return Err(src.error(
+                        &key,
+                        "a texture needs surface coordinates: spheres, rectangles and meshes have them",
+                    ));
+                }
+                Some(texture(t, src, &key, base, &mut bitmaps)?)
+            }
+            _ => None,
+        });
         let triangles = shape(s, src, &at, base, i as u32, &mut builder)?;
         if let Some(light) = area_light(s, src, &at, i as u32, triangles)? {
             lights.push(Light::Area(Arc::new(light)));
@@ -41,6 +69,8 @@ pub(crate) fn surfaces(
         Surfaces {
             geometry: builder.build(),
             materials,
+            textures,
+            one_sided,
         },
         lights,
     ))
@@ -142,10 +172,10 @@ fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneE
             .map_err(|e| src.error(&format!("{at}.alpha"), e))
     };
     match m {
-        MaterialDesc::Diffuse { albedo } => Ok(Material::Diffuse {
+        MaterialDesc::Diffuse { albedo, .. } => Ok(Material::Diffuse {
             albedo: unit("albedo", *albedo, 0.8)?,
         }),
-        MaterialDesc::Mirror { albedo } => Ok(Material::Mirror {
+        MaterialDesc::Mirror { albedo, .. } => Ok(Material::Mirror {
             reflectance: unit("albedo", *albedo, 1.0)?,
         }),
         MaterialDesc::Glass {
@@ -175,6 +205,7 @@ fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneE
             albedo,
             alpha,
             distribution,
+            ..
         } => {
             let (eta, k) = match (name, eta, k) {
                 (Some(name), None, None) => named_conductor(name).ok_or_else(|| {
@@ -216,6 +247,7 @@ fn material(m: &MaterialDesc, src: &Source, at: &str) -> Result<Material, SceneE
             alpha,
             distribution,
             nonlinear,
+            ..
         } => Ok(Material::Plastic(Plastic::new(
             unit("albedo", *albedo, 0.5)?,
             unit("specular", *specular, 1.0)?,
@@ -263,7 +295,16 @@ fn shape(
                 [corners[0], corners[1], corners[2]],
                 [corners[0], corners[2], corners[3]],
             ];
-            add_triangles(b, &triangles, surface).map_err(|e| invalid("u", e))?;
+            // (u, v) from the corner c - u - v along u and v, as Mitsuba's rectangle.
+            let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+            let mesh = TriangleMesh {
+                positions: corners.to_vec(),
+                normals: Vec::new(),
+                texcoords: uv.to_vec(),
+                indices: vec![0, 1, 2, 0, 2, 3],
+            };
+            b.mesh(&mesh, &Affine3A::IDENTITY, surface)
+                .map_err(|e| invalid("u", e))?;
             Ok(triangles)
         }
         SurfaceDesc::Disk {
@@ -391,6 +432,7 @@ fn add_triangles(
     surface: u32,
 ) -> Result<(), voltrace_geometry::GeometryError> {
     let mesh = TriangleMesh {
+        texcoords: Vec::new(),
         positions: triangles.iter().flatten().copied().collect(),
         normals: Vec::new(),
         indices: (0..3 * triangles.len() as u32).collect(),
@@ -591,6 +633,72 @@ mod tests {
     }
 
     #[test]
+    fn textures_build_where_surfaces_have_coordinates() {
+        let dir = tempfile::tempdir().unwrap();
+        // A 2 x 1 PNG: sRGB 188 (linear 0.5) and 255.
+        let png = dir.path().join("t.png");
+        image::RgbImage::from_raw(2, 1, vec![188, 188, 188, 255, 0, 0])
+            .unwrap()
+            .save(&png)
+            .unwrap();
+        let base = dir.path();
+        let build = |tables: &str| -> Result<Surfaces, String> {
+            let text = format!("{MINIMAL}{tables}\n");
+            surfaces(&desc_of(&text), &source(&text), base)
+                .map(|(s, _)| s)
+                .map_err(|e| e.to_string())
+        };
+        let s = build(
+            "[[surface]]\ntype = \"rectangle\"\ncenter = [0, 0, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\n\
+             material = { type = \"diffuse\", texture = { type = \"bitmap\", file = \"t.png\", filter = \"nearest\" } }\n\
+             [[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 5]\n\
+             material = { type = \"diffuse\", texture = { type = \"checkerboard\", to_uv = [[2, 0, 0], [0, 2, 0]] } }",
+        )
+        .unwrap();
+        // The rectangle's corner c - u - v is (0, 0): (0.25, 0.5) is the first texel,
+        // decoded from sRGB; (0.75, 0.5) the second, red.
+        let down = |x: f32, y: f32| voltrace_core::Ray::new(Vec3::new(x, y, 1.0), Vec3::NEG_Z);
+        let hit = s.geometry.intersect(&down(-0.5, 0.0), 10.0).unwrap();
+        let albedo = |hit| match *s.material_at(&hit).unwrap() {
+            Material::Diffuse { albedo } => albedo,
+            ref m => panic!("{m:?}"),
+        };
+        assert!(
+            (albedo(hit) - Vec3::splat(0.5029)).abs().max_element() < 1e-3,
+            "{}",
+            albedo(hit)
+        );
+        let hit = s.geometry.intersect(&down(0.5, 0.0), 10.0).unwrap();
+        assert_eq!(albedo(hit), Vec3::X);
+        // The sphere's checkerboard: Mitsuba's default colours 0.4 and 0.2.
+        // At (1, 0, 5): (u, v) = (0, 1/2), scaled to (0, 1): colour 0.
+        let ray = voltrace_core::Ray::new(Vec3::new(3.0, 0.0, 5.0), Vec3::NEG_X);
+        let hit = s.geometry.intersect(&ray, 10.0).unwrap();
+        assert_eq!(albedo(hit), Vec3::splat(0.4));
+        for (tables, want) in [
+            (
+                "[[surface]]\ntype = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"diffuse\", texture = { type = \"checkerboard\" } }",
+                "surface[0].material.texture: a texture needs surface coordinates",
+            ),
+            (
+                "[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nmaterial = { type = \"diffuse\", albedo = 0.5, texture = { type = \"checkerboard\" } }",
+                "surface[0].material.texture: give either an albedo or a texture, not both",
+            ),
+            (
+                "[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nmaterial = { type = \"diffuse\", texture = { type = \"bitmap\", file = \"none.png\" } }",
+                "surface[0].material.texture.file: ",
+            ),
+            (
+                "[[surface]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nmaterial = { type = \"diffuse\", texture = { type = \"checkerboard\", color0 = 2 } }",
+                "surface[0].material.texture.color0: ",
+            ),
+        ] {
+            let e = build(tables).unwrap_err();
+            assert!(e.contains(want), "{e}");
+        }
+    }
+
+    #[test]
     fn mistakes_name_their_key_and_line() {
         for (table, want) in [
             ("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1", "s.toml:7: surface[0].radius: "),
@@ -610,7 +718,7 @@ mod tests {
             ("type = \"sphere\"", "s.toml:4: surface[0]: missing field `center`"),
             ("type = \"sphere\"\ncenter = [0, 0, 0]\nmin = [0, 0, 0]", "s.toml:7: surface[0].min: unknown field `min`, expected one of `center`, `radius`, `material`, `emission`"),
             ("type = \"cone\"", "s.toml:5: surface[0].type: unknown variant `cone`, expected one of `sphere`, `rectangle`, `disk`, `plane`, `box`, `mesh`, `terrain`"),
-            ("type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"diffuse\", ior = 2 }", "s.toml:8: surface[0].material.ior: unknown field `ior`, expected `albedo`"),
+            ("type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = { type = \"diffuse\", ior = 2 }", "s.toml:8: surface[0].material.ior: unknown field `ior`, expected one of `albedo`, `texture`, `one_sided`"),
             ("type = \"mesh\"", "s.toml:4: surface[0]: missing field `file`"),
         ] {
             let text = format!("{MINIMAL}[[surface]]\n{table}\n");

@@ -19,7 +19,9 @@ pub struct MediumDesc {
     pub phase: PhaseDesc,
     /// Where the density comes from.
     pub density: DensityDesc,
-    /// Optional per-voxel albedo factor in [0, 1], any density source, over the same box.
+    /// Optional per-voxel albedo factor in [0, 1], any density source, over the same box;
+    /// RGB (trilinear per channel) from a 3-channel `.vol` or an `.npy` of shape
+    /// `(nz, ny, nx, 3)`.
     pub albedo_grid: Option<DensityDesc>,
     /// Emitted radiance Le (scalar or RGB): the medium emits sigma_a Le. Default 0.
     pub emission: Option<Spectrum>,

@@ -19,7 +19,10 @@ pub use density::{DensityDesc, EnvelopeDesc, FileDensity, Layout, NoiseDesc, Par
 pub use lights::LightDesc;
 pub use media::{DetailDesc, InterpolationDesc, MediumDesc, PhaseDesc};
 pub use render::{FilterDesc, OutputDesc, RenderDesc, ToneCurve};
-pub use surfaces::{DistributionDesc, MaterialDesc, SurfaceDesc, TerrainDesc};
+pub use surfaces::{
+    DistributionDesc, MaterialDesc, SurfaceDesc, TerrainDesc, TextureDesc, TextureFilterDesc,
+    WrapDesc,
+};
 
 use serde::Deserialize;
 

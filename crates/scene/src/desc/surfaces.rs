@@ -152,11 +152,22 @@ pub enum MaterialDesc {
     Diffuse {
         /// Albedo in [0, 1]. Default 0.8.
         albedo: Option<Spectrum>,
+        /// An albedo that varies over the surface, instead of `albedo` (spheres,
+        /// rectangles and meshes, which have surface coordinates).
+        texture: Option<TextureDesc>,
+        /// Black seen from behind its shading normal, as Mitsuba's BSDFs are unless
+        /// wrapped in `twosided`. Default false: both sides shade alike.
+        #[serde(default)]
+        one_sided: bool,
     },
     /// `"mirror"`.
     Mirror {
         /// Reflectance in [0, 1]. Default 1.
         albedo: Option<Spectrum>,
+        /// Black seen from behind its shading normal, as Mitsuba's BSDFs are unless
+        /// wrapped in `twosided`. Default false: both sides shade alike.
+        #[serde(default)]
+        one_sided: bool,
     },
     /// `"conductor"`: a metal's Fresnel reflectance from its complex index of
     /// refraction, smooth or rough.
@@ -175,6 +186,10 @@ pub enum MaterialDesc {
         alpha: Option<f32>,
         /// The microfacet distribution. Default `"ggx"`.
         distribution: Option<DistributionDesc>,
+        /// Black seen from behind its shading normal, as Mitsuba's BSDFs are unless
+        /// wrapped in `twosided`. Default false: both sides shade alike.
+        #[serde(default)]
+        one_sided: bool,
     },
     /// `"glass"`: a dielectric interface, smooth or rough.
     Glass {
@@ -209,7 +224,65 @@ pub enum MaterialDesc {
         distribution: Option<DistributionDesc>,
         /// Whether the bounces under the coating deepen the colour. Default false.
         nonlinear: Option<bool>,
+        /// Black seen from behind its shading normal, as Mitsuba's BSDFs are unless
+        /// wrapped in `twosided`. Default false: both sides shade alike.
+        #[serde(default)]
+        one_sided: bool,
     },
+}
+
+/// `texture = { type = ..., ... }`: a colour over a surface, by its (u, v).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(remote = "Self", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TextureDesc {
+    /// `"checkerboard"`: `color0` where the fractional parts of u and v lie on the same
+    /// side of 1/2, `color1` elsewhere (Mitsuba's).
+    Checkerboard {
+        /// In [0, 1]. Default 0.4.
+        color0: Option<Spectrum>,
+        /// In [0, 1]. Default 0.2.
+        color1: Option<Spectrum>,
+        /// Surface (u, v) to texture coordinates: two rows `[a, b, c]`, `[d, e, f]`
+        /// (u' = a u + b v + c, v' = d u + e v + f). Default the identity.
+        to_uv: Option<[[f32; 3]; 2]>,
+    },
+    /// `"bitmap"`: an image (PNG, 8 or 16 bits, sRGB-decoded unless `raw`; EXR or
+    /// .hdr, linear), row 0 at v = 0 (the image's top).
+    Bitmap {
+        /// The image, relative to the scene file.
+        file: String,
+        /// `"bilinear"` (default) or `"nearest"`.
+        filter: Option<TextureFilterDesc>,
+        /// `"repeat"` (default), `"mirror"` or `"clamp"`.
+        wrap: Option<WrapDesc>,
+        /// Take a PNG's values as they are stored (no sRGB decoding). Default false.
+        raw: Option<bool>,
+        /// As the checkerboard's.
+        to_uv: Option<[[f32; 3]; 2]>,
+    },
+}
+voltrace_toml::impl_by_type!(TextureDesc);
+
+/// `filter = "bilinear" | "nearest"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TextureFilterDesc {
+    /// The mix of the four nearest texel centres.
+    Bilinear,
+    /// The texel the point falls in.
+    Nearest,
+}
+
+/// `wrap = "repeat" | "mirror" | "clamp"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WrapDesc {
+    /// Tiled.
+    Repeat,
+    /// Tiled, every other tile mirrored.
+    Mirror,
+    /// The edge texels extended.
+    Clamp,
 }
 
 /// `distribution = "ggx" | "beckmann"`: a rough material's microfacet normals.
@@ -224,8 +297,37 @@ pub enum DistributionDesc {
 
 voltrace_toml::impl_by_type!(MaterialDesc);
 
+impl MaterialDesc {
+    /// Whether it is black seen from behind (`one_sided` of an opaque material).
+    pub fn one_sided(&self) -> bool {
+        match self {
+            Self::Diffuse { one_sided, .. }
+            | Self::Mirror { one_sided, .. }
+            | Self::Conductor { one_sided, .. }
+            | Self::Plastic { one_sided, .. } => *one_sided,
+            Self::Glass { .. } | Self::ThinGlass { .. } => false,
+        }
+    }
+
+    /// The same material, one-sided or not (opaque materials; glass is unchanged).
+    pub fn with_one_sided(mut self, value: bool) -> Self {
+        match &mut self {
+            Self::Diffuse { one_sided, .. }
+            | Self::Mirror { one_sided, .. }
+            | Self::Conductor { one_sided, .. }
+            | Self::Plastic { one_sided, .. } => *one_sided = value,
+            Self::Glass { .. } | Self::ThinGlass { .. } => {}
+        }
+        self
+    }
+}
+
 impl Default for MaterialDesc {
     fn default() -> Self {
-        Self::Diffuse { albedo: None }
+        Self::Diffuse {
+            albedo: None,
+            texture: None,
+            one_sided: false,
+        }
     }
 }

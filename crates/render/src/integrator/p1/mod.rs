@@ -690,8 +690,8 @@ fn automatic_dims(grid_scale: f32, m: &GridMedium) -> [usize; 3] {
 /// How the colour channels are solved.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Colour {
-    /// Once, for the channels' mean: grey albedo, no emission and every light of this
-    /// colour (relative to its channels' mean).
+    /// Once, for the channels' mean: grey albedo (and a grey albedo grid, if any), no
+    /// emission and every light of this colour (relative to its channels' mean).
     Shared(Vec3),
     /// Once per RGB channel.
     PerChannel,
@@ -717,6 +717,7 @@ impl Colour {
             .collect();
         let shared = colours.first().copied().unwrap_or(Vec3::ONE);
         if grey(m.albedo)
+            && m.albedo_grid.as_ref().is_none_or(|g| g.channels() == 1)
             && !m.emits()
             && colours
                 .iter()
