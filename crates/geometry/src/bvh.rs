@@ -4,7 +4,7 @@
 //! traversal with a fixed stack.
 
 use crate::shape::{Prim, PrimHit};
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec3A};
 use voltrace_core::{Bounds3, Ray};
 
 /// SAH bins per axis.
@@ -224,11 +224,12 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let inv = ray.d.recip();
+        // The slab test in SIMD lanes (Vec3A: min/max are single instructions, where
+        // Vec3's per-lane f32::min spends three on NaN).
+        let (o, inv) = (Vec3A::from(ray.o), Vec3A::from(ray.d.recip()));
         let slab = |n: &Node, t_max: f32| -> Option<f32> {
-            let t0 = (n.min - ray.o) * inv;
-            let t1 = (n.max - ray.o) * inv;
-            // NaN (0 * inf on a slab face) drops out of min/max: treated as inside.
+            let t0 = (Vec3A::from(n.min) - o) * inv;
+            let t1 = (Vec3A::from(n.max) - o) * inv;
             let near = t0.min(t1).max_element().max(t_min);
             let far = t0.max(t1).min_element().min(t_max);
             (near <= far).then_some(near)
@@ -241,14 +242,17 @@ impl Bvh {
             let n = &self.nodes[node];
             if n.count > 0 {
                 let first = n.offset as usize;
-                for p in &self.prims[first..first + n.count as usize] {
-                    if let Some(h) = p.kind.intersect(ray, t_min, t_max, normals, uvs) {
-                        t_max = h.t;
-                        best = Some((h, p.surface));
+                for (i, p) in self.prims[first..first + n.count as usize].iter().enumerate() {
+                    if let Some((t, b)) = p.kind.hit(ray, t_min, t_max) {
+                        t_max = t;
+                        best = Some((first + i, t, b));
                         if any {
-                            return best;
+                            break;
                         }
                     }
+                }
+                if any && best.is_some() {
+                    break;
                 }
             } else {
                 let (a, b) = (node + 1, n.offset as usize);
@@ -279,7 +283,11 @@ impl Bvh {
             top -= 1;
             node = stack[top] as usize;
         }
-        best
+        // The normals and coordinates of the nearest hit alone.
+        best.map(|(i, t, b)| {
+            let p = &self.prims[i];
+            (p.kind.surface_at(ray, t, b, normals, uvs), p.surface)
+        })
     }
 
     /// Whether the root box is hit at all (cheap early out).

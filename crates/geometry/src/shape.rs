@@ -93,6 +93,15 @@ impl PrimKind {
         normals: &[Vec3],
         uvs: &[Vec2],
     ) -> Option<PrimHit> {
+        self.hit(ray, t_min, t_max)
+            .map(|(t, b)| self.surface_at(ray, t, b, normals, uvs))
+    }
+
+    /// The ray parameter of the nearest hit in `(t_min, t_max)` and, for a triangle,
+    /// its barycentric coordinates (b1, b2): the cheap part of [`intersect`](Self::intersect),
+    /// which the BVH runs on every candidate.
+    #[inline]
+    pub fn hit(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, Vec2)> {
         match *self {
             PrimKind::Sphere { center, radius } => {
                 // |o + t d - c|^2 = r^2 with |d| = 1; the half-b form, stable for far rays.
@@ -110,71 +119,21 @@ impl PrimKind {
                     std::mem::swap(&mut t0, &mut t1);
                 }
                 let t = if t0 > t_min { t0 } else { t1 };
-                if !(t > t_min && t < t_max) {
-                    return None;
-                }
-                let n = (ray.at(t) - center) / radius;
-                let phi = n.y.atan2(n.x);
-                let phi = if phi < 0.0 {
-                    phi + 2.0 * std::f32::consts::PI
-                } else {
-                    phi
-                };
-                let uv = Vec2::new(
-                    phi * (0.5 * std::f32::consts::FRAC_1_PI),
-                    n.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI,
-                );
-                Some(PrimHit {
-                    t,
-                    n,
-                    shading_n: n,
-                    uv,
-                })
+                (t > t_min && t < t_max).then_some((t, Vec2::ZERO))
             }
             PrimKind::Cuboid { min, max } => {
                 let inv = ray.d.recip();
                 let t_lo = (min - ray.o) * inv;
                 let t_hi = (max - ray.o) * inv;
-                let near = t_lo.min(t_hi);
-                let far = t_lo.max(t_hi);
-                let t0 = near.max_element();
-                let t1 = far.min_element();
+                let t0 = t_lo.min(t_hi).max_element();
+                let t1 = t_lo.max(t_hi).min_element();
                 if t0 > t1 {
                     return None;
                 }
-                let (t, face_t) = if t0 > t_min { (t0, near) } else { (t1, far) };
-                if !(t > t_min && t < t_max) {
-                    return None;
-                }
-                // The axis whose slab gives t is the face hit.
-                let axis = if face_t.x == t {
-                    0
-                } else if face_t.y == t {
-                    1
-                } else {
-                    2
-                };
-                let mut n = Vec3::ZERO;
-                let p = ray.at(t);
-                n[axis] = if (p[axis] - min[axis]).abs() < (p[axis] - max[axis]).abs() {
-                    -1.0
-                } else {
-                    1.0
-                };
-                Some(PrimHit {
-                    t,
-                    n,
-                    shading_n: n,
-                    uv: Vec2::ZERO,
-                })
+                let t = if t0 > t_min { t0 } else { t1 };
+                (t > t_min && t < t_max).then_some((t, Vec2::ZERO))
             }
-            PrimKind::Triangle {
-                p0,
-                e1,
-                e2,
-                normals: ni,
-                uvs: ti,
-            } => {
+            PrimKind::Triangle { p0, e1, e2, .. } => {
                 let pvec = ray.d.cross(e2);
                 let det = e1.dot(pvec);
                 if det.abs() < 1e-12 {
@@ -192,9 +151,79 @@ impl PrimKind {
                     return None;
                 }
                 let t = e2.dot(qvec) * inv_det;
-                if !(t > t_min && t < t_max) {
-                    return None;
+                (t > t_min && t < t_max).then_some((t, Vec2::new(u, v)))
+            }
+        }
+    }
+
+    /// The normals and surface coordinates of the hit [`hit`](Self::hit) found at `t`
+    /// (barycentrics `b` for a triangle).
+    #[inline]
+    pub fn surface_at(
+        &self,
+        ray: &Ray,
+        t: f32,
+        b: Vec2,
+        normals: &[Vec3],
+        uvs: &[Vec2],
+    ) -> PrimHit {
+        match *self {
+            PrimKind::Sphere { center, radius } => {
+                let n = (ray.at(t) - center) / radius;
+                let phi = n.y.atan2(n.x);
+                let phi = if phi < 0.0 {
+                    phi + 2.0 * std::f32::consts::PI
+                } else {
+                    phi
+                };
+                let uv = Vec2::new(
+                    phi * (0.5 * std::f32::consts::FRAC_1_PI),
+                    n.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI,
+                );
+                PrimHit {
+                    t,
+                    n,
+                    shading_n: n,
+                    uv,
                 }
+            }
+            PrimKind::Cuboid { min, max } => {
+                // The face whose slab gives t: the axis where t is the entry (or exit)
+                // parameter, the side the point lies nearer.
+                let inv = ray.d.recip();
+                let t_lo = (min - ray.o) * inv;
+                let t_hi = (max - ray.o) * inv;
+                let (near, far) = (t_lo.min(t_hi), t_lo.max(t_hi));
+                let face_t = if near.max_element() == t { near } else { far };
+                let axis = if face_t.x == t {
+                    0
+                } else if face_t.y == t {
+                    1
+                } else {
+                    2
+                };
+                let mut n = Vec3::ZERO;
+                let p = ray.at(t);
+                n[axis] = if (p[axis] - min[axis]).abs() < (p[axis] - max[axis]).abs() {
+                    -1.0
+                } else {
+                    1.0
+                };
+                PrimHit {
+                    t,
+                    n,
+                    shading_n: n,
+                    uv: Vec2::ZERO,
+                }
+            }
+            PrimKind::Triangle {
+                e1,
+                e2,
+                normals: ni,
+                uvs: ti,
+                ..
+            } => {
+                let (u, v) = (b.x, b.y);
                 let n = e1.cross(e2).normalize();
                 let shading_n = if ni == u32::MAX {
                     n
@@ -204,17 +233,17 @@ impl PrimKind {
                     s.try_normalize().unwrap_or(n)
                 };
                 let uv = if ti == u32::MAX {
-                    Vec2::new(u, v)
+                    b
                 } else {
                     let k = ti as usize * 3;
                     (1.0 - u - v) * uvs[k] + u * uvs[k + 1] + v * uvs[k + 2]
                 };
-                Some(PrimHit {
+                PrimHit {
                     t,
                     n,
                     shading_n,
                     uv,
-                })
+                }
             }
         }
     }
