@@ -242,7 +242,10 @@ impl Bvh {
             let n = &self.nodes[node];
             if n.count > 0 {
                 let first = n.offset as usize;
-                for (i, p) in self.prims[first..first + n.count as usize].iter().enumerate() {
+                for (i, p) in self.prims[first..first + n.count as usize]
+                    .iter()
+                    .enumerate()
+                {
                     if let Some((t, b)) = p.kind.hit(ray, t_min, t_max) {
                         t_max = t;
                         best = Some((first + i, t, b));
