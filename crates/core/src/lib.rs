@@ -44,6 +44,7 @@ pub mod input;
 pub mod limits;
 pub mod math;
 pub mod phase;
+pub mod quadrature;
 pub mod rng;
 pub mod stats;
 

@@ -4,6 +4,7 @@
 //! coating's underside returns to the layer beneath, as in Mitsuba's `plastic`).
 
 use glam::Vec3;
+use voltrace_core::quadrature::integrate;
 use voltrace_core::Rgb;
 
 /// Unpolarised Fresnel reflectance of a dielectric interface, for light meeting it at
@@ -67,37 +68,8 @@ pub fn fresnel_diffuse_reflectance(eta_i: f32, eta_t: f32) -> f32 {
     } else {
         0.0
     };
-    let total = critical * critical / 2.0 + gauss_legendre(f, critical, 1.0);
+    let total = critical * critical / 2.0 + integrate(f, critical, 1.0);
     (2.0 * total) as f32
-}
-
-/// int_a^b f by Gauss-Legendre quadrature on 64 nodes (computed by Newton's method on
-/// the Legendre polynomial).
-pub(crate) fn gauss_legendre(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
-    const N: usize = 64;
-    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-    let mut sum = 0.0;
-    for i in 0..N.div_ceil(2) {
-        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (N as f64 + 0.5)).cos();
-        let mut dp = 1.0;
-        for _ in 0..100 {
-            let (mut p0, mut p1) = (1.0, x);
-            for n in 2..=N {
-                let p2 = ((2 * n - 1) as f64 * x * p1 - (n - 1) as f64 * p0) / n as f64;
-                p0 = p1;
-                p1 = p2;
-            }
-            dp = N as f64 * (x * p1 - p0) / (x * x - 1.0);
-            let dx = p1 / dp;
-            x -= dx;
-            if dx.abs() < 1e-15 {
-                break;
-            }
-        }
-        let w = 2.0 / ((1.0 - x * x) * dp * dp);
-        sum += w * (f(mid + half * x) + f(mid - half * x));
-    }
-    sum * half
 }
 
 #[cfg(test)]
@@ -152,8 +124,5 @@ mod tests {
         );
         // Index matched: nothing reflects.
         assert!(fresnel_diffuse_reflectance(1.0, 1.0).abs() < 1e-7);
-        // The quadrature: int_0^1 x^7 = 1/8 exactly; int_0^pi sin = 2.
-        assert!((gauss_legendre(|x| x.powi(7), 0.0, 1.0) - 0.125).abs() < 1e-14);
-        assert!((gauss_legendre(f64::sin, 0.0, std::f64::consts::PI) - 2.0).abs() < 1e-13);
     }
 }

@@ -476,9 +476,9 @@ mod tests {
 #[cfg(test)]
 mod lobe_tests {
     use super::*;
-    use crate::fresnel::gauss_legendre;
     use crate::microfacet::MicrofacetKind;
     use crate::plastic::Plastic;
+    use voltrace_core::quadrature::integrate;
 
     fn mf(kind: MicrofacetKind, alpha: f32) -> Microfacet {
         Microfacet::new(kind, alpha).unwrap()
@@ -582,7 +582,7 @@ mod lobe_tests {
         [0, 1, 2].map(|ch| {
             pieces
                 .windows(2)
-                .map(|w| gauss_legendre(|c| ring(c, ch), w[0], w[1]))
+                .map(|w| integrate(|c| ring(c, ch), w[0], w[1]))
                 .sum()
         })
     }

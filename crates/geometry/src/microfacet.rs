@@ -147,7 +147,7 @@ impl Microfacet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fresnel::gauss_legendre;
+    use voltrace_core::quadrature::integrate;
 
     fn dists() -> Vec<Microfacet> {
         let mut v = Vec::new();
@@ -180,10 +180,7 @@ mod tests {
                 / k as f64
         };
         let pieces = [0.0, 0.5, 0.9, 0.99, 0.999, 1.0];
-        pieces
-            .windows(2)
-            .map(|w| gauss_legendre(ring, w[0], w[1]))
-            .sum()
+        pieces.windows(2).map(|w| integrate(ring, w[0], w[1])).sum()
     }
 
     #[test]
@@ -251,7 +248,7 @@ mod tests {
                 let lo = 1.0 - width * (bin as f64 + 1.0) / bins as f64;
                 let hi = 1.0 - width * bin as f64 / bins as f64;
                 let lo = if bin == bins - 1 { 0.0 } else { lo.max(0.0) };
-                let want = gauss_legendre(
+                let want = integrate(
                     |c| {
                         let s = (1.0 - c * c).max(0.0).sqrt();
                         let k = 256;

@@ -237,6 +237,14 @@ struct RgbFile {
     bounds: Option<Bounds3>,
 }
 
+/// A regular file, buffered, and its length; `None` where it cannot be opened (the
+/// one-channel readers then report why).
+fn open_with_length(path: &Path) -> Option<(std::io::BufReader<std::fs::File>, u64)> {
+    let file = voltrace_core::input::open_regular_file(path).ok()?;
+    let len = file.metadata().ok()?.len();
+    Some((std::io::BufReader::new(file), len))
+}
+
 /// A `.vol` file of three float32 channels (Mitsuba's layout: the channels of a voxel
 /// together, `data[((z * ny + y) * nx + x) * 3 + c]`); `None` for one channel, or a
 /// file whose header [`vol::read`] will find fault with; other channel counts are
@@ -246,13 +254,9 @@ fn vol_rgb(path: &Path) -> Result<Option<RgbFile>, GridError> {
         path: path.to_owned(),
         message,
     };
-    let Ok(file) = voltrace_core::input::open_regular_file(path) else {
+    let Some((mut r, file_len)) = open_with_length(path) else {
         return Ok(None);
     };
-    let Ok(file_len) = file.metadata().map(|m| m.len()) else {
-        return Ok(None);
-    };
-    let mut r = std::io::BufReader::new(file);
     let mut head = [0u8; 48];
     if r.read_exact(&mut head).is_err() || &head[..4] != b"VOL\x03" {
         return Ok(None);
@@ -311,13 +315,9 @@ fn npy_rgb(path: &Path) -> Result<Option<RgbFile>, GridError> {
         path: path.to_owned(),
         message,
     };
-    let Ok(file) = voltrace_core::input::open_regular_file(path) else {
+    let Some((mut r, file_len)) = open_with_length(path) else {
         return Ok(None);
     };
-    let Ok(file_len) = file.metadata().map(|m| m.len()) else {
-        return Ok(None);
-    };
-    let mut r = std::io::BufReader::new(file);
     let mut pre = [0u8; 8];
     if r.read_exact(&mut pre).is_err() || &pre[..6] != b"\x93NUMPY" {
         return Ok(None);
