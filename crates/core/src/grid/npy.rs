@@ -222,7 +222,7 @@ fn from_fortran_order(dims: [usize; 3], data: &[f32]) -> std::io::Result<Vec<f32
 }
 
 /// The text after `'key':` in a numpy header dict, up to the next top-level comma.
-fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
+pub fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     let start = header
         .find(&format!("'{key}'"))
         .or_else(|| header.find(&format!("\"{key}\"")))?;

@@ -346,7 +346,7 @@ fn npy_rgb(path: &Path) -> Result<Option<RgbFile>, GridError> {
         return Ok(None);
     }
     let header = String::from_utf8_lossy(&header);
-    let Some(shape) = npy_dict_value(&header, "shape").and_then(|s| {
+    let Some(shape) = npy::dict_value(&header, "shape").and_then(|s| {
         s.trim()
             .trim_start_matches('(')
             .split(')')
@@ -367,7 +367,7 @@ fn npy_rgb(path: &Path) -> Result<Option<RgbFile>, GridError> {
             "array has shape {shape:?}: an albedo grid is (nz, ny, nx), or (nz, ny, nx, 3) for RGB"
         )));
     }
-    let descr = npy_dict_value(&header, "descr").unwrap_or("");
+    let descr = npy::dict_value(&header, "descr").unwrap_or("");
     let descr = descr.trim().trim_matches(|c| c == '\'' || c == '"');
     let decode: fn(&[u8]) -> f32 = match descr {
         "<f4" => |c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
@@ -382,7 +382,7 @@ fn npy_rgb(path: &Path) -> Result<Option<RgbFile>, GridError> {
         }
     };
     let item = if descr.ends_with('4') { 4 } else { 8 };
-    if npy_dict_value(&header, "fortran_order").map(str::trim) != Some("False") {
+    if npy::dict_value(&header, "fortran_order").map(str::trim) != Some("False") {
         return Err(bad(
             "an RGB albedo array must be in C order, the channels of a voxel together \
              (convert with numpy.ascontiguousarray(array))"
@@ -450,26 +450,6 @@ fn read_interleaved(
         filled += count / voxel;
     }
     Ok(out)
-}
-
-/// The text after `'key':` in a numpy header dict, up to the next top-level comma.
-fn npy_dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
-    let start = header
-        .find(&format!("'{key}'"))
-        .or_else(|| header.find(&format!("\"{key}\"")))?;
-    let rest = header[start + key.len() + 2..]
-        .trim_start()
-        .strip_prefix(':')?;
-    let mut depth = 0i32;
-    for (i, c) in rest.char_indices() {
-        match c {
-            '(' => depth += 1,
-            ')' => depth -= 1,
-            ',' | '}' if depth == 0 => return Some(&rest[..i]),
-            _ => {}
-        }
-    }
-    Some(rest)
 }
 
 /// The cloud of a noise table: its keys, else the defaults of [`CloudParams`].
