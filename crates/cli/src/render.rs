@@ -412,6 +412,16 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 "p1 solve {:.2} s{dims}: {iterations} iterations, relative residual {residual:.2e}",
                 stats.solve_seconds
             );
+            let medium = loaded.scene.media.first().and_then(|m| m.as_grid());
+            if let (voltrace_render::Integrator::P1(p1), Some(m)) = (&loaded.integrator, medium) {
+                if let Some([x, y, z]) = p1.coarsened_from(m) {
+                    eprintln!(
+                        "p1 grid: coarsened from {x} x {y} x {z} cells (0.5 a voxel) to fit \
+                         render.p1_budget ({} cells)",
+                        p1.options().budget
+                    );
+                }
+            }
         }
     }
     Ok(())

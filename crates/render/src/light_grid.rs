@@ -592,8 +592,11 @@ fn column_shadows(
 /// extinction `sigma(s)` integrated by Simpson's rule in `sub` intervals per node
 /// spacing over the part `[s_in, s_out]` inside the box. Ends at a box face are pulled
 /// just inside, so they see the one-sided value there; the value at a node shared by
-/// two intervals is looked up once. Returns the lookups made.
+/// two intervals is looked up once. Intervals that meet none of `runs` (sorted,
+/// disjoint: where the density may be non-zero) hold zero density and are not
+/// sampled: the sums are those of sampling them. Returns the lookups made.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn column(
     out: &mut [f32],
     dx: f32,
@@ -601,16 +604,25 @@ fn column(
     s_in: f32,
     s_out: f32,
     world_per_unit: f32,
+    runs: &[(f32, f32)],
     sigma: impl Fn(f32) -> f32,
 ) -> u64 {
     let mut acc = 0.0f64;
     let mut count = 0u64;
     // sigma at the previous interval's end, where the next one starts.
     let mut carried: Option<(f32, f32)> = None;
+    // The first run that does not end before the interval.
+    let mut run = 0;
     for (i, v) in out.iter_mut().enumerate().skip(1) {
         let a = ((i - 1) as f32 * dx).max(s_in);
         let b = (i as f32 * dx).min(s_out);
-        if b > a {
+        while run < runs.len() && runs[run].1 < a {
+            run += 1;
+        }
+        let empty = runs.get(run).is_none_or(|&(start, _)| start > b);
+        if b > a && empty {
+            carried = None;
+        } else if b > a {
             let ds = (b - a) / sub as f32;
             let eps = 1e-3 * ds;
             let start = match carried {
@@ -695,33 +707,50 @@ fn columns(
     let medium_from_grid = grid_from_medium.inverse();
     let nx = tau.dims[0];
     let dx = tau.spacing.x;
-    // Simpson intervals per node spacing, so sub-steps are at most h (world units).
-    let sub = (((dx * world_per_unit / h).ceil() as usize).max(1) * 2).max(2);
+    // Simpson intervals per node spacing, so sub-steps are at most h (world units): the
+    // fewest, rounded up to even.
+    let sub = ((dx * world_per_unit / h).ceil() as usize)
+        .max(2)
+        .next_multiple_of(2);
     let kappa = m.kappa;
     let (min, spacing_grid, ny) = (tau.min, tau.spacing, tau.dims[1]);
-    let fill_row = |row: usize, out: &mut [f32]| -> u64 {
+    // Runs of the majorant's non-empty blocks are widened by this much (medium units)
+    // against the rounding of their ends.
+    let run_margin = 1e-4 * bounds.extent().length();
+    let fill_row = |runs: &mut Vec<(f32, f32)>, row: usize, out: &mut [f32]| -> u64 {
         if cancel.load(Ordering::Relaxed) {
             return 0;
         }
         let (j, k) = (row % ny, row / ny);
         let start = min + spacing_grid * Vec3::new(0.0, j as f32, k as f32);
         let top = medium_from_grid.transform_point3(start);
-        let Some((s_in, s_out)) = bounds.intersect(&Ray::new(top, along_light), 0.0, f32::INFINITY)
-        else {
+        let ray = Ray::new(top, along_light);
+        let Some((s_in, s_out)) = bounds.intersect(&ray, 0.0, f32::INFINITY) else {
             return 0;
         };
+        runs.clear();
+        for seg in m.density.majorant().segments(&ray, s_in, s_out) {
+            if seg.max <= 0.0 {
+                continue;
+            }
+            let (a, b) = (seg.t0 - run_margin, seg.t1 + run_margin);
+            match runs.last_mut() {
+                Some(last) if a <= last.1 => last.1 = last.1.max(b),
+                _ => runs.push((a, b)),
+            }
+        }
         match &*m.density {
             DensityGrid::Dense(g) => {
                 let (scale, offset) = g.lattice_from_medium();
                 let (u0, du) = (top * scale + offset, along_light * scale);
-                column(out, dx, sub, s_in, s_out, world_per_unit, |s| {
+                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
                     kappa * g.sample_lattice(u0 + du * s)
                 })
             }
             g => {
                 let (scale, offset) = g.lattice_from_medium();
                 let (u0, du) = (top * scale + offset, along_light * scale);
-                column(out, dx, sub, s_in, s_out, world_per_unit, |s| {
+                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
                     kappa * g.sample_lattice(u0 + du * s)
                 })
             }
@@ -731,7 +760,7 @@ fn columns(
         .data
         .par_chunks_mut(nx)
         .enumerate()
-        .map(|(row, out)| fill_row(row, out))
+        .map_init(Vec::new, |runs, (row, out)| fill_row(runs, row, out))
         .sum();
     interrupted(cancel)?;
     let column_shadow = (!scene.surfaces.is_empty())
@@ -750,6 +779,37 @@ fn columns(
 mod tests {
     use super::*;
     use crate::settings::LightGridSettings;
+
+    #[test]
+    fn a_column_skips_the_intervals_outside_its_runs_and_sums_the_same() {
+        // Extinction only on [0.31, 0.47] and [0.83, 0.9]; the box is [0.05, 0.97].
+        let sigma = |s: f32| {
+            if (0.31..=0.47).contains(&s) || (0.83..=0.9).contains(&s) {
+                3.0 + 10.0 * s
+            } else {
+                0.0
+            }
+        };
+        let (dx, sub, s_in, s_out) = (0.04, 4, 0.05, 0.97);
+        let mut every = vec![0.0f32; 26];
+        let all = column(
+            &mut every,
+            dx,
+            sub,
+            s_in,
+            s_out,
+            1.5,
+            &[(s_in, s_out)],
+            sigma,
+        );
+        let mut skipping = vec![0.0f32; 26];
+        let runs = [(0.3, 0.48), (0.82, 0.91)];
+        let some = column(&mut skipping, dx, sub, s_in, s_out, 1.5, &runs, sigma);
+        assert_eq!(every, skipping);
+        assert!(every[25] > 0.5, "{every:?}");
+        // The intervals outside the runs were not sampled.
+        assert!(some < all / 2, "{some} lookups against {all}");
+    }
 
     #[test]
     fn chunked_node_samples_equal_single_samples_bit_for_bit() {

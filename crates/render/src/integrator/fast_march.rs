@@ -199,11 +199,11 @@ impl<'a> FastMarch<'a> {
         let direct = self.p1.map_or(DirectSplit::IDENTITY, |s| s.direct);
         let decay = direct.decay;
         // The ray in medium space, for the P1 field.
-        let medium_ray = self.p1.map(|_| {
+        let mut medium_ray = self.p1.map(|sol| {
             let medium_from_world = m.medium_from_world();
             let o = medium_from_world.transform_point3(ray.o);
             let d = medium_from_world.transform_vector3(ray.d);
-            (o, d, (-d).normalize_or_zero())
+            (o, d, sol.ray((-d).normalize_or_zero()))
         });
         // The position of the last sample filled (for the eye's optical depth).
         let mut last_t = 0.0f32;
@@ -283,11 +283,11 @@ impl<'a> FastMarch<'a> {
                     }
                 }
             }
-            if let (Some(sol), Some((o, d, wo))) = (self.p1, medium_ray) {
+            if let Some((o, d, p1_ray)) = &mut medium_ray {
                 let albedo: [f32; C] = channels(m.albedo);
                 for (i, &t) in ts.iter().enumerate() {
                     if sigma_t[i + 1] > 0.0 {
-                        let ms: [f32; C] = channels(sol.in_scattered(o + d * t, wo));
+                        let ms: [f32; C] = channels(p1_ray.in_scattered(*o + *d * t));
                         for c in 0..C {
                             j[c][i + 1] += albedo[c] * ms[c];
                         }

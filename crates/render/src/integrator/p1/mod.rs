@@ -51,6 +51,7 @@
 pub(crate) mod ambient;
 mod assembly;
 mod delta_scaling;
+mod eye_ray;
 mod harmonics;
 mod multigrid;
 pub(crate) mod once_scattered;
@@ -60,7 +61,8 @@ mod solvers;
 use self::assembly::Grid;
 pub(crate) use self::delta_scaling::DirectSplit;
 use self::delta_scaling::{transport_scene, DeltaScaling};
-use self::harmonics::{scattered_higher, HIGHER};
+use self::eye_ray::P1Ray;
+use self::harmonics::HIGHER;
 use self::once_scattered::{once_scattered_field, OnceScattered};
 use self::operator::dot;
 use self::solvers::Solver;
@@ -105,8 +107,11 @@ pub enum FluxLimiter {
 /// P1 grid cells per density voxel by default.
 const DEFAULT_GRID_SCALE: f32 = 0.5;
 
-/// The default [`P1Options::budget`]: 2^22 cells (161^3).
-pub const P1_CELL_BUDGET: usize = 1 << 22;
+/// The default [`P1Options::budget`]: 2^19 cells (80^3), about a second of solve on
+/// two cores. The multiply scattered light is smooth: on the 512^3 noise cloud 80^3
+/// cells and 160^3 (the old budget, 2^22) give 8 x 8 block means within 0.5% of each
+/// other, for a quarter of the time (docs/PERFORMANCE.md).
+pub const P1_CELL_BUDGET: usize = 1 << 19;
 
 /// Memory per P1 cell, bytes: the fields, sources, operator and multigrid levels, and
 /// the swept orders' moments (measured, docs/PERFORMANCE.md).
@@ -307,6 +312,17 @@ impl P1 {
         )
         .map_err(|e| bad(key.unwrap_or("render.p1_budget"), e.to_string()))?;
         Ok(dims)
+    }
+
+    /// The automatic P1 grid for `m` before [`P1Options::budget`] coarsened it, where
+    /// it did (`None` with an explicit grid, or one that fits).
+    pub fn coarsened_from(&self, m: &GridMedium) -> Option<[usize; 3]> {
+        let o = &self.options;
+        if o.resolution.is_some() || o.grid_scale.is_some() {
+            return None;
+        }
+        let dims = automatic_dims(DEFAULT_GRID_SCALE, m);
+        (crate::light_grid::capped_cells(dims, o.budget, 16) != dims).then_some(dims)
     }
 
     /// The options.
@@ -789,15 +805,6 @@ impl ChannelFields {
         })
     }
 
-    /// Per RGB channel, `channel` of each channel's field.
-    #[inline]
-    fn each(&self, channel: impl Fn(&ChannelField) -> f32) -> Rgb {
-        match self {
-            ChannelFields::Shared { field, colour } => *colour * channel(field),
-            ChannelFields::PerChannel(fields) => Vec3::from_array(fields.each_ref().map(channel)),
-        }
-    }
-
     /// Per RGB channel, `at` of each channel's field.
     #[inline]
     fn each4(&self, at: impl Fn(&ChannelField) -> Vec4) -> [Vec4; 3] {
@@ -876,65 +883,17 @@ impl P1Solution {
 
     /// The multiply-scattered source per unit sigma_s per RGB channel at a medium-space
     /// point, `wo_medium` toward the eye (unit, medium space): the field's radiance
-    /// scattered by p* = HG(g*) toward the eye (docs/THEORY.md §5.9).
-    ///
-    /// - The once-scattered light by its moments to degree 3 (real spherical harmonics, docs/THEORY.md §5.9).
-    /// - The light diffusion carries (and all of it without them) as the
-    ///   Henyey-Greenstein lobe of its fluence and flux, `phi HG(|E| / phi)` about E, a
-    ///   positive distribution with both moments; p* scatters it into
-    ///   `phi HG(g* |E| / phi)` (Legendre coefficients multiply), whose first-order
-    ///   expansion is P1's `(phi + 3 g* E . wo) / (4 pi)`.
-    ///
-    /// Without anisotropy (g* = 0) that is `phi / (4 pi)`. A uniform sky taken as
-    /// ambient adds its radiance less the deficit's field scattered the same way.
+    /// scattered by p* = HG(g*) toward the eye ([`eye_ray`], docs/THEORY.md §5.9).
+    /// Along an eye ray, [`P1Solution::ray`] evaluates the same for each sample.
     #[inline]
     pub fn in_scattered(&self, p_medium: Vec3, wo_medium: Vec3) -> Rgb {
-        let scattered = self.scattered(&self.fields, p_medium, wo_medium);
-        match &self.ambient {
-            None => scattered,
-            Some(a) => {
-                let deficit = a
-                    .deficit
-                    .as_ref()
-                    .map_or(Vec3::ZERO, |d| self.scattered(d, p_medium, wo_medium));
-                (scattered + a.radiance - deficit).max(Vec3::ZERO)
-            }
-        }
+        self.ray(wo_medium).in_scattered(p_medium)
     }
 
-    /// The in-scattered source of `fields` (see [`P1Solution::in_scattered`]).
+    /// [`P1Solution::in_scattered`] toward `wo_medium` at the samples of one eye ray.
     #[inline]
-    fn scattered(&self, fields: &ChannelFields, p_medium: Vec3, wo_medium: Vec3) -> Rgb {
-        let g_star = self.g_star;
-        let channel = |field: &ChannelField| -> f32 {
-            let total = sample_cell_centred(
-                &field.total,
-                self.dims,
-                self.bounds.min,
-                self.inv_cell,
-                p_medium,
-            );
-            if g_star == 0.0 {
-                return (total.x / (4.0 * std::f32::consts::PI)).max(0.0);
-            }
-            if field.once.is_empty() {
-                return lobe(total, g_star, wo_medium);
-            }
-            let (index, weight) = cell_weights(self.dims, self.bounds.min, self.inv_cell, p_medium);
-            let (mut once, mut higher) = (Vec4::ZERO, [0.0f32; HIGHER]);
-            for (&i, &w) in index.iter().zip(&weight) {
-                once += w * field.once[i];
-                for (h, v) in higher.iter_mut().zip(&field.higher[i]) {
-                    *h += w * v;
-                }
-            }
-            let (phi1, e1) = (once.x, Vec3::new(once.y, once.z, once.w));
-            let once_scattered = (phi1 + 3.0 * g_star * e1.dot(wo_medium))
-                / (4.0 * std::f32::consts::PI)
-                + scattered_higher(&higher, g_star, wo_medium);
-            (lobe(total - once, g_star, wo_medium) + once_scattered).max(0.0)
-        };
-        fields.each(channel)
+    pub(crate) fn ray(&self, wo_medium: Vec3) -> P1Ray<'_> {
+        P1Ray::new(self, wo_medium)
     }
 }
 
@@ -978,23 +937,12 @@ fn corner_cell(dims: [usize; 3], min: Vec3, inv_cell: Vec3, p: Vec3) -> (usize, 
     ((k * ny + j) * nx + i, steps, f)
 }
 
-/// The eight cells and trilinear weights of a cell-centred field at `p` (as
-/// [`sample_cell_centred`] interpolates).
+/// The trilinear weights of the eight cells about a lower corner (in the order
+/// x fastest), `f` the fractions along x, y, z.
 #[inline]
-fn cell_weights(dims: [usize; 3], min: Vec3, inv_cell: Vec3, p: Vec3) -> ([usize; 8], [f32; 8]) {
-    let (b, [sx, sy, sz], f) = corner_cell(dims, min, inv_cell, p);
-    let index = [
-        b,
-        b + sx,
-        b + sy,
-        b + sy + sx,
-        b + sz,
-        b + sz + sx,
-        b + sz + sy,
-        b + sz + sy + sx,
-    ];
+fn trilinear_weights(f: Vec3) -> [f32; 8] {
     let (gx, gy, gz) = (1.0 - f.x, 1.0 - f.y, 1.0 - f.z);
-    let weight = [
+    [
         gx * gy * gz,
         f.x * gy * gz,
         gx * f.y * gz,
@@ -1003,8 +951,31 @@ fn cell_weights(dims: [usize; 3], min: Vec3, inv_cell: Vec3, p: Vec3) -> ([usize
         f.x * gy * f.z,
         gx * f.y * f.z,
         f.x * f.y * f.z,
-    ];
-    (index, weight)
+    ]
+}
+
+/// The eight cells and trilinear weights of a cell-centred field at `p` (as
+/// [`sample_cell_centred`] interpolates).
+#[inline]
+fn cell_weights(dims: [usize; 3], min: Vec3, inv_cell: Vec3, p: Vec3) -> ([usize; 8], [f32; 8]) {
+    let (b, steps, f) = corner_cell(dims, min, inv_cell, p);
+    (corner_cells(b, steps), trilinear_weights(f))
+}
+
+/// The eight cells about lower corner `b`, neighbours `steps` away along x, y, z (in
+/// the order x fastest).
+#[inline]
+fn corner_cells(b: usize, [sx, sy, sz]: [usize; 3]) -> [usize; 8] {
+    [
+        b,
+        b + sx,
+        b + sy,
+        b + sy + sx,
+        b + sz,
+        b + sz + sx,
+        b + sz + sy,
+        b + sz + sy + sx,
+    ]
 }
 
 /// A field of cell-centred values over a box from `min`, cells of size `1 / inv_cell`:

@@ -43,6 +43,12 @@ use voltrace_core::exp::{linear_source_step, one_minus_exp_neg};
 use voltrace_core::PhaseFunction;
 use voltrace_media::GridMedium;
 
+/// Points along each axis of a P1 cell over which its medium and sources are averaged,
+/// at most. On the 512^3 noise cloud (80^3 cells, 6.4 voxels each) 4 instead of 2
+/// changes the image's 8 x 8 block means by 0.1% for 8 times the lookups
+/// (docs/PERFORMANCE.md).
+const MAX_POINTS_PER_AXIS: usize = 2;
+
 /// Directions swept at once (in parallel).
 const SWEEP_BATCH: usize = 8;
 
@@ -563,8 +569,8 @@ fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
 
 /// The once-scattered light's (phi1, E1) per P1 cell, for the colour `channel` (weights
 /// of the RGB albedo, lights and emission) and the transport `phase` function. sigma_t and the sources are
-/// averaged over about one point per density voxel in each cell (up to 4^3): they
-/// set the transmittance along the sweeps.
+/// averaged over points about a density voxel apart in each cell, at most
+/// [`MAX_POINTS_PER_AXIS`] along each axis: they set the transmittance along the sweeps.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn once_scattered_field(
     options: &P1Options,
@@ -595,7 +601,8 @@ pub(super) fn once_scattered_field(
     let [nx, ny, nz] = dims;
     let n = nx * ny * nz;
     let voxel = m.density.voxel_size();
-    let points = [0, 1, 2].map(|a| ((cell[a] / voxel[a]).round() as usize).clamp(1, 4));
+    let points =
+        [0, 1, 2].map(|a| ((cell[a] / voxel[a]).round() as usize).clamp(1, MAX_POINTS_PER_AXIS));
     let samples = points[0] * points[1] * points[2];
     let isotropic_phase = matches!(phase, PhaseFunction::Isotropic);
     let lights = scene.lights.len();
