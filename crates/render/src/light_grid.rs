@@ -747,6 +747,13 @@ fn columns(
                     kappa * g.sample_lattice(u0 + du * s)
                 })
             }
+            DensityGrid::Sparse(g) => {
+                let (scale, offset) = g.lattice_from_medium();
+                let (u0, du) = (top * scale + offset, along_light * scale);
+                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
+                    kappa * g.sample_lattice(u0 + du * s)
+                })
+            }
             g => {
                 let (scale, offset) = g.lattice_from_medium();
                 let (u0, du) = (top * scale + offset, along_light * scale);

@@ -187,13 +187,32 @@ impl SparseGrid {
     /// integers).
     #[inline(always)]
     pub fn sample_lattice(&self, u: Vec3) -> f32 {
-        let Some(([ix, iy, iz], f)) = self.lattice.locate_lattice(u) else {
+        let Some((corner, f)) = self.lattice.locate_lattice(u) else {
             return 0.0;
         };
+        trilinear(self.neighbourhood(corner), f)
+    }
+
+    /// [`SparseGrid::sample_lattice`] at `N` points given as coordinate arrays `u`
+    /// (x, y, z), into `out`: the same values bit for bit, the locating arithmetic in
+    /// vectorizable loops.
+    #[inline(always)]
+    pub fn sample_lattice_chunk<const N: usize>(&self, u: [&[f32; N]; 3], out: &mut [f32; N]) {
+        let (corner, f, inside) = self.lattice.locate_lattice_chunk(u);
+        for (i, out) in out.iter_mut().enumerate() {
+            let c = self.neighbourhood([corner[0][i], corner[1][i], corner[2][i]]);
+            let value = trilinear(c, Vec3::new(f[0][i], f[1][i], f[2][i]));
+            *out = if inside[i] { value } else { 0.0 };
+        }
+    }
+
+    /// The 2x2x2 values about lattice corner `(ix, iy, iz)` (as located in the box).
+    #[inline(always)]
+    fn neighbourhood(&self, [ix, iy, iz]: [u32; 3]) -> [[[f32; 2]; 2]; 2] {
         let [dx, dy, dz] = self.delta;
         let (gx, gy, gz) = (ix + self.shift[0], iy + self.shift[1], iz + self.shift[2]);
         let (lx, ly, lz) = (gx & 7, gy & 7, gz & 7);
-        let c = if lx + dx < 8 && ly + dy < 8 && lz + dz < 8 {
+        if lx + dx < 8 && ly + dy < 8 && lz + dz < 8 {
             // The neighbourhood lies in one brick: one table lookup
             let cell = ((gz as usize >> 3) * self.bdims[1] + (gy as usize >> 3)) * self.bdims[0]
                 + (gx as usize >> 3);
@@ -218,8 +237,7 @@ impl SparseGrid {
                     [self.fetch(gx, y1, z1), self.fetch(x1, y1, z1)],
                 ],
             ]
-        };
-        trilinear(c, f)
+        }
     }
 
     /// The same values in bricks: bricks of `dense` that are all zero are not stored.
@@ -773,6 +791,45 @@ mod tests {
             (0.6 - (p - c).length()).max(0.0) * (3.0 + (p.x * 9.0).sin())
         })
         .unwrap()
+    }
+
+    #[test]
+    fn chunked_samples_equal_single_samples_bit_for_bit() {
+        // Bricks shifted off the lattice, so lookups straddle bricks on every axis.
+        let d = dense([21, 13, 18]);
+        let bounds = d.bounds();
+        let mut b = SparseGridBuilder::new(d.dims(), bounds, 0.0, [3, 5, 1]).unwrap();
+        let [nx, ny, nz] = d.dims();
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let v = d.data()[(z * ny + y) * nx + x];
+                    if v != 0.0 {
+                        b.set([x, y, z], v).unwrap();
+                    }
+                }
+            }
+        }
+        let g = b.build().unwrap();
+        assert!(g.brick_count() > 1);
+        let mut r = rng(3);
+        for _ in 0..300 {
+            // Lattice coordinates over the box and a margin around it, NaN included.
+            let mut u = [[0.0f32; 16]; 3];
+            for (a, n) in [21.0f32, 13.0, 18.0].into_iter().enumerate() {
+                for x in u[a].iter_mut() {
+                    *x = -1.5 + (n + 2.0) * r();
+                }
+            }
+            u[2][5] = f32::NAN;
+            let mut out = [0.0f32; 16];
+            g.sample_lattice_chunk([&u[0], &u[1], &u[2]], &mut out);
+            for i in 0..16 {
+                let p = Vec3::new(u[0][i], u[1][i], u[2][i]);
+                assert_eq!(out[i].to_bits(), g.sample_lattice(p).to_bits(), "at {p}");
+                assert_eq!(out[i].to_bits(), d.sample_lattice(p).to_bits(), "at {p}");
+            }
+        }
     }
 
     #[test]

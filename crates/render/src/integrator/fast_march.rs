@@ -168,6 +168,14 @@ impl<'a> FastMarch<'a> {
                 let marched = march(runs, step, min_transmittance, &mut samples);
                 (marched, samples.density_lookups, samples.light_lookups)
             }
+            DensityGrid::Sparse(g) => {
+                let density =
+                    |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out);
+                let mut samples =
+                    Counted::new(self.separate_lookups::<C>(density, u0, du, lights, ray));
+                let marched = march(runs, step, min_transmittance, &mut samples);
+                (marched, samples.density_lookups, samples.light_lookups)
+            }
             g => {
                 let density = |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| {
                     for (i, out) in out.iter_mut().enumerate() {

@@ -107,11 +107,11 @@ pub enum FluxLimiter {
 /// P1 grid cells per density voxel by default.
 const DEFAULT_GRID_SCALE: f32 = 0.5;
 
-/// The default [`P1Options::budget`]: 2^19 cells (80^3), about a second of solve on
-/// two cores. The multiply scattered light is smooth: on the 512^3 noise cloud 80^3
-/// cells and 160^3 (the old budget, 2^22) give 8 x 8 block means within 0.5% of each
-/// other, for a quarter of the time (docs/PERFORMANCE.md).
-pub const P1_CELL_BUDGET: usize = 1 << 19;
+/// The default [`P1Options::budget`]: 2^18 cells (63^3), about a second of solve on
+/// two cores. The multiply scattered light is smooth: on the 512^3 noise cloud, p1 on
+/// 63^3, 80^3 and 160^3 cells is 12.7%, 12.8% and 12.8% from a path reference on 8 x 8
+/// block means, for 1.1, 1.8 and 13.5 s of solve (docs/PERFORMANCE.md).
+pub const P1_CELL_BUDGET: usize = 1 << 18;
 
 /// Memory per P1 cell, bytes: the fields, sources, operator and multigrid levels, and
 /// the swept orders' moments (measured, docs/PERFORMANCE.md).

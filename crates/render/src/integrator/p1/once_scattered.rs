@@ -44,8 +44,8 @@ use voltrace_core::PhaseFunction;
 use voltrace_media::GridMedium;
 
 /// Points along each axis of a P1 cell over which its medium and sources are averaged,
-/// at most. On the 512^3 noise cloud (80^3 cells, 6.4 voxels each) 4 instead of 2
-/// changes the image's 8 x 8 block means by 0.1% for 8 times the lookups
+/// at most. On the 512^3 noise cloud with 101^3 cells (5 voxels each) 4 instead of 2
+/// changes the image's 8 x 8 block means by 0.1%, for 8 times the lookups
 /// (docs/PERFORMANCE.md).
 const MAX_POINTS_PER_AXIS: usize = 2;
 
