@@ -398,10 +398,17 @@ pub fn run(a: RenderArgs) -> Result<()> {
             }
         }
         if stats.light_grid_coarsened > 1.0 {
+            let sparse = loaded
+                .scene
+                .media
+                .iter()
+                .any(|m| m.as_grid().is_some_and(|g| g.density.layout() == "sparse"));
             eprintln!(
                 "light grids: spacing widened {:.2}x from one cell per voxel to fit \
-                 render.light_grid_budget ({} nodes) and 8 nodes per stored voxel",
-                stats.light_grid_coarsened, loaded.settings.light_grid.budget
+                 render.light_grid_budget ({} nodes) and {} per stored voxel",
+                stats.light_grid_coarsened,
+                loaded.settings.light_grid.budget,
+                if sparse { "1 node (sparse)" } else { "8 nodes" }
             );
         }
         if let Some((iterations, residual)) = stats.solver {

@@ -66,9 +66,12 @@ fn vdb_box(voxels: &IndexBounds, world_from_index: &DAffine3) -> (Bounds3, Optio
 }
 
 /// With `layout = "auto"`, an OpenVDB grid is stored sparse when its box holds more
-/// than this many voxels (a 64 MiB dense copy) and its leaves and tiles cover less
-/// than half of the box, or when a dense copy would exceed the voxel limit.
-const AUTO_SPARSE_VOXELS: u64 = 1 << 24;
+/// than this many voxels (a 16 MiB dense copy, 161^3) and its leaves and tiles cover
+/// less than half of the box, or when a dense copy would exceed the voxel limit. Below
+/// it, dense lookups keep single scattering at 128^3 20 times faster than OpenVDB's
+/// `vdb_render` (docs/PERFORMANCE.md); above it, sparse holds the density in OpenVDB's
+/// footprint.
+const AUTO_SPARSE_VOXELS: u64 = 1 << 22;
 
 /// Reads grid `name` of the OpenVDB file `file` (default: `"density"`, else the
 /// first float grid) as a density over its active voxels grown by one voxel of
