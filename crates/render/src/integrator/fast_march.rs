@@ -159,34 +159,27 @@ impl<'a> FastMarch<'a> {
         let u0 = self.lattice_from_world.transform_point3(ray.o);
         let du = self.lattice_from_world.transform_vector3(ray.d);
         let step = |_: f32, _: f32| h;
+        // The march with `density` filling a chunk's densities (one copy per layout).
+        macro_rules! march_with {
+            ($density:expr) => {{
+                let mut samples =
+                    Counted::new(self.separate_lookups::<C>($density, u0, du, lights, ray));
+                let marched = march(runs, step, min_transmittance, &mut samples);
+                (marched, samples.density_lookups, samples.light_lookups)
+            }};
+        }
         let (marched, density_lookups, light_lookups) = match &*m.density {
-            DensityGrid::Dense(g) => {
-                let density =
-                    |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out);
-                let mut samples =
-                    Counted::new(self.separate_lookups::<C>(density, u0, du, lights, ray));
-                let marched = march(runs, step, min_transmittance, &mut samples);
-                (marched, samples.density_lookups, samples.light_lookups)
-            }
-            DensityGrid::Sparse(g) => {
-                let density =
-                    |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out);
-                let mut samples =
-                    Counted::new(self.separate_lookups::<C>(density, u0, du, lights, ray));
-                let marched = march(runs, step, min_transmittance, &mut samples);
-                (marched, samples.density_lookups, samples.light_lookups)
-            }
-            g => {
-                let density = |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| {
-                    for (i, out) in out.iter_mut().enumerate() {
-                        *out = g.sample_lattice(Vec3::new(u[0][i], u[1][i], u[2][i]));
-                    }
-                };
-                let mut samples =
-                    Counted::new(self.separate_lookups::<C>(density, u0, du, lights, ray));
-                let marched = march(runs, step, min_transmittance, &mut samples);
-                (marched, samples.density_lookups, samples.light_lookups)
-            }
+            DensityGrid::Dense(g) => march_with!(
+                |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out)
+            ),
+            DensityGrid::Sparse(g) => march_with!(
+                |u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| g.sample_lattice_chunk(u, out)
+            ),
+            g => march_with!(|u: [&[f32; CHUNK]; 3], out: &mut [f32; CHUNK]| {
+                for (i, out) in out.iter_mut().enumerate() {
+                    *out = g.sample_lattice(Vec3::new(u[0][i], u[1][i], u[2][i]));
+                }
+            }),
         };
         (marched.rgb(), marched.tr, density_lookups, light_lookups)
     }

@@ -8,8 +8,10 @@
 //!   `(phi1 + 3 g* E1 . wo) / (4 pi) + sum_l g*^l sum_m M_lm Y_lm(wo)`, a linear function
 //!   of a cell's values;
 //! - the rest of the field (and all of it without the moments) as the
-//!   Henyey-Greenstein lobe `phi HG(g* |E| / phi)` about E, of the interpolated
-//!   `(phi, E) - (phi1, E1)`;
+//!   Henyey-Greenstein lobe `phi HG(|E| / phi)` about E of the interpolated
+//!   `(phi, E) - (phi1, E1)`: a positive distribution with both moments, which p*
+//!   scatters into `phi HG(g* |E| / phi)` (Legendre coefficients multiply), whose
+//!   first-order expansion is P1's `(phi + 3 g* E . wo) / (4 pi)`;
 //! - `phi / (4 pi)` where g* = 0.
 //!
 //! Along a ray wo is fixed, so the linear part's weights are computed once, and the
