@@ -155,6 +155,12 @@ fn the_automatic_p1_grid_fits_its_budget_and_an_explicit_one_over_it_is_an_error
     let dims = P1::new(small).unwrap().dims(m).unwrap();
     let cells: usize = dims.iter().product();
     assert!((1 << 13..=1 << 15).contains(&cells), "{dims:?}");
+    // The summary's "coarsened from": the grid before the budget, only where it acted.
+    assert_eq!(
+        P1::new(small).unwrap().coarsened_from(m),
+        Some([48, 48, 48])
+    );
+    assert_eq!(P1::default().coarsened_from(m), None);
     for (options, key) in [
         (
             P1Options {
