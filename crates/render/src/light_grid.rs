@@ -739,28 +739,22 @@ fn columns(
                 _ => runs.push((a, b)),
             }
         }
+        // The column over grid `g` (one copy per layout, each sampling without a
+        // dispatch on the layout).
+        macro_rules! column_of {
+            ($g:expr) => {{
+                let g = $g;
+                let (scale, offset) = g.lattice_from_medium();
+                let (u0, du) = (top * scale + offset, along_light * scale);
+                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
+                    kappa * g.sample_lattice(u0 + du * s)
+                })
+            }};
+        }
         match &*m.density {
-            DensityGrid::Dense(g) => {
-                let (scale, offset) = g.lattice_from_medium();
-                let (u0, du) = (top * scale + offset, along_light * scale);
-                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
-                    kappa * g.sample_lattice(u0 + du * s)
-                })
-            }
-            DensityGrid::Sparse(g) => {
-                let (scale, offset) = g.lattice_from_medium();
-                let (u0, du) = (top * scale + offset, along_light * scale);
-                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
-                    kappa * g.sample_lattice(u0 + du * s)
-                })
-            }
-            g => {
-                let (scale, offset) = g.lattice_from_medium();
-                let (u0, du) = (top * scale + offset, along_light * scale);
-                column(out, dx, sub, s_in, s_out, world_per_unit, runs, |s| {
-                    kappa * g.sample_lattice(u0 + du * s)
-                })
-            }
+            DensityGrid::Dense(g) => column_of!(g),
+            DensityGrid::Sparse(g) => column_of!(g),
+            g => column_of!(g),
         }
     };
     let lookups: u64 = tau
