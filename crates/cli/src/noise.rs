@@ -44,6 +44,12 @@ pub struct NoiseArgs {
     /// Fade to zero over this fraction of the half-extent at the box faces, in [0, 1].
     #[arg(long, default_value_t = 0.15)]
     pub edge_fade: f32,
+    /// How the noise is made: `fft`, one spectral synthesis over the whole box (about 16
+    /// bytes a voxel while it runs), or `tiled`, octaves of B-spline noise made tile by
+    /// tile with only the non-empty 8^3 bricks kept (memory follows the cloud: for
+    /// 1024^3 and larger boxes). The two give different clouds of the same spectrum.
+    #[arg(long, default_value = "fft", value_parser = ["fft", "tiled"])]
+    pub synthesis: String,
     /// Output file: .npy (numpy, index `[z][y][x]`), .vol (Mitsuba) or .vdb (OpenVDB
     /// fog volume, grid "density": zero voxels left out, the same box in the world).
     #[arg(short, long)]
@@ -76,39 +82,60 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         normalize: !a.no_normalize,
         edge_fade: a.edge_fade,
     };
+    use voltrace_core::limits::{bytes_of, check_memory};
     crate::output::check_file("-o", &a.output, &["npy", "vol", "vdb"], &[], &[])?;
     let ext = crate::output::extension(&a.output);
     let ext = ext.as_str();
     crate::output::clean_stale(&crate::output::folder_of(&a.output), |n| {
         Some(n) == a.output.file_name().and_then(|f| f.to_str())
     });
-    {
-        use voltrace_core::limits::{bytes_of, check_memory};
-        let voxels = (nx as u64)
-            .checked_mul(ny as u64)
-            .and_then(|v| v.checked_mul(nz as u64))
-            .unwrap_or(u64::MAX);
-        voltrace_core::limits::VOXELS
-            .check(voxels)
-            .map_err(|e| anyhow::anyhow!("--dims {nx},{ny},{nz}: {e}"))?;
-        // The grid and the spectral synthesis's complex field (about 16 bytes a voxel)
-        check_memory(
-            || format!("--dims {nx},{ny},{nz}: {voxels} voxels at 16 bytes each"),
-            bytes_of(voxels, 16),
-        )?;
-    }
-    let data = voltrace_gen::cloud(&params).context("noise generation failed")?;
-    let filled = data.iter().filter(|&&v| v > 0.0).count() as f64 / data.len() as f64;
+    let voxels = (nx as u64)
+        .checked_mul(ny as u64)
+        .and_then(|v| v.checked_mul(nz as u64))
+        .unwrap_or(u64::MAX);
+    voltrace_core::limits::VOXELS
+        .check(voxels)
+        .map_err(|e| anyhow::anyhow!("--dims {nx},{ny},{nz}: {e}"))?;
     // The box a scene gives these grids by default: longest side 1, at the origin
     let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
     let bounds = Bounds3::new(Vec3::ZERO, n / n.max_element());
+    let tiled = a.synthesis == "tiled";
+    let (filled, vdb) = if tiled && ext == "vdb" {
+        let (vdb, nonzero) = tiled_vdb(&params, bounds)?;
+        (nonzero as f64 / voxels as f64, Some(vdb))
+    } else {
+        // The grid, and the spectral synthesis's complex field (8 bytes a voxel beside it)
+        // Tiled: the bricks, then the dense grid they fill
+        let per_voxel = if tiled { 8 } else { 16 };
+        check_memory(
+            || {
+                format!(
+                    "--dims {nx},{ny},{nz}: {voxels} voxels at {per_voxel} bytes each{}",
+                    if tiled { "" } else { " (--synthesis tiled -o x.vdb holds only the cloud's bricks)" }
+                )
+            },
+            bytes_of(voxels, per_voxel),
+        )?;
+        (0.0, None)
+    };
+    let data = match vdb {
+        Some(_) => Vec::new(),
+        None if tiled => voltrace_gen::cloud_tiled_dense(&params).context("noise generation failed")?,
+        None => voltrace_gen::cloud(&params).context("noise generation failed")?,
+    };
+    let filled = if vdb.is_some() {
+        filled
+    } else {
+        data.iter().filter(|&&v| v > 0.0).count() as f64 / data.len() as f64
+    };
     let mut staged = crate::output::Staged::new();
     staged.write(&a.output, |t| {
-        match ext {
-            "npy" => npy::write(t, dims, &data)?,
-            "vol" => vol::write(t, dims, &data, bounds)?,
+        match (ext, &vdb) {
+            ("npy", _) => npy::write(t, dims, &data)?,
+            ("vol", _) => vol::write(t, dims, &data, bounds)?,
+            (_, Some(vdb)) => voltrace_vdb::write(t, std::slice::from_ref(vdb), &WriteOptions::default())?,
             _ => {
-                let grid = DenseGrid::new(dims, data, bounds)?;
+                let grid = DenseGrid::new(dims, data.clone(), bounds)?;
                 let vdb = VdbGrid::from_dense_grid("density", &grid, Affine3A::IDENTITY)?;
                 voltrace_vdb::write(t, &[vdb], &WriteOptions::default())?
             }
@@ -123,6 +150,39 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         100.0 * filled
     );
     Ok(())
+}
+
+/// The tiled cloud of `params` as an OpenVDB fog volume over `bounds`, built brick by
+/// brick into leaves (no dense grid); with its non-zero voxel count.
+fn tiled_vdb(params: &CloudParams, bounds: Bounds3) -> Result<(VdbGrid, u64)> {
+    use voltrace_gen::BRICK;
+    use voltrace_vdb::Leaf;
+    // The leaves, and a batch of them encoded for the file
+    let (budget, _) = voltrace_core::limits::memory_budget()?;
+    let max_leaves = (budget / std::mem::size_of::<Leaf>() as u64) as usize;
+    let cloud = voltrace_gen::cloud_tiled(params, max_leaves, |origin, values| {
+        let mut leaf = Leaf::new(origin.map(|v| v as i32), 0.0);
+        for z in 0..BRICK {
+            for y in 0..BRICK {
+                for x in 0..BRICK {
+                    let v = values[(z * BRICK + y) * BRICK + x];
+                    if v > 0.0 {
+                        let n = Leaf::offset(x, y, z);
+                        leaf.values[n] = v;
+                        leaf.set_active(n, true);
+                    }
+                }
+            }
+        }
+        leaf
+    })
+    .context("noise generation failed")?;
+    let scale = cloud.scale;
+    let mut leaves = cloud.bricks;
+    use rayon::prelude::*;
+    leaves.par_iter_mut().for_each(|l| l.values.iter_mut().for_each(|v| *v *= scale));
+    let vdb = VdbGrid::fog_volume_from_leaves("density", leaves, params.dims, bounds)?;
+    Ok((vdb, cloud.nonzero))
 }
 
 #[cfg(test)]

@@ -7,6 +7,8 @@
 //!   Voss), zero mean and unit variance, deterministic per seed.
 //! - [`CloudParams`] and [`cloud`]: that noise shaped into a cloud by an envelope, a
 //!   threshold and a gain.
+//! - [`cloud_tiled`]: the same cloud shaped from octaves of B-spline noise synthesised
+//!   tile by tile, only its non-empty bricks kept, for grids too large for one FFT.
 //! - [`fft3`]: the 3D FFT (rustfft along each axis) they are built on.
 //! - [`particles`]: Reeves particle systems (emitters, forces, curl-noise turbulence)
 //!   splatted into density and temperature grids.
@@ -27,6 +29,8 @@ pub mod fft3;
 mod noise;
 pub mod particles;
 mod terrain;
+mod tiled_noise;
 
 pub use noise::{cloud, fractal_noise, radial_power_spectrum, CloudParams, Envelope, GenError};
 pub use terrain::{terrain, TerrainParams, MAX_TERRAIN_SIZE};
+pub use tiled_noise::{cloud_tiled, cloud_tiled_dense, BrickValues, TiledCloud, BRICK};

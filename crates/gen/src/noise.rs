@@ -178,89 +178,105 @@ pub fn fractal_noise(dims: [usize; 3], beta: f32, seed: u64) -> Result<Vec<f32>,
     Ok(out)
 }
 
+impl CloudParams {
+    /// Checks every parameter but `dims` and `beta` (checked by the synthesis).
+    pub(crate) fn validate(&self) -> Result<(), GenError> {
+        let checks: [(&'static str, f32); 5] = [
+            ("envelope_weight", self.envelope_weight),
+            ("noise_weight", self.noise_weight),
+            ("threshold", self.threshold),
+            ("gain", self.gain),
+            (
+                "envelope_radii",
+                self.envelope_radii
+                    .iter()
+                    .copied()
+                    .fold(f32::INFINITY, f32::min),
+            ),
+        ];
+        for (key, v) in checks {
+            if !v.is_finite() {
+                return Err(GenError::Param {
+                    key,
+                    message: format!("{v}: must be finite"),
+                });
+            }
+        }
+        if !(0.0..=1.0).contains(&self.edge_fade) {
+            return Err(GenError::Param {
+                key: "edge_fade",
+                message: format!("{}: must lie in [0, 1]", self.edge_fade),
+            });
+        }
+        if self.gain < 0.0 {
+            return Err(GenError::Param {
+                key: "gain",
+                message: format!("{}: must be >= 0", self.gain),
+            });
+        }
+        if self.envelope_radii.iter().any(|&r| r <= 0.0) {
+            return Err(GenError::Param {
+                key: "envelope_radii",
+                message: format!("{:?}: must be > 0", self.envelope_radii),
+            });
+        }
+        Ok(())
+    }
+
+    /// The density of voxel `(x, y, z)` before `gain` and `normalize`, from its
+    /// unit-variance noise value `n`: envelope, threshold, clamp and edge fade.
+    pub(crate) fn shape(&self, [x, y, z]: [usize; 3], n: f32) -> f32 {
+        let [nx, ny, nz] = self.dims;
+        let coord = |i: usize, n: usize| {
+            if n > 1 {
+                -1.0 + 2.0 * i as f32 / (n - 1) as f32
+            } else {
+                0.0
+            }
+        };
+        let q = [coord(x, nx), coord(y, ny), coord(z, nz)];
+        let r = self.envelope_radii;
+        let env = match self.envelope {
+            Envelope::None => 0.0,
+            Envelope::Ellipsoid => {
+                let e = [q[0] / r[0], q[1] / r[1], q[2] / r[2]];
+                (1.0 - (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()).max(0.0)
+            }
+        };
+        let mut d = (self.envelope_weight * env + self.noise_weight * n - self.threshold).max(0.0);
+        if self.edge_fade > 0.0 {
+            let margin = q.iter().map(|c| 1.0 - c.abs()).fold(1.0f32, f32::min);
+            let t = (margin / self.edge_fade).clamp(0.0, 1.0);
+            d *= t * t * (3.0 - 2.0 * t);
+        }
+        d
+    }
+
+    /// The factor that takes [`CloudParams::shape`]'s values, whose maximum is `max`,
+    /// to the cloud's: `gain / max` with `normalize`, else `gain`.
+    pub(crate) fn scale(&self, max: f32) -> f32 {
+        if self.normalize && max > 0.0 {
+            self.gain / max
+        } else {
+            self.gain
+        }
+    }
+}
+
 /// A cloud density in [0, gain], x fastest: 1/f noise shaped by the envelope, threshold,
 /// gain and edge fade of [`CloudParams`].
 pub fn cloud(p: &CloudParams) -> Result<Vec<f32>, GenError> {
-    let checks: [(&'static str, f32); 5] = [
-        ("envelope_weight", p.envelope_weight),
-        ("noise_weight", p.noise_weight),
-        ("threshold", p.threshold),
-        ("gain", p.gain),
-        (
-            "envelope_radii",
-            p.envelope_radii
-                .iter()
-                .copied()
-                .fold(f32::INFINITY, f32::min),
-        ),
-    ];
-    for (key, v) in checks {
-        if !v.is_finite() {
-            return Err(GenError::Param {
-                key,
-                message: format!("{v}: must be finite"),
-            });
-        }
-    }
-    if !(0.0..=1.0).contains(&p.edge_fade) {
-        return Err(GenError::Param {
-            key: "edge_fade",
-            message: format!("{}: must lie in [0, 1]", p.edge_fade),
-        });
-    }
-    if p.gain < 0.0 {
-        return Err(GenError::Param {
-            key: "gain",
-            message: format!("{}: must be >= 0", p.gain),
-        });
-    }
-    if p.envelope_radii.iter().any(|&r| r <= 0.0) {
-        return Err(GenError::Param {
-            key: "envelope_radii",
-            message: format!("{:?}: must be > 0", p.envelope_radii),
-        });
-    }
-    let noise = fractal_noise(p.dims, p.beta, p.seed)?;
-    let [nx, ny, nz] = p.dims;
-    let coord = |i: usize, n: usize| {
-        if n > 1 {
-            -1.0 + 2.0 * i as f32 / (n - 1) as f32
-        } else {
-            0.0
-        }
-    };
-    let r = p.envelope_radii;
-    let mut out = noise;
+    p.validate()?;
+    let mut out = fractal_noise(p.dims, p.beta, p.seed)?;
+    let [nx, ny, _] = p.dims;
     out.par_chunks_mut(nx).enumerate().for_each(|(row, line)| {
         let (y, z) = (row % ny, row / ny);
         for (x, v) in line.iter_mut().enumerate() {
-            let env = match p.envelope {
-                Envelope::None => 0.0,
-                Envelope::Ellipsoid => {
-                    let q = [
-                        coord(x, nx) / r[0],
-                        coord(y, ny) / r[1],
-                        coord(z, nz) / r[2],
-                    ];
-                    (1.0 - (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).max(0.0)
-                }
-            };
-            let mut d = (p.envelope_weight * env + p.noise_weight * *v - p.threshold).max(0.0);
-            if p.edge_fade > 0.0 {
-                let q = [coord(x, nx), coord(y, ny), coord(z, nz)];
-                let margin = q.iter().map(|c| 1.0 - c.abs()).fold(1.0f32, f32::min);
-                let t = (margin / p.edge_fade).clamp(0.0, 1.0);
-                d *= t * t * (3.0 - 2.0 * t);
-            }
-            *v = d;
+            *v = p.shape([x, y, z], *v);
         }
     });
     let max = out.iter().copied().fold(0.0f32, f32::max);
-    let scale = if p.normalize && max > 0.0 {
-        p.gain / max
-    } else {
-        p.gain
-    };
+    let scale = p.scale(max);
     out.par_iter_mut().for_each(|v| *v *= scale);
     Ok(out)
 }

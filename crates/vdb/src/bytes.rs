@@ -179,8 +179,4 @@ impl Writer {
             .iter()
             .for_each(|w| self.buf.extend_from_slice(&w.to_le_bytes()));
     }
-    /// Overwrites 8 bytes at `at` (a file offset reserved earlier).
-    pub fn patch_i64(&mut self, at: usize, v: i64) {
-        self.buf[at..at + 8].copy_from_slice(&v.to_le_bytes());
-    }
 }

@@ -338,8 +338,6 @@ impl VdbGrid {
         grid: &DenseGrid,
         world_from_medium: Affine3A,
     ) -> Result<Self, VdbError> {
-        let voxel = grid.voxel_size().as_dvec3();
-        let first = grid.bounds().min.as_dvec3() + 0.5 * voxel;
         let m = glam::DAffine3 {
             matrix3: glam::DMat3::from_cols(
                 glam::DVec3::from(Vec3::from(world_from_medium.matrix3.x_axis)),
@@ -347,10 +345,7 @@ impl VdbGrid {
                 glam::DVec3::from(Vec3::from(world_from_medium.matrix3.z_axis)),
             ),
             translation: Vec3::from(world_from_medium.translation).as_dvec3(),
-        } * glam::DAffine3 {
-            matrix3: glam::DMat3::from_diagonal(voxel),
-            translation: first,
-        };
+        } * voxel_box(grid.bounds(), grid.dims());
         let mut g = Self::from_dense(
             name,
             [0, 0, 0],
@@ -359,6 +354,22 @@ impl VdbGrid {
             0.0,
             Transform::from_affine(m),
         )?;
+        g.metadata
+            .set("class", MetaValue::String("fog volume".into()));
+        Ok(g)
+    }
+
+    /// A fog volume to write from leaves of index voxels `0 .. dims` (inactive voxels
+    /// holding 0) over the world box `bounds`, placed as [`VdbGrid::from_dense_grid`]
+    /// places a dense grid of that box: the same file, without the dense grid.
+    pub fn fog_volume_from_leaves(
+        name: &str,
+        leaves: Vec<Leaf>,
+        dims: [usize; 3],
+        bounds: Bounds3,
+    ) -> Result<Self, VdbError> {
+        let transform = Transform::from_affine(voxel_box(bounds, dims));
+        let mut g = Self::from_leaves(name, transform, 0.0, leaves, Vec::new())?;
         g.metadata
             .set("class", MetaValue::String("fog volume".into()));
         Ok(g)
@@ -585,6 +596,19 @@ impl VdbGrid {
             grid: self.name.clone(),
             source,
         }
+    }
+}
+
+
+/// Index to world for `dims` voxels over `bounds`: the voxel size, and the centre of the
+/// first voxel.
+fn voxel_box(bounds: Bounds3, dims: [usize; 3]) -> glam::DAffine3 {
+    // In f32, as the dense grid's lattice has it
+    let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+    let voxel = (bounds.extent() / n).as_dvec3();
+    glam::DAffine3 {
+        matrix3: glam::DMat3::from_diagonal(voxel),
+        translation: bounds.min.as_dvec3() + 0.5 * voxel,
     }
 }
 

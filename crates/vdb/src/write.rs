@@ -7,7 +7,8 @@ use crate::grid::{ValueType, VdbGrid, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_RO
 use crate::read::{COMPRESS_ZIP, MAGIC, MAX_FILE_VERSION};
 use crate::{MetaValue, VdbError};
 use std::collections::BTreeMap;
-use std::io::Write;
+use rayon::prelude::*;
+use std::io::{Seek, SeekFrom, Write};
 use std::path::Path;
 
 /// How the writer stores node and leaf values.
@@ -96,16 +97,16 @@ fn slot(p: [i32; 3], log2: u32, child_log2: u32) -> usize {
 
 /// Writes `grids` to `path` atomically (a temporary file renamed into place), as a
 /// `.vdb` file that OpenVDB reads. Names must be distinct and non-empty; values,
-/// background and transform finite, the transform invertible.
+/// background and transform finite, the transform invertible. Leaves are encoded in
+/// parallel and streamed to the file: memory beyond the grids is a batch of leaves.
 pub fn write(
     path: impl AsRef<Path>,
     grids: &[VdbGrid],
     options: &WriteOptions,
 ) -> Result<(), VdbError> {
     let path = path.as_ref();
-    let mut w = Writer::default();
-    encode(path, grids, options, &mut w)?;
-    voltrace_core::atomic::write_atomic(path, |f| f.write_all(&w.buf)).map_err(|source| {
+    check(path, grids)?;
+    voltrace_core::atomic::write_atomic(path, |f| encode(grids, options, f)).map_err(|source| {
         VdbError::Io {
             path: path.to_owned(),
             source,
@@ -113,12 +114,8 @@ pub fn write(
     })
 }
 
-fn encode(
-    path: &Path,
-    grids: &[VdbGrid],
-    options: &WriteOptions,
-    w: &mut Writer,
-) -> Result<(), VdbError> {
+/// What [`write`] requires of the grids.
+fn check(path: &Path, grids: &[VdbGrid]) -> Result<(), VdbError> {
     let invalid = |g: &VdbGrid, message: String| VdbError::InvalidGrid {
         path: path.to_owned(),
         grid: g.name.clone(),
@@ -140,7 +137,7 @@ fn encode(
         }
         let finite = g.background.is_finite()
             && g.leaves
-                .iter()
+                .par_iter()
                 .all(|l| l.values.iter().all(|v| v.is_finite()))
             && g.tiles.iter().all(|t| t.value.is_finite());
         if !finite {
@@ -150,6 +147,24 @@ fn encode(
             ));
         }
     }
+    Ok(())
+}
+
+/// Leaves encoded together, in parallel, before they are written in order.
+const LEAF_BATCH: usize = 4096;
+
+/// The file's bytes, written to `f` as they are made; the grid offsets in each
+/// descriptor are filled in once its leaves are out.
+fn encode<W: Write + Seek>(grids: &[VdbGrid], options: &WriteOptions, f: &mut W) -> std::io::Result<()> {
+    let mut w = Writer::default();
+    // Moves what `w` holds to the file; returns the file position after it
+    let mut flushed = 0u64;
+    let mut flush = |w: &mut Writer, f: &mut W| -> std::io::Result<u64> {
+        f.write_all(&w.buf)?;
+        flushed += w.buf.len() as u64;
+        w.buf.clear();
+        Ok(flushed)
+    };
 
     // Archive header: magic, versions, grid offsets present, UUID, file metadata
     w.buf.extend_from_slice(&MAGIC);
@@ -163,7 +178,7 @@ fn encode(
         "creator",
         MetaValue::String(format!("voltrace-vdb {}", env!("CARGO_PKG_VERSION"))),
     );
-    file_meta.write(w);
+    file_meta.write(&mut w);
     w.u32(grids.len() as u32);
 
     let flags = match options.compression {
@@ -175,7 +190,7 @@ fn encode(
         double: options.value_type == ValueType::Double,
     };
     for g in grids {
-        // Descriptor: name, type, instance parent, then offsets patched below
+        // Descriptor: name, type, instance parent, then offsets filled in below
         w.string(&g.name);
         w.string(if out.double {
             "Tree_double_5_4_3"
@@ -183,24 +198,38 @@ fn encode(
             "Tree_float_5_4_3"
         });
         w.string("");
-        let offsets_at = w.buf.len();
+        let offsets_at = flush(&mut w, f)?;
         (0..3).for_each(|_| w.i64(0));
-        let grid_pos = w.buf.len();
+        let grid_pos = flush(&mut w, f)?;
         w.u32(flags);
-        grid_metadata(g, out.double).write(w);
-        g.transform.write(w);
-        let order = write_topology(g, out, w);
-        let block_pos = w.buf.len();
-        for &li in &order {
-            let leaf = &g.leaves[li];
-            w.mask(&leaf.value_mask);
-            out.values(w, &leaf.values);
+        grid_metadata(g, out.double).write(&mut w);
+        g.transform.write(&mut w);
+        let order = write_topology(g, out, &mut w);
+        let block_pos = flush(&mut w, f)?;
+        let mut end_pos = block_pos;
+        for batch in order.chunks(LEAF_BATCH) {
+            let encoded: Vec<Vec<u8>> = batch
+                .par_iter()
+                .map(|&li| {
+                    let leaf = &g.leaves[li];
+                    let mut lw = Writer::default();
+                    lw.mask(&leaf.value_mask);
+                    out.values(&mut lw, &leaf.values);
+                    lw.buf
+                })
+                .collect();
+            for bytes in encoded {
+                w.buf = bytes;
+                end_pos = flush(&mut w, f)?;
+            }
         }
-        let end_pos = w.buf.len();
-        w.patch_i64(offsets_at, grid_pos as i64);
-        w.patch_i64(offsets_at + 8, block_pos as i64);
-        w.patch_i64(offsets_at + 16, end_pos as i64);
+        f.seek(SeekFrom::Start(offsets_at))?;
+        for v in [grid_pos, block_pos, end_pos] {
+            f.write_all(&(v as i64).to_le_bytes())?;
+        }
+        f.seek(SeekFrom::Start(end_pos))?;
     }
+    flush(&mut w, f)?;
     Ok(())
 }
 
@@ -369,7 +398,7 @@ impl Out {
 /// A deterministic version-4-style UUID from the grids' names and contents, so the
 /// same grids give the same file.
 fn uuid(grids: &[VdbGrid]) -> String {
-    // FNV-1a, 128-bit
+    // FNV-1a, 128-bit, over the names and a 64-bit digest of each leaf (made in parallel)
     let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
     let mut eat = |bytes: &[u8]| {
         for &b in bytes {
@@ -379,10 +408,8 @@ fn uuid(grids: &[VdbGrid]) -> String {
     };
     for g in grids {
         eat(g.name.as_bytes());
-        for l in &g.leaves {
-            l.origin.iter().for_each(|v| eat(&v.to_le_bytes()));
-            l.values.iter().for_each(|v| eat(&v.to_le_bytes()));
-        }
+        let digests: Vec<u64> = g.leaves.par_iter().map(leaf_digest).collect();
+        digests.iter().for_each(|d| eat(&d.to_le_bytes()));
     }
     let hex = format!("{h:032x}");
     format!(
@@ -393,6 +420,23 @@ fn uuid(grids: &[VdbGrid]) -> String {
         &hex[17..20],
         &hex[20..32]
     )
+}
+
+/// A 64-bit digest of a leaf's origin and values (splitmix64's finaliser, chained).
+fn leaf_digest(l: &crate::Leaf) -> u64 {
+    let mix = |mut z: u64| {
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let mut d = l
+        .origin
+        .iter()
+        .fold(0x9e37_79b9_7f4a_7c15u64, |d, &v| mix(d ^ v as u32 as u64));
+    for pair in l.values.chunks_exact(2) {
+        d = mix(d ^ ((pair[0].to_bits() as u64) << 32 | pair[1].to_bits() as u64));
+    }
+    d
 }
 
 #[cfg(test)]

@@ -160,50 +160,61 @@ fn the_same_density_from_npy_vol_and_vdb_renders_the_same_image() {
 #[test]
 fn noise_writes_a_vdb_that_openvdb_and_scenes_read() {
     let dir = tempfile::tempdir().unwrap();
-    let base = [
-        "noise",
-        "--dims",
-        "40,32,20",
-        "--seed",
-        "3",
-        "--edge-fade",
-        "0.2",
-    ];
-    for ext in ["npy", "vdb"] {
-        let out = dir.path().join(format!("c.{ext}"));
-        let mut args = base.to_vec();
-        args.extend(["-o", out.to_str().unwrap()]);
-        let o = voltrace(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
-        assert!(stderr(&o).contains("non-zero"), "{}", stderr(&o));
-    }
-    let n = npy::read(&dir.path().join("c.npy")).unwrap();
-    let vdb_path = dir.path().join("c.vdb");
-    let f = VdbFile::open(&vdb_path).unwrap();
-    assert_eq!(f.grid_names(), ["density"]);
-    let g = f.read_grid("density").unwrap();
-    assert_eq!(g.class(), Some("fog volume"));
-    // Every non-zero voxel is active and holds the npy's value
-    let active = n.data.iter().filter(|&&v| v != 0.0).count() as u64;
-    assert!(active > 1000, "{active}");
-    assert_eq!(g.active_voxel_count(), active);
-    for z in 0..20 {
-        for y in 0..32 {
-            for x in 0..40 {
-                let v = n.data[(z * 32 + y) * 40 + x];
-                assert_eq!(g.value([x as i32, y as i32, z as i32]), v);
+    let mut transforms = Vec::new();
+    let mut values = Vec::new();
+    // The FFT synthesis, and the tiled one that builds the VDB's leaves brick by brick
+    for synthesis in ["fft", "tiled"] {
+        let base = [
+            "noise",
+            "--dims",
+            "40,32,20",
+            "--seed",
+            "3",
+            "--edge-fade",
+            "0.2",
+            "--synthesis",
+            synthesis,
+        ];
+        for ext in ["npy", "vdb"] {
+            let out = dir.path().join(format!("c.{ext}"));
+            let mut args = base.to_vec();
+            args.extend(["-o", out.to_str().unwrap()]);
+            let o = voltrace(&args);
+            assert!(o.status.success(), "{}", stderr(&o));
+            assert!(stderr(&o).contains("non-zero"), "{}", stderr(&o));
+        }
+        let n = npy::read(&dir.path().join("c.npy")).unwrap();
+        let vdb_path = dir.path().join("c.vdb");
+        let f = VdbFile::open(&vdb_path).unwrap();
+        assert_eq!(f.grid_names(), ["density"]);
+        let g = f.read_grid("density").unwrap();
+        assert_eq!(g.class(), Some("fog volume"));
+        // Every non-zero voxel is active and holds the npy's value
+        let active = n.data.iter().filter(|&&v| v != 0.0).count() as u64;
+        assert!(active > 1000, "{synthesis}: {active}");
+        assert_eq!(g.active_voxel_count(), active);
+        for z in 0..20 {
+            for y in 0..32 {
+                for x in 0..40 {
+                    let v = n.data[(z * 32 + y) * 40 + x];
+                    assert_eq!(g.value([x as i32, y as i32, z as i32]), v);
+                }
             }
         }
+        // Voxel (0, 0, 0) is centred half a voxel inside the npy's default box corner
+        let voxel = 1.0f64 / 40.0;
+        let p = g.transform.world_from_index.translation.to_array();
+        assert!(p.iter().all(|c| (c - 0.5 * voxel).abs() < 1e-7), "{p:?}");
+        if let Some(out) = vdb_print(&vdb_path) {
+            assert_eq!(field(&out, "Number of active voxels:"), active.to_string());
+            assert_eq!(field(&out, "Type:"), "Tree_float_5_4_3");
+            assert!(out.contains("density"), "{out}");
+        }
+        transforms.push(g.transform.world_from_index);
+        values.push(n.data);
     }
-    // Voxel (0, 0, 0) is centred half a voxel inside the npy's default box corner
-    let voxel = 1.0f64 / 40.0;
-    let p = g.transform.world_from_index.translation.to_array();
-    assert!(p.iter().all(|c| (c - 0.5 * voxel).abs() < 1e-7), "{p:?}");
-    if let Some(out) = vdb_print(&vdb_path) {
-        assert_eq!(field(&out, "Number of active voxels:"), active.to_string());
-        assert_eq!(field(&out, "Type:"), "Tree_float_5_4_3");
-        assert!(out.contains("density"), "{out}");
-    }
+    assert_eq!(transforms[0], transforms[1]);
+    assert_ne!(values[0], values[1]);
     // Bad extensions are refused before anything is computed
     let o = voltrace(&["noise", "-o", dir.path().join("c.raw").to_str().unwrap()]);
     assert!(!o.status.success());
