@@ -3,8 +3,12 @@
 from 128^3 to 512^3 voxels, beside OpenVDB's own tools on the same files.
 
 For each N the cloud is `voltrace noise --dims N,N,N -o nN.vdb` (the default shaping:
-an ellipsoid envelope, threshold 0.9, so about 30% of the box is active at every N),
-a unit box in the world. Each cloud is rendered at 512 x 512 from the same camera,
+an ellipsoid envelope, threshold 0.9, so about 10% of the box is active at every N),
+a unit box in the world. From N = 2048 (`--tiled-from`) the cloud is made tile by tile
+(`--synthesis tiled`, one FFT over 2048^3 would hold 137 GB) with beta 4.5, whose
+smoother noise fills its leaves (80% at 512^3 against 37% at the default 3.4) so the
+density fits in memory, and threshold 0.8, so that 10% of the box is active;
+`VOLTRACE_MAX_VOXELS` is raised for that generation only. Each cloud is rendered at 512 x 512 from the same camera,
 sun at (1, -0.5, 1), kappa 64, albedo 0.99, HG g = 0.85, with the renderers' defaults:
 
 - load: `voltrace render` of a 1 x 1 image (path, 1 spp): the whole process;
@@ -65,11 +69,11 @@ SOLVE = re.compile(r"p1 solve ([\d.]+) s on (\d+) x (\d+) x (\d+)")
 VDB_RENDER = re.compile(r"ray-tracing.*?completed in ([0-9.e+-]+) sec", re.S)
 
 
-def timed(cmd, timeout=7200):
+def timed(cmd, timeout=7200, env=None):
     """(wall s, CPU s, peak MB, output) of a command run under GNU time."""
     p = subprocess.run(["/usr/bin/time", "-f", "TIME %e %U %S %M"] + cmd, cwd=ROOT,
                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                       timeout=timeout)
+                       timeout=timeout, env=env)
     m = TIME.search(p.stdout)
     if p.returncode != 0 or not m:
         sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stdout[-2000:]}")
@@ -91,6 +95,8 @@ def main():
     ap.add_argument("--out", default="target/sizes")
     ap.add_argument("--voltrace", default="target/release/voltrace")
     ap.add_argument("--no-vdb-render", action="store_true")
+    ap.add_argument("--tiled-from", type=int, default=2048,
+                    help="make clouds of this size and larger tile by tile (beta 4.5, threshold 0.8)")
     ap.add_argument("--no-pixels", action="store_true", help="skip the pixel exponents")
     ap.add_argument("--pixels-size", type=int, default=256,
                     help="the cloud rendered at 256^2 ... 1024^2 for the pixel exponents")
@@ -116,8 +122,13 @@ def main():
     for n in sizes:
         vdb = os.path.join(out, f"n{n}.vdb")
         if not os.path.exists(vdb):
-            wall, _, _, _ = timed([exe, "noise", "--dims", f"{n},{n},{n}", "-o", vdb])
-            say(f"  made n{n}.vdb in {wall:.1f} s")
+            cmd = [exe, "noise", "--dims", f"{n},{n},{n}", "-o", vdb]
+            env = None
+            if n >= a.tiled_from:
+                cmd += ["--synthesis", "tiled", "--beta", "4.5", "--threshold", "0.8"]
+                env = dict(os.environ, VOLTRACE_MAX_VOXELS=str(n ** 3))
+            wall, _, mb, _ = timed(cmd, env=env)
+            say(f"  made n{n}.vdb in {wall:.1f} s, {mb:.0f} MB peak")
         row = {"n": n, "file_mb": os.path.getsize(vdb) / 1e6}
         if vdb_print:
             wall, cpu, mb, text = timed([vdb_print, "-stats", vdb])

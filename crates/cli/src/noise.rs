@@ -100,45 +100,50 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
     let bounds = Bounds3::new(Vec3::ZERO, n / n.max_element());
     let tiled = a.synthesis == "tiled";
-    let (filled, vdb) = if tiled && ext == "vdb" {
+    let made = if tiled && ext == "vdb" {
         let (vdb, nonzero) = tiled_vdb(&params, bounds)?;
-        (nonzero as f64 / voxels as f64, Some(vdb))
+        Made::Leaves(vdb, nonzero)
     } else {
-        // The grid, and the spectral synthesis's complex field (8 bytes a voxel beside it)
-        // Tiled: the bricks, then the dense grid they fill
+        // FFT: the grid and the complex field beside it; tiled: the bricks, then the
+        // dense grid they fill
         let per_voxel = if tiled { 8 } else { 16 };
         check_memory(
             || {
                 format!(
                     "--dims {nx},{ny},{nz}: {voxels} voxels at {per_voxel} bytes each{}",
-                    if tiled { "" } else { " (--synthesis tiled -o x.vdb holds only the cloud's bricks)" }
+                    if tiled {
+                        ""
+                    } else {
+                        " (--synthesis tiled -o x.vdb holds only the cloud's bricks)"
+                    }
                 )
             },
             bytes_of(voxels, per_voxel),
         )?;
-        (0.0, None)
+        Made::Dense(
+            if tiled {
+                voltrace_gen::cloud_tiled_dense(&params)
+            } else {
+                voltrace_gen::cloud(&params)
+            }
+            .context("noise generation failed")?,
+        )
     };
-    let data = match vdb {
-        Some(_) => Vec::new(),
-        None if tiled => voltrace_gen::cloud_tiled_dense(&params).context("noise generation failed")?,
-        None => voltrace_gen::cloud(&params).context("noise generation failed")?,
-    };
-    let filled = if vdb.is_some() {
-        filled
-    } else {
-        data.iter().filter(|&&v| v > 0.0).count() as f64 / data.len() as f64
+    let nonzero = match &made {
+        Made::Leaves(_, n) => *n,
+        Made::Dense(d) => d.iter().filter(|&&v| v > 0.0).count() as u64,
     };
     let mut staged = crate::output::Staged::new();
     staged.write(&a.output, |t| {
-        match (ext, &vdb) {
-            ("npy", _) => npy::write(t, dims, &data)?,
-            ("vol", _) => vol::write(t, dims, &data, bounds)?,
-            (_, Some(vdb)) => voltrace_vdb::write(t, std::slice::from_ref(vdb), &WriteOptions::default())?,
-            _ => {
-                let grid = DenseGrid::new(dims, data.clone(), bounds)?;
+        match (made, ext) {
+            (Made::Dense(d), "npy") => npy::write(t, dims, &d)?,
+            (Made::Dense(d), "vol") => vol::write(t, dims, &d, bounds)?,
+            (Made::Dense(d), _) => {
+                let grid = DenseGrid::new(dims, d, bounds)?;
                 let vdb = VdbGrid::from_dense_grid("density", &grid, Affine3A::IDENTITY)?;
                 voltrace_vdb::write(t, &[vdb], &WriteOptions::default())?
             }
+            (Made::Leaves(vdb, _), _) => voltrace_vdb::write(t, &[vdb], &WriteOptions::default())?,
         }
         Ok(())
     })?;
@@ -147,9 +152,16 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         "{}: {:?} voxels, {:.1}% non-zero",
         a.output.display(),
         dims,
-        100.0 * filled
+        100.0 * nonzero as f64 / voxels as f64
     );
     Ok(())
+}
+
+/// A cloud as made: a dense grid (x fastest), or a VDB grid's leaves and the count of
+/// its non-zero voxels.
+enum Made {
+    Dense(Vec<f32>),
+    Leaves(VdbGrid, u64),
 }
 
 /// The tiled cloud of `params` as an OpenVDB fog volume over `bounds`, built brick by
@@ -180,7 +192,9 @@ fn tiled_vdb(params: &CloudParams, bounds: Bounds3) -> Result<(VdbGrid, u64)> {
     let scale = cloud.scale;
     let mut leaves = cloud.bricks;
     use rayon::prelude::*;
-    leaves.par_iter_mut().for_each(|l| l.values.iter_mut().for_each(|v| *v *= scale));
+    leaves
+        .par_iter_mut()
+        .for_each(|l| l.values.iter_mut().for_each(|v| *v *= scale));
     let vdb = VdbGrid::fog_volume_from_leaves("density", leaves, params.dims, bounds)?;
     Ok((vdb, cloud.nonzero))
 }

@@ -129,11 +129,7 @@ impl Octaves {
             for (k, wz) in ax[2].1.iter().enumerate() {
                 for (j, wy) in ax[1].1.iter().enumerate() {
                     for (i, wx) in ax[0].1.iter().enumerate() {
-                        let p = [
-                            ax[0].0 + i as i64,
-                            ax[1].0 + j as i64,
-                            ax[2].0 + k as i64,
-                        ];
+                        let p = [ax[0].0 + i as i64, ax[1].0 + j as i64, ax[2].0 + k as i64];
                         acc += wx * wy * wz * lattice_value(self.seed, l, p);
                     }
                 }
@@ -149,7 +145,11 @@ impl Octaves {
             let n = MOMENT_SAMPLES.min(dims[a]);
             (i < n).then(|| ((2 * i + 1) * dims[a]) / (2 * n))
         };
-        let axes = [0, 1, 2].map(|a| (0..MOMENT_SAMPLES).filter_map(|i| pick(a, i)).collect::<Vec<_>>());
+        let axes = [0, 1, 2].map(|a| {
+            (0..MOMENT_SAMPLES)
+                .filter_map(|i| pick(a, i))
+                .collect::<Vec<_>>()
+        });
         let mut samples = Vec::new();
         for &z in &axes[2] {
             for &y in &axes[1] {
@@ -167,7 +167,11 @@ impl Octaves {
         let mean = sum / n;
         let var = (sum2 / n - mean * mean).max(0.0);
         self.mean = mean as f32;
-        self.inv_std = if var > 0.0 { (1.0 / var.sqrt()) as f32 } else { 0.0 };
+        self.inv_std = if var > 0.0 {
+            (1.0 / var.sqrt()) as f32
+        } else {
+            0.0
+        };
     }
 
     /// Adds the raw noise of the box `lo .. lo + n` (x fastest) to `out`.
@@ -183,11 +187,7 @@ impl Octaves {
             for k in 0..count[2] {
                 for j in 0..count[1] {
                     for i in 0..count[0] {
-                        let p = [
-                            base[0] + i as i64,
-                            base[1] + j as i64,
-                            base[2] + k as i64,
-                        ];
+                        let p = [base[0] + i as i64, base[1] + j as i64, base[2] + k as i64];
                         c.push(lattice_value(self.seed, l, p));
                     }
                 }
@@ -254,7 +254,7 @@ pub fn cloud_tiled<T: Send>(
     brick: impl Fn([usize; 3], &BrickValues) -> T + Sync,
 ) -> Result<TiledCloud<T>, GenError> {
     p.validate()?;
-    voltrace_core::grid::check_dims(p.dims)?;
+    voltrace_core::grid::check_voxel_count(p.dims)?;
     if !(p.beta.is_finite() && (0.0..=8.0).contains(&p.beta)) {
         return Err(GenError::Param {
             key: "beta",
@@ -270,7 +270,11 @@ pub fn cloud_tiled<T: Send>(
             if kept_so_far.load(Ordering::Relaxed) > max_bricks {
                 return None;
             }
-            let ti = [t % tiles[0], (t / tiles[0]) % tiles[1], t / (tiles[0] * tiles[1])];
+            let ti = [
+                t % tiles[0],
+                (t / tiles[0]) % tiles[1],
+                t / (tiles[0] * tiles[1]),
+            ];
             let lo = ti.map(|i| i * TILE);
             let n = [0, 1, 2].map(|a| TILE.min(p.dims[a] - lo[a]));
             let mut tile = std::mem::take(&mut scratch.tile);
@@ -305,7 +309,10 @@ pub fn cloud_tiled<T: Send>(
                             }
                         }
                         if any {
-                            kept.push(brick([lo[0] + b0[0], lo[1] + b0[1], lo[2] + b0[2]], &values));
+                            kept.push(brick(
+                                [lo[0] + b0[0], lo[1] + b0[1], lo[2] + b0[2]],
+                                &values,
+                            ));
                         }
                     }
                 }
@@ -400,7 +407,10 @@ mod tests {
         for (z, y, x) in [(0, 0, 0), (8, 36, 7), (4, 17, 3), (1, 31, 5)] {
             let want = o.raw_at([lo[0] + x, lo[1] + y, lo[2] + z]);
             let got = tile[(z * n[1] + y) * n[0] + x];
-            assert!((got - want).abs() < 1e-5 * (1.0 + want.abs()), "{got} {want}");
+            assert!(
+                (got - want).abs() < 1e-5 * (1.0 + want.abs()),
+                "{got} {want}"
+            );
         }
     }
 
@@ -416,9 +426,15 @@ mod tests {
         let var = a.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n;
         // The moments come from 64^3 of the 122,880 voxels (all of x, 48 of y, 40 of z
         // here): the whole box's agree to float rounding
-        assert!(mean.abs() < 1e-4 && (var - 1.0).abs() < 1e-3, "{mean} {var}");
+        assert!(
+            mean.abs() < 1e-4 && (var - 1.0).abs() < 1e-3,
+            "{mean} {var}"
+        );
         // Across thread counts
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         assert_eq!(pool.install(|| raw_noise([64, 48, 40], 3.0, 1)), a);
     }
 
@@ -456,7 +472,11 @@ mod tests {
         let c = cloud_tiled(&p, usize::MAX, |o, v| (o, *v)).unwrap();
         // A budget below the cloud's bricks is an error naming dims
         let e = cloud_tiled(&p, c.bricks.len() - 1, |o, _| o).unwrap_err();
-        assert!(e.to_string().starts_with("dims: [64, 64, 32]: the cloud holds more than"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("dims: [64, 64, 32]: the cloud holds more than"),
+            "{e}"
+        );
         let d = cloud_tiled_dense(&p).unwrap();
         let filled = d.iter().filter(|&&v| v > 0.0).count();
         assert_eq!(filled as u64, c.nonzero);

@@ -1,21 +1,38 @@
-//! A bounds-checked little-endian reader over the bytes of a whole file, and the
+//! A bounds-checked little-endian reader over a file's bytes (or a window of them), and the
 //! matching writer helpers. Every read that would run past the end is a
 //! [`VdbError::Truncated`] naming what was being read; nothing here can panic.
 
 use crate::VdbError;
 use std::path::{Path, PathBuf};
 
-/// A cursor over a file's bytes.
+/// A cursor over a window of a file's bytes: `data` holds the file's bytes from offset
+/// `base` on; positions and lengths are the file's. A read past the window is a
+/// [`VdbError::Truncated`] as a read past the file is (the window's owner grows it and
+/// parses again, see `Source::parse_at`).
 #[derive(Clone)]
 pub(crate) struct Reader<'a> {
     data: &'a [u8],
-    pos: usize,
+    base: u64,
+    file_len: u64,
+    pos: u64,
     path: &'a Path,
 }
 
 impl<'a> Reader<'a> {
+    /// A reader over a whole file held in memory.
     pub fn new(data: &'a [u8], path: &'a Path) -> Self {
-        Self { data, pos: 0, path }
+        Self::window(data, 0, data.len() as u64, path)
+    }
+
+    /// A reader over the bytes of a `file_len`-byte file from offset `base`, at `base`.
+    pub fn window(data: &'a [u8], base: u64, file_len: u64, path: &'a Path) -> Self {
+        Self {
+            data,
+            base,
+            file_len,
+            pos: base,
+            path,
+        }
     }
 
     pub fn path(&self) -> PathBuf {
@@ -23,41 +40,53 @@ impl<'a> Reader<'a> {
     }
 
     pub fn pos(&self) -> u64 {
-        self.pos as u64
+        self.pos
     }
 
+    /// The file's length.
     pub fn len(&self) -> u64 {
-        self.data.len() as u64
+        self.file_len
     }
 
+    /// Where the window ends: the file's length once it holds the rest of the file.
+    pub fn window_end(&self) -> u64 {
+        self.base + self.data.len() as u64
+    }
+
+    /// Bytes of the file after the current position.
     pub fn remaining(&self) -> usize {
-        self.data.len() - self.pos
+        usize::try_from(self.file_len.saturating_sub(self.pos)).unwrap_or(usize::MAX)
     }
 
     /// Moves to an absolute offset (from a grid descriptor), checking it lies in the file.
     pub fn seek(&mut self, offset: u64, what: &str) -> Result<(), VdbError> {
-        if offset > self.data.len() as u64 {
+        if offset > self.file_len {
             return Err(self.corrupt(format!(
                 "{what} offset {offset} lies past the end of the file ({} bytes)",
-                self.data.len()
+                self.file_len
             )));
         }
-        self.pos = offset as usize;
+        self.pos = offset;
         Ok(())
     }
 
     /// The next `n` bytes.
     pub fn bytes(&mut self, n: usize, what: &str) -> Result<&'a [u8], VdbError> {
-        if n > self.remaining() {
-            return Err(VdbError::Truncated {
-                path: self.path(),
-                offset: self.pos as u64,
-                len: self.data.len() as u64,
-                what: what.to_owned(),
-            });
+        let truncated = || VdbError::Truncated {
+            path: self.path(),
+            offset: self.pos,
+            len: self.file_len,
+            what: what.to_owned(),
+        };
+        if n > self.remaining() || self.pos < self.base {
+            return Err(truncated());
         }
-        let s = &self.data[self.pos..self.pos + n];
-        self.pos += n;
+        let at = (self.pos - self.base) as usize;
+        if n > self.data.len().saturating_sub(at) {
+            return Err(truncated());
+        }
+        let s = &self.data[at..at + n];
+        self.pos += n as u64;
         Ok(s)
     }
 
@@ -108,8 +137,8 @@ impl<'a> Reader<'a> {
             self.pos = start;
             return Err(VdbError::Truncated {
                 path: self.path(),
-                offset: start as u64,
-                len: self.data.len() as u64,
+                offset: start,
+                len: self.file_len,
                 what: format!("{what} (a {n}-byte string)"),
             });
         }
@@ -128,7 +157,7 @@ impl<'a> Reader<'a> {
     pub fn corrupt(&self, message: String) -> VdbError {
         VdbError::Corrupt {
             path: self.path(),
-            offset: self.pos as u64,
+            offset: self.pos,
             message,
         }
     }

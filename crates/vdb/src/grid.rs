@@ -599,7 +599,6 @@ impl VdbGrid {
     }
 }
 
-
 /// Index to world for `dims` voxels over `bounds`: the voxel size, and the centre of the
 /// first voxel.
 fn voxel_box(bounds: Bounds3, dims: [usize; 3]) -> glam::DAffine3 {

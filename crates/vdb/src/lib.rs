@@ -55,6 +55,7 @@ mod error;
 mod grid;
 mod metadata;
 mod read;
+mod source;
 mod topology;
 mod transform;
 mod write;

@@ -8,6 +8,7 @@ use crate::codec::{self, CodecError, Inflater};
 use crate::grid::{
     Tile, ValueType, VdbGrid, LEAF_VOXELS, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT,
 };
+use crate::source::{Source, Window, FIRST_WINDOW, LEAF_WINDOW};
 use crate::topology::{check_tree, GridTopology, LeafTopology};
 use crate::{MetaValue, Metadata, Transform, VdbError};
 use std::path::{Path, PathBuf};
@@ -56,11 +57,12 @@ pub struct GridDescriptor {
 }
 
 /// An open `.vdb` file: its header and the descriptors of its grids. Trees are read
-/// on demand by [`VdbFile::read_grid`].
+/// on demand by [`VdbFile::read_grid`], from where they lie in the file: the file is
+/// never held in memory whole.
 #[derive(Debug)]
 pub struct VdbFile {
     path: PathBuf,
-    data: Vec<u8>,
+    source: Source,
     /// File format version (222 to 224).
     pub file_version: u32,
     /// Version (major, minor) of the library that wrote the file.
@@ -77,23 +79,31 @@ impl VdbFile {
     /// Opens `path` and reads its header and grid descriptors.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, VdbError> {
         let path = path.as_ref();
-        let data = voltrace_core::input::check_regular_file(path)
-            .and_then(|()| std::fs::read(path))
+        let source = voltrace_core::input::check_regular_file(path)
+            .and_then(|()| std::fs::File::open(path))
+            .and_then(|file| {
+                Ok(Source::File {
+                    len: file.metadata()?.len(),
+                    file,
+                })
+            })
             .map_err(|source| VdbError::Io {
                 path: path.to_owned(),
                 source,
             })?;
-        Self::from_bytes(data, path)
+        Self::from_source(source, path.to_owned())
     }
 
     /// Parses a file already in memory; `path` names it in errors.
     pub fn from_bytes(data: Vec<u8>, path: impl Into<PathBuf>) -> Result<Self, VdbError> {
-        let path = path.into();
-        let mut r = Reader::new(&data, &path);
-        let header = read_header(&mut r)?;
+        Self::from_source(Source::Bytes(data), path.into())
+    }
+
+    fn from_source(source: Source, path: PathBuf) -> Result<Self, VdbError> {
+        let header = read_header(&source, &path)?;
         Ok(Self {
             path,
-            data,
+            source,
             file_version: header.0,
             library_version: header.1,
             uuid: header.2,
@@ -150,7 +160,7 @@ impl VdbFile {
             }
             parent
         };
-        read_topology(&self.data, &self.path, gd, tree_gd)
+        read_topology(&self.source, &self.path, gd, tree_gd)
     }
 
     /// Reads the first grid (for files holding one).
@@ -173,54 +183,66 @@ pub fn read(path: impl AsRef<Path>, name: &str) -> Result<VdbGrid, VdbError> {
 
 type Header = (u32, (u32, u32), String, Metadata, Vec<GridDescriptor>);
 
-fn read_header(r: &mut Reader) -> Result<Header, VdbError> {
-    let magic = r.array::<8>("the magic number")?;
-    if magic != MAGIC {
-        return Err(VdbError::Corrupt {
-            path: r.path(),
-            offset: 0,
-            message: format!("not an OpenVDB file (magic bytes {magic:02x?})"),
-        });
-    }
-    let version = r.u32("the file version")?;
-    if !(MIN_FILE_VERSION..=MAX_FILE_VERSION).contains(&version) {
-        return Err(r.unsupported(format!(
-            "file format version {version} (supported: {MIN_FILE_VERSION} to {MAX_FILE_VERSION})"
-        )));
-    }
-    let library = (r.u32("the library version")?, r.u32("the library version")?);
-    let has_offsets = r.u8("the grid offsets flag")?;
-    if has_offsets != 1 {
-        return Err(r.unsupported("a file without grid offsets (a stream, not a file)".into()));
-    }
-    let uuid = String::from_utf8_lossy(r.bytes(36, "the file UUID")?).into_owned();
-    let metadata = Metadata::read(r, "the file metadata")?;
-    let count = r.u32("the grid count")? as usize;
-    if count > r.remaining() / 24 {
-        return Err(r.corrupt(format!("{count} grids cannot fit in the file")));
-    }
+fn read_header(src: &Source, path: &Path) -> Result<Header, VdbError> {
+    let (version, library, uuid, metadata, count, mut pos) =
+        src.parse_at(path, 0, "the header", FIRST_WINDOW, |r| {
+            let magic = r.array::<8>("the magic number")?;
+            if magic != MAGIC {
+                return Err(VdbError::Corrupt {
+                    path: r.path(),
+                    offset: 0,
+                    message: format!("not an OpenVDB file (magic bytes {magic:02x?})"),
+                });
+            }
+            let version = r.u32("the file version")?;
+            if !(MIN_FILE_VERSION..=MAX_FILE_VERSION).contains(&version) {
+                return Err(r.unsupported(format!(
+                    "file format version {version} (supported: {MIN_FILE_VERSION} to {MAX_FILE_VERSION})"
+                )));
+            }
+            let library = (r.u32("the library version")?, r.u32("the library version")?);
+            let has_offsets = r.u8("the grid offsets flag")?;
+            if has_offsets != 1 {
+                return Err(
+                    r.unsupported("a file without grid offsets (a stream, not a file)".into())
+                );
+            }
+            let uuid = String::from_utf8_lossy(r.bytes(36, "the file UUID")?).into_owned();
+            let metadata = Metadata::read(r, "the file metadata")?;
+            let count = r.u32("the grid count")? as usize;
+            if count > r.remaining() / 24 {
+                return Err(r.corrupt(format!("{count} grids cannot fit in the file")));
+            }
+            Ok((version, library, uuid, metadata, count, r.pos()))
+        })?;
     let mut grids = Vec::with_capacity(count);
     for g in 0..count {
         let what = format!("grid descriptor {g}");
-        let unique_name = r.string(&what)?;
-        let grid_type = r.string(&what)?;
-        let instance_parent = r.string(&what)?;
-        let [grid_pos, block_pos, end_pos] = [0; 3].map(|_| r.i64(&what));
-        let [grid_pos, block_pos, end_pos] = [grid_pos?, block_pos?, end_pos?];
-        let here = r.pos() as i64;
-        let len = r.len() as i64;
-        // An instance has no blocks of its own (block offset 0)
-        let blocks_ok =
-            !instance_parent.is_empty() || (grid_pos <= block_pos && block_pos <= end_pos);
-        if !(here <= grid_pos && grid_pos <= end_pos && end_pos <= len && blocks_ok) {
-            return Err(r.corrupt(format!(
-                "{what} (\"{unique_name}\"): offsets {grid_pos}, {block_pos}, {end_pos} are out of order or past the end ({len} bytes)"
-            )));
-        }
+        let (unique_name, grid_type, instance_parent, [grid_pos, block_pos, end_pos]) =
+            src.parse_at(path, pos, &what, FIRST_WINDOW, |r| {
+                let unique_name = r.string(&what)?;
+                let grid_type = r.string(&what)?;
+                let instance_parent = r.string(&what)?;
+                let [grid_pos, block_pos, end_pos] = [0; 3].map(|_| r.i64(&what));
+                let [grid_pos, block_pos, end_pos] = [grid_pos?, block_pos?, end_pos?];
+                let here = r.pos() as i64;
+                let len = r.len() as i64;
+                // An instance has no blocks of its own (block offset 0)
+                let blocks_ok = !instance_parent.is_empty()
+                    || (grid_pos <= block_pos && block_pos <= end_pos);
+                if !(here <= grid_pos && grid_pos <= end_pos && end_pos <= len && blocks_ok) {
+                    return Err(r.corrupt(format!(
+                        "{what} (\"{unique_name}\"): offsets {grid_pos}, {block_pos}, {end_pos} are out of order or past the end ({len} bytes)"
+                    )));
+                }
+                Ok((unique_name, grid_type, instance_parent, [grid_pos, block_pos, end_pos].map(|v| v as u64)))
+            })?;
         // The grid's compression flags and metadata open its data
-        r.seek(grid_pos as u64, &what)?;
-        let compression = r.u32(&format!("{what}: compression flags"))?;
-        let metadata = Metadata::read(r, &format!("the metadata of grid \"{unique_name}\""))?;
+        let (compression, metadata) = src.parse_at(path, grid_pos, &what, FIRST_WINDOW, |r| {
+            let compression = r.u32(&format!("{what}: compression flags"))?;
+            let metadata = Metadata::read(r, &format!("the metadata of grid \"{unique_name}\""))?;
+            Ok((compression, metadata))
+        })?;
         let name = unique_name
             .split(NAME_SUFFIX_SEP)
             .next()
@@ -232,12 +254,12 @@ fn read_header(r: &mut Reader) -> Result<Header, VdbError> {
             grid_type,
             instance_parent,
             metadata,
-            grid_pos: grid_pos as u64,
-            block_pos: block_pos as u64,
-            end_pos: end_pos as u64,
+            grid_pos,
+            block_pos,
+            end_pos,
             compression,
         });
-        r.seek(end_pos as u64, &what)?;
+        pos = end_pos;
     }
     Ok((version, library, uuid, metadata, grids))
 }
@@ -268,7 +290,7 @@ impl Codec {
     }
 }
 
-fn parse_grid_type(r: &Reader, gd: &GridDescriptor) -> Result<(ValueType, bool), VdbError> {
+fn parse_grid_type(path: &Path, gd: &GridDescriptor) -> Result<(ValueType, bool), VdbError> {
     let half_meta = matches!(
         gd.metadata.get("is_saved_as_half_float"),
         Some(MetaValue::Bool(true))
@@ -281,54 +303,134 @@ fn parse_grid_type(r: &Reader, gd: &GridDescriptor) -> Result<(ValueType, bool),
         "Tree_float_5_4_3" => ValueType::Float,
         "Tree_double_5_4_3" => ValueType::Double,
         other => {
-            return Err(r.unsupported(format!(
-                "grid \"{}\" has tree type {other}: only scalar float and double trees of configuration 5_4_3 are read",
-                gd.name
-            )))
+            return Err(VdbError::Unsupported {
+                path: path.to_owned(),
+                message: format!(
+                    "grid \"{}\" has tree type {other}: only scalar float and double trees of configuration 5_4_3 are read",
+                    gd.name
+                ),
+            })
         }
     };
     Ok((value_type, half_meta || half_suffix))
 }
 
 /// Reads a grid's transform and topology: tiles, and each leaf's origin, active mask
-/// and where its buffer starts (headers checked, data skipped). Values are decoded
+/// and where its buffer lies (headers checked, data skipped). Values are decoded
 /// later, leaf by leaf, by [`GridTopology::decoder`].
 pub(crate) fn read_topology<'a>(
-    data: &'a [u8],
+    src: &'a Source,
     path: &'a Path,
     gd: &GridDescriptor,
     tree_gd: &GridDescriptor,
 ) -> Result<GridTopology<'a>, VdbError> {
-    let mut r = Reader::new(data, path);
-    let (value_type, half) = parse_grid_type(&r, tree_gd)?;
+    let (value_type, half) = parse_grid_type(path, tree_gd)?;
     let compression = tree_gd.compression;
     if compression & !(COMPRESS_ZIP | COMPRESS_ACTIVE_MASK | COMPRESS_BLOSC) != 0 {
-        return Err(r.unsupported(format!(
-            "grid \"{}\": compression flags {compression:#x}",
-            gd.name
-        )));
+        return Err(VdbError::Unsupported {
+            path: path.to_owned(),
+            message: format!("grid \"{}\": compression flags {compression:#x}", gd.name),
+        });
     }
-    // This grid's transform follows its compression flags and metadata
-    r.seek(gd.grid_pos, "grid data")?;
-    r.u32("compression flags")?;
-    Metadata::read(&mut r, "grid metadata")?;
-    let transform = Transform::read(&mut r)?;
-    if !gd.instance_parent.is_empty() {
-        r.seek(tree_gd.grid_pos, "grid data")?;
+    // This grid's transform follows its compression flags and metadata; an instance
+    // shares the tree that follows its parent's
+    let transform_and_end = |r: &mut Reader| {
         r.u32("compression flags")?;
-        Metadata::read(&mut r, "grid metadata")?;
-        Transform::read(&mut r)?;
+        Metadata::read(r, "grid metadata")?;
+        let transform = Transform::read(r)?;
+        Ok((transform, r.pos()))
+    };
+    let (transform, mut tree_pos) = src.parse_at(
+        path,
+        gd.grid_pos,
+        "grid data",
+        FIRST_WINDOW,
+        transform_and_end,
+    )?;
+    if !gd.instance_parent.is_empty() {
+        tree_pos = src
+            .parse_at(
+                path,
+                tree_gd.grid_pos,
+                "grid data",
+                FIRST_WINDOW,
+                transform_and_end,
+            )?
+            .1;
     }
 
     // Topology: buffer count, root background, tiles and children
-    let _buffer_count = r.i32("the tree's buffer count")?;
     let mut codec = Codec {
         value_type,
         half,
         compression,
         background: 0.0,
     };
-    codec.background = codec.value(&mut r, "the background value")?;
+    let (mut leaves, tiles) = src.parse_at(path, tree_pos, "the tree", FIRST_WINDOW, |r| {
+        read_tree(r, &mut codec)
+    })?;
+    // Where each leaf's buffer lies (its header read, its data skipped), a window of
+    // buffers at a time
+    let mut scratch = Scratch::default();
+    let mut next = 0;
+    let mut pos = tree_gd.block_pos;
+    while next < leaves.len() {
+        (next, pos) = src.parse_at(path, pos, "the grid's leaf buffers", LEAF_WINDOW, |r| {
+            let mut k = next;
+            while k < leaves.len() {
+                let start = r.pos();
+                match read_leaf_buffer(r, &codec, &mut leaves[k], &mut scratch) {
+                    Ok(()) => k += 1,
+                    // The window ends inside this buffer: the next window starts here
+                    Err(VdbError::Truncated { .. }) if k > next && r.window_end() < r.len() => {
+                        return Ok((k, start));
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+            Ok((k, r.pos()))
+        })?;
+    }
+    if pos > tree_gd.end_pos {
+        return Err(VdbError::Corrupt {
+            path: path.to_owned(),
+            offset: pos,
+            message: format!(
+                "grid \"{}\" runs past its end offset {}",
+                gd.name, tree_gd.end_pos
+            ),
+        });
+    }
+    check_tree(leaves.iter().map(|l| l.origin), &tiles).map_err(|message| VdbError::Corrupt {
+        path: path.to_owned(),
+        offset: tree_gd.grid_pos,
+        message: format!("grid \"{}\": {message}", gd.name),
+    })?;
+    Ok(GridTopology {
+        name: gd.name.clone(),
+        transform,
+        metadata: gd.metadata.clone(),
+        value_type,
+        saved_as_half: half,
+        compression,
+        background: codec.background,
+        leaves,
+        tiles,
+        source: src,
+        path,
+        codec,
+    })
+}
+
+/// The tree above the leaf buffers: the root's background, tiles and children, and
+/// below them the internal nodes and each leaf's origin and topology mask (in the order
+/// their buffers follow).
+fn read_tree(
+    r: &mut Reader,
+    codec: &mut Codec,
+) -> Result<(Vec<LeafTopology>, Vec<Tile>), VdbError> {
+    let _buffer_count = r.i32("the tree's buffer count")?;
+    codec.background = codec.value(r, "the background value")?;
     let n_tiles = r.u32("the root's tile count")? as usize;
     let n_children = r.u32("the root's child count")? as usize;
     let tile_bytes = 12 + codec.width() + 1;
@@ -342,7 +444,7 @@ pub(crate) fn read_topology<'a>(
     let mut tiles = Vec::new();
     for _ in 0..n_tiles {
         let origin = r.coord("a root tile")?;
-        let value = codec.value(&mut r, "a root tile")?;
+        let value = codec.value(r, "a root tile")?;
         let active = r.u8("a root tile")? != 0;
         if origin
             .iter()
@@ -374,15 +476,7 @@ pub(crate) fn read_topology<'a>(
             )));
         }
         let mut leaves = Vec::new();
-        read_internal(
-            &mut r,
-            &codec,
-            origin,
-            5,
-            &mut leaves,
-            &mut tiles,
-            &mut scratch,
-        )?;
+        read_internal(r, codec, origin, 5, &mut leaves, &mut tiles, &mut scratch)?;
         children.push((origin, leaves));
     }
     // Buffers follow in the root's (sorted) order of children
@@ -390,60 +484,39 @@ pub(crate) fn read_topology<'a>(
     if let Some(w) = children.windows(2).find(|w| w[0].0 == w[1].0) {
         return Err(r.corrupt(format!("two root children at {:?}", w[0].0)));
     }
-    let mut leaves: Vec<LeafTopology> = children.into_iter().flat_map(|c| c.1).collect();
-    r.seek(tree_gd.block_pos, "the grid's leaf buffers")?;
-    // Where each leaf's buffer starts (its header read, its data skipped)
-    for leaf in &mut leaves {
-        let mask = r.mask(8, "a leaf's value mask")?;
-        leaf.value_mask.copy_from_slice(&mask);
-        leaf.start = r.pos();
-        read_values(
-            &mut r,
-            &codec,
-            &leaf.value_mask,
-            "a leaf buffer",
-            None,
-            &mut scratch,
-        )?;
-    }
-    if r.pos() > tree_gd.end_pos {
-        return Err(r.corrupt(format!(
-            "grid \"{}\" runs past its end offset {}",
-            gd.name, tree_gd.end_pos
-        )));
-    }
-    check_tree(leaves.iter().map(|l| l.origin), &tiles).map_err(|message| VdbError::Corrupt {
-        path: path.to_owned(),
-        offset: tree_gd.grid_pos,
-        message: format!("grid \"{}\": {message}", gd.name),
-    })?;
-    Ok(GridTopology {
-        name: gd.name.clone(),
-        transform,
-        metadata: gd.metadata.clone(),
-        value_type,
-        saved_as_half: half,
-        compression,
-        background: codec.background,
-        leaves,
-        tiles,
-        data,
-        path,
-        codec,
-    })
+    Ok((children.into_iter().flat_map(|c| c.1).collect(), tiles))
+}
+
+/// A leaf's buffer: its value mask, then its values (checked, skipped); notes where it
+/// lies.
+fn read_leaf_buffer(
+    r: &mut Reader,
+    codec: &Codec,
+    leaf: &mut LeafTopology,
+    scratch: &mut Scratch,
+) -> Result<(), VdbError> {
+    let start = r.pos();
+    let mask = r.mask(8, "a leaf's value mask")?;
+    leaf.value_mask.copy_from_slice(&mask);
+    leaf.start = r.pos();
+    read_values(r, codec, &leaf.value_mask, "a leaf buffer", None, scratch)?;
+    leaf.len = (r.pos() - leaf.start) as usize;
+    debug_assert!(leaf.start >= start);
+    Ok(())
 }
 
 /// Decodes the values of `leaf` (its buffer found by [`read_topology`]) into `out`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn decode_leaf(
-    data: &[u8],
+    src: &Source,
     path: &Path,
     codec: &Codec,
     leaf: &LeafTopology,
     out: &mut [f32; LEAF_VOXELS],
     scratch: &mut Scratch,
+    window: &mut Window,
 ) -> Result<(), VdbError> {
-    let mut r = Reader::new(data, path);
-    r.seek(leaf.start, "a leaf buffer")?;
+    let mut r = window.reader(src, path, leaf.start, leaf.len)?;
     read_values(
         &mut r,
         codec,
@@ -501,6 +574,7 @@ fn read_internal(
                     origin: child_origin(n),
                     value_mask: [0; 8],
                     start: 0,
+                    len: 0,
                 };
                 let mask = r.mask(8, "a leaf's topology")?;
                 leaf.value_mask.copy_from_slice(&mask);

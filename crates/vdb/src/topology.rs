@@ -5,6 +5,7 @@
 
 use crate::grid::{IndexBounds, Leaf, Tile, ValueType, VdbGrid, LEAF_DIM, LEAF_VOXELS};
 use crate::read::{decode_leaf, Codec, Scratch};
+use crate::source::{Source, Window};
 use crate::{Metadata, Transform, VdbError};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -19,6 +20,8 @@ pub struct LeafTopology {
     pub value_mask: [u64; 8],
     /// Offset of the leaf's value buffer in the file.
     pub(crate) start: u64,
+    /// Bytes of the value buffer.
+    pub(crate) len: usize,
 }
 
 impl LeafTopology {
@@ -68,7 +71,7 @@ pub struct GridTopology<'a> {
     pub(crate) background: f32,
     pub(crate) leaves: Vec<LeafTopology>,
     pub(crate) tiles: Vec<Tile>,
-    pub(crate) data: &'a [u8],
+    pub(crate) source: &'a Source,
     pub(crate) path: &'a Path,
     pub(crate) codec: Codec,
 }
@@ -118,6 +121,7 @@ impl GridTopology<'_> {
         LeafDecoder {
             topology: self,
             scratch: Scratch::default(),
+            window: Window::default(),
         }
     }
 
@@ -162,6 +166,7 @@ impl GridTopology<'_> {
 pub struct LeafDecoder<'t> {
     topology: &'t GridTopology<'t>,
     scratch: Scratch,
+    window: Window,
 }
 
 impl LeafDecoder<'_> {
@@ -170,12 +175,13 @@ impl LeafDecoder<'_> {
     pub fn decode(&mut self, i: usize, out: &mut [f32; LEAF_VOXELS]) -> Result<(), VdbError> {
         let t = self.topology;
         decode_leaf(
-            t.data,
+            t.source,
             t.path,
             &t.codec,
             &t.leaves[i],
             out,
             &mut self.scratch,
+            &mut self.window,
         )
     }
 }

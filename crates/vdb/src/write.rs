@@ -6,8 +6,8 @@ use crate::bytes::Writer;
 use crate::grid::{ValueType, VdbGrid, TILE_DIM_LEAF, TILE_DIM_LOWER, TILE_DIM_ROOT};
 use crate::read::{COMPRESS_ZIP, MAGIC, MAX_FILE_VERSION};
 use crate::{MetaValue, VdbError};
-use std::collections::BTreeMap;
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::io::{Seek, SeekFrom, Write};
 use std::path::Path;
 
@@ -155,7 +155,11 @@ const LEAF_BATCH: usize = 4096;
 
 /// The file's bytes, written to `f` as they are made; the grid offsets in each
 /// descriptor are filled in once its leaves are out.
-fn encode<W: Write + Seek>(grids: &[VdbGrid], options: &WriteOptions, f: &mut W) -> std::io::Result<()> {
+fn encode<W: Write + Seek>(
+    grids: &[VdbGrid],
+    options: &WriteOptions,
+    f: &mut W,
+) -> std::io::Result<()> {
     let mut w = Writer::default();
     // Moves what `w` holds to the file; returns the file position after it
     let mut flushed = 0u64;

@@ -39,6 +39,17 @@ pub fn max_voxels() -> Result<u64, crate::LimitError> {
 
 /// Checks `dims` against the voxel limit before anything is allocated.
 pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
+    let voxels = check_voxel_count(dims)?;
+    crate::limits::check_memory(
+        || format!("a grid of {dims:?} voxels"),
+        crate::limits::bytes_of(voxels, 4),
+    )?;
+    Ok(voxels as usize)
+}
+
+/// Checks that `dims` has no zero side and holds no more voxels than the voxel limit,
+/// memory aside (for work that visits every voxel of a box it does not hold); the count.
+pub fn check_voxel_count(dims: [usize; 3]) -> Result<u64, GridError> {
     if dims.contains(&0) {
         return Err(GridError::ZeroSize { dims });
     }
@@ -54,11 +65,7 @@ pub fn check_dims(dims: [usize; 3]) -> Result<usize, GridError> {
             limit,
         });
     }
-    crate::limits::check_memory(
-        || format!("a grid of {dims:?} voxels"),
-        crate::limits::bytes_of(voxels, 4),
-    )?;
-    Ok(voxels as usize)
+    Ok(voxels)
 }
 
 /// `Ok` when `len` values fill a grid of `dims`, else [`GridError::LengthMismatch`] (a
