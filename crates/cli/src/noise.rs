@@ -102,7 +102,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     let tiled = a.synthesis == "tiled";
     let made = if tiled && ext == "vdb" {
         let (vdb, nonzero) = tiled_vdb(&params, bounds)?;
-        Made::Leaves(vdb, nonzero)
+        Made::Leaves(Box::new(vdb), nonzero)
     } else {
         // FFT: the grid and the complex field beside it; tiled: the bricks, then the
         // dense grid they fill
@@ -143,7 +143,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
                 let vdb = VdbGrid::from_dense_grid("density", &grid, Affine3A::IDENTITY)?;
                 voltrace_vdb::write(t, &[vdb], &WriteOptions::default())?
             }
-            (Made::Leaves(vdb, _), _) => voltrace_vdb::write(t, &[vdb], &WriteOptions::default())?,
+            (Made::Leaves(vdb, _), _) => voltrace_vdb::write(t, &[*vdb], &WriteOptions::default())?,
         }
         Ok(())
     })?;
@@ -161,7 +161,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
 /// its non-zero voxels.
 enum Made {
     Dense(Vec<f32>),
-    Leaves(VdbGrid, u64),
+    Leaves(Box<VdbGrid>, u64),
 }
 
 /// The tiled cloud of `params` as an OpenVDB fog volume over `bounds`, built brick by
