@@ -355,32 +355,71 @@ fn summarise(
         blocks_n,
         block_max: [0.0; 27],
     };
+    // Per axis and plane of the brick: whether it lies in the lattice ranges, and the
+    // class of the blocks it raises (planes of one class raise the same blocks)
+    let mut inside = [[false; BRICK_DIM]; 3];
+    let mut class = [[0usize; BRICK_DIM]; 3];
+    let mut class_blocks = [[(0usize, 0usize); BRICK_DIM]; 3];
+    let mut classes = [0usize; 3];
+    for a in 0..3 {
+        for l in 0..BRICK_DIM {
+            let p = (origin[a] + l).wrapping_sub(shift[a] as usize);
+            inside[a][l] = p >= r[a].0 && p <= r[a].1;
+            if !inside[a][l] {
+                continue;
+            }
+            let b = majorant.blocks_of(p, a);
+            let b = (b.start() - blocks_lo[a], b.end() - blocks_lo[a]);
+            class[a][l] = match class_blocks[a][..classes[a]].iter().position(|c| *c == b) {
+                Some(c) => c,
+                None => {
+                    class_blocks[a][classes[a]] = b;
+                    classes[a] += 1;
+                    classes[a] - 1
+                }
+            };
+        }
+    }
+    // The largest value above the background of each class of voxels
+    let mut class_max = [background; BRICK_VOXELS];
     for lz in 0..BRICK_DIM {
         for ly in 0..BRICK_DIM {
             for lx in 0..BRICK_DIM {
                 let n = brick_offset(lx, ly, lz);
-                let l = [lx, ly, lz];
-                let p = [0, 1, 2].map(|a| (origin[a] + l[a]).wrapping_sub(shift[a] as usize));
-                if (0..3).any(|a| p[a] < r[a].0 || p[a] > r[a].1) {
+                if !(inside[0][lx] && inside[1][ly] && inside[2][lz]) {
                     brick[n] = background;
                     continue;
                 }
                 let value = brick[n];
                 if !(value.is_finite() && value >= 0.0) {
+                    let l = [lx, ly, lz];
+                    let p = [0, 1, 2].map(|a| (origin[a] + l[a]).wrapping_sub(shift[a] as usize));
                     sum.bad.get_or_insert((p, value));
                     continue;
                 }
-                sum.max = sum.max.max(value);
-                if value > background {
-                    let [bx, by, bz] = [0, 1, 2].map(|a| majorant.blocks_of(p[a], a));
-                    for z in bz {
-                        for y in by.clone() {
-                            for x in bx.clone() {
-                                let k = ((z - blocks_lo[2]) * 3 + y - blocks_lo[1]) * 3 + x
-                                    - blocks_lo[0];
-                                let m = &mut sum.block_max[k];
-                                *m = m.max(value);
-                            }
+                if value > sum.max {
+                    sum.max = value;
+                }
+                let k = (class[2][lz] * BRICK_DIM + class[1][ly]) * BRICK_DIM + class[0][lx];
+                if value > class_max[k] {
+                    class_max[k] = value;
+                }
+            }
+        }
+    }
+    for cz in 0..classes[2] {
+        for cy in 0..classes[1] {
+            for cx in 0..classes[0] {
+                let value = class_max[(cz * BRICK_DIM + cy) * BRICK_DIM + cx];
+                if value <= background {
+                    continue;
+                }
+                let [bx, by, bz] = [0, 1, 2].map(|a| class_blocks[a][[cx, cy, cz][a]]);
+                for z in bz.0..=bz.1 {
+                    for y in by.0..=by.1 {
+                        for x in bx.0..=bx.1 {
+                            let m = &mut sum.block_max[(z * 3 + y) * 3 + x];
+                            *m = m.max(value);
                         }
                     }
                 }
