@@ -336,27 +336,28 @@ pub fn radial_power_spectrum(
         .collect())
 }
 
+/// Least-squares slope of log power against log |k| over `[k_lo, k_hi]` (for tests).
+#[cfg(test)]
+pub(crate) fn spectral_slope(data: &[f32], dims: [usize; 3], k_lo: f64, k_hi: f64) -> f64 {
+    let pts: Vec<(f64, f64)> = radial_power_spectrum(data, dims, 24)
+        .unwrap()
+        .into_iter()
+        .filter(|(k, _)| *k >= k_lo && *k <= k_hi)
+        .map(|(k, p)| (k.ln(), p.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Least-squares slope of log power against log |k| over `[k_lo, k_hi]`.
-    fn slope(data: &[f32], dims: [usize; 3], k_lo: f64, k_hi: f64) -> f64 {
-        let pts: Vec<(f64, f64)> = radial_power_spectrum(data, dims, 24)
-            .unwrap()
-            .into_iter()
-            .filter(|(k, _)| *k >= k_lo && *k <= k_hi)
-            .map(|(k, p)| (k.ln(), p.ln()))
-            .collect();
-        let n = pts.len() as f64;
-        let (mx, my) = (
-            pts.iter().map(|p| p.0).sum::<f64>() / n,
-            pts.iter().map(|p| p.1).sum::<f64>() / n,
-        );
-        let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-        let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        sxy / sxx
-    }
 
     #[test]
     fn measured_spectral_slope_matches_beta() {
@@ -364,7 +365,7 @@ mod tests {
         for beta in [2.0f32, 3.0, 4.0] {
             let n = fractal_noise(dims, beta, 7).unwrap();
             // Fit inside the sphere |k| <= 1/2 where every direction is sampled.
-            let s = slope(&n, dims, 2.0 / 64.0, 0.45);
+            let s = spectral_slope(&n, dims, 2.0 / 64.0, 0.45);
             assert!(
                 (s + beta as f64).abs() < 0.1,
                 "beta {beta}: measured slope {s}"

@@ -443,20 +443,7 @@ mod tests {
         let dims = [64, 64, 64];
         for beta in [2.0f32, 3.0, 4.0] {
             let n = raw_noise(dims, beta, 7);
-            let pts: Vec<(f64, f64)> = crate::radial_power_spectrum(&n, dims, 24)
-                .unwrap()
-                .into_iter()
-                .filter(|(k, _)| *k >= 2.0 / 64.0 && *k <= 0.25)
-                .map(|(k, p)| (k.ln(), p.ln()))
-                .collect();
-            let m = pts.len() as f64;
-            let (mx, my) = (
-                pts.iter().map(|p| p.0).sum::<f64>() / m,
-                pts.iter().map(|p| p.1).sum::<f64>() / m,
-            );
-            let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-            let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-            let s = sxy / sxx;
+            let s = crate::noise::spectral_slope(&n, dims, 2.0 / 64.0, 0.25);
             // -2.22, -3.12, -3.93 for seed 7: the B-spline's roll-off steepens the top
             // of the band a little
             assert!((s + beta as f64).abs() < 0.25, "beta {beta}: slope {s}");
