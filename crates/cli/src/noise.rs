@@ -169,9 +169,9 @@ enum Made {
 fn tiled_vdb(params: &CloudParams, bounds: Bounds3) -> Result<(VdbGrid, u64)> {
     use voltrace_gen::BRICK;
     use voltrace_vdb::Leaf;
-    // The leaves, and a batch of them encoded for the file
+    // The leaves twice: the tiles' lists, and the one list they are moved into
     let (budget, _) = voltrace_core::limits::memory_budget()?;
-    let max_leaves = (budget / std::mem::size_of::<Leaf>() as u64) as usize;
+    let max_leaves = (budget / (2 * std::mem::size_of::<Leaf>() as u64)) as usize;
     let cloud = voltrace_gen::cloud_tiled(params, max_leaves, |origin, values| {
         let mut leaf = Leaf::new(origin.map(|v| v as i32), 0.0);
         for z in 0..BRICK {

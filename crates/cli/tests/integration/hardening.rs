@@ -148,6 +148,10 @@ fn sizes_beyond_the_memory_budget_are_errors_up_front() {
         (&[],
          &["noise", "--dims", "4096,4096,4096", "-o", "n.npy"],
          &["--dims 4096,4096,4096", "exceed the limit", "VOLTRACE_MAX_VOXELS"]),
+        // The tiled synthesis holds the cloud's bricks: refused once they pass the budget
+        (&[("VOLTRACE_MAX_MEMORY", "1000000")],
+         &["noise", "--dims", "256,256,256", "--synthesis", "tiled", "-o", "n.vdb"],
+         &["dims: [256, 256, 256]: the cloud holds more than", "non-empty 8^3 bricks", "memory budget"]),
         (&[("VOLTRACE_MAX_MEMORY", gib)],
          &["terrain", "--size", "8193", "-o", "n.npy"],
          &["--size 8193: a terrain of 8193 x 8193 samples", "bytes", "memory budget"]),
@@ -161,7 +165,7 @@ fn sizes_beyond_the_memory_budget_are_errors_up_front() {
     for (env, args, expect) in cases {
         let o = run_in(d, env, args);
         assert_refused(d, &format!("{env:?} {args:?}"), &o, 1, expect);
-        for f in ["a.png", "a.exr", "l.gif", "n.npy", "out"] {
+        for f in ["a.png", "a.exr", "l.gif", "n.npy", "n.vdb", "out"] {
             assert!(!d.join(f).exists(), "{args:?}: {f} written");
         }
     }
