@@ -18,7 +18,7 @@
 //! moments estimated on a lattice of [`MOMENT_SAMPLES`]^3 voxels spread over it, then
 //! shaped as [`crate::cloud`] shapes the FFT noise. Only the 8^3 bricks with a non-zero
 //! voxel are kept: memory follows the cloud, not the box. A tile of 32^3 voxels costs
-//! about 60 multiply-adds a voxel over 11 octaves (a 2048^3 box).
+//! about 60 multiply-adds a voxel over the 12 octaves of a 2048^3 box.
 
 use crate::noise::{CloudParams, GenError};
 use rayon::prelude::*;
