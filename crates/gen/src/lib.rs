@@ -31,6 +31,8 @@ pub mod particles;
 mod terrain;
 mod tiled_noise;
 
-pub use noise::{cloud, fractal_noise, radial_power_spectrum, CloudParams, Envelope, GenError};
+pub use noise::{
+    cloud, fractal_noise, radial_power_spectrum, spectral_slope, CloudParams, Envelope, GenError,
+};
 pub use terrain::{terrain, TerrainParams, MAX_TERRAIN_SIZE};
 pub use tiled_noise::{cloud_tiled, cloud_tiled_dense, BrickValues, TiledCloud, BRICK};

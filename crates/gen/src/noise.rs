@@ -336,15 +336,29 @@ pub fn radial_power_spectrum(
         .collect())
 }
 
-/// Least-squares slope of log power against log |k| over `[k_lo, k_hi]` (for tests).
-#[cfg(test)]
-pub(crate) fn spectral_slope(data: &[f32], dims: [usize; 3], k_lo: f64, k_hi: f64) -> f64 {
-    let pts: Vec<(f64, f64)> = radial_power_spectrum(data, dims, 24)
-        .unwrap()
+/// The least-squares slope of log power against log |k| over the bins of
+/// [`radial_power_spectrum`] (24 of them) with mean |k| in `[k_lo, k_hi]`, and how many
+/// bins that is; fewer than 2 bins is a [`GenError::Param`] on `k_lo`.
+pub fn spectral_slope(
+    data: &[f32],
+    dims: [usize; 3],
+    k_lo: f64,
+    k_hi: f64,
+) -> Result<(f64, usize), GenError> {
+    let pts: Vec<(f64, f64)> = radial_power_spectrum(data, dims, 24)?
         .into_iter()
         .filter(|(k, _)| *k >= k_lo && *k <= k_hi)
         .map(|(k, p)| (k.ln(), p.ln()))
         .collect();
+    if pts.len() < 2 {
+        return Err(GenError::Param {
+            key: "k_lo",
+            message: format!(
+                "[{k_lo}, {k_hi}] holds {} spectrum bins, fewer than 2",
+                pts.len()
+            ),
+        });
+    }
     let n = pts.len() as f64;
     let (mx, my) = (
         pts.iter().map(|p| p.0).sum::<f64>() / n,
@@ -352,7 +366,7 @@ pub(crate) fn spectral_slope(data: &[f32], dims: [usize; 3], k_lo: f64, k_hi: f6
     );
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    sxy / sxx
+    Ok((sxy / sxx, pts.len()))
 }
 
 #[cfg(test)]
@@ -365,7 +379,7 @@ mod tests {
         for beta in [2.0f32, 3.0, 4.0] {
             let n = fractal_noise(dims, beta, 7).unwrap();
             // Fit inside the sphere |k| <= 1/2 where every direction is sampled.
-            let s = spectral_slope(&n, dims, 2.0 / 64.0, 0.45);
+            let s = spectral_slope(&n, dims, 2.0 / 64.0, 0.45).unwrap().0;
             assert!(
                 (s + beta as f64).abs() < 0.1,
                 "beta {beta}: measured slope {s}"

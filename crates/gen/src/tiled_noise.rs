@@ -443,7 +443,7 @@ mod tests {
         let dims = [64, 64, 64];
         for beta in [2.0f32, 3.0, 4.0] {
             let n = raw_noise(dims, beta, 7);
-            let s = crate::noise::spectral_slope(&n, dims, 2.0 / 64.0, 0.25);
+            let s = crate::spectral_slope(&n, dims, 2.0 / 64.0, 0.25).unwrap().0;
             // -2.22, -3.12, -3.93 for seed 7: the B-spline's roll-off steepens the top
             // of the band a little
             assert!((s + beta as f64).abs() < 0.25, "beta {beta}: slope {s}");

@@ -495,13 +495,11 @@ fn read_leaf_buffer(
     leaf: &mut LeafTopology,
     scratch: &mut Scratch,
 ) -> Result<(), VdbError> {
-    let start = r.pos();
     let mask = r.mask(8, "a leaf's value mask")?;
     leaf.value_mask.copy_from_slice(&mask);
     leaf.start = r.pos();
     read_values(r, codec, &leaf.value_mask, "a leaf buffer", None, scratch)?;
     leaf.len = (r.pos() - leaf.start) as usize;
-    debug_assert!(leaf.start >= start);
     Ok(())
 }
 

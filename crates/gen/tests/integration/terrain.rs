@@ -1,25 +1,13 @@
 //! Fractal terrain: the measured spectral slope, determinism across thread counts, and
 //! parameter validation.
 
-use voltrace_gen::{radial_power_spectrum, terrain, GenError, TerrainParams};
+use voltrace_gen::{spectral_slope, terrain, GenError, TerrainParams};
 
-/// Least-squares slope of log power against log |k| over `[k_lo, k_hi]`.
+/// The spectral slope over `[k_lo, k_hi]` of an `n x n` terrain, fitted on 8 bins or more.
 fn slope(data: &[f32], n: usize, k_lo: f64, k_hi: f64) -> f64 {
-    let pts: Vec<(f64, f64)> = radial_power_spectrum(data, [n, n, 1], 24)
-        .unwrap()
-        .into_iter()
-        .filter(|(k, _)| *k >= k_lo && *k <= k_hi)
-        .map(|(k, p)| (k.ln(), p.ln()))
-        .collect();
-    assert!(pts.len() >= 8, "{} spectrum bins in the fit", pts.len());
-    let m = pts.len() as f64;
-    let (mx, my) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / m,
-        pts.iter().map(|p| p.1).sum::<f64>() / m,
-    );
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    sxy / sxx
+    let (s, bins) = spectral_slope(data, [n, n, 1], k_lo, k_hi).unwrap();
+    assert!(bins >= 8, "{bins} spectrum bins in the fit");
+    s
 }
 
 #[test]
