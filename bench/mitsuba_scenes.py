@@ -12,7 +12,8 @@ the render alone) and by `target/release/voltrace render SCENE.xml -D spp=N -D r
 (the render time its summary line prints, loading excluded), both on every core of
 the machine. Prints a Markdown table: seconds, samples per second, the ratio, and the
 image means (voltrace / Mitsuba), which at equal spp should agree within noise.
-`--images docs/images` writes the side-by-side pictures of docs/MITSUBA.md.
+`--images docs/images` writes the side-by-side pictures of docs/MITSUBA.md; `--only A,B`
+renders those scenes alone.
 """
 import argparse, os, re, subprocess, tempfile, time
 import numpy as np
@@ -20,7 +21,7 @@ import mitsuba as mi
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "crates", "mitsuba", "tests", "data")
-SCENES = ["homogeneous_box", "heterogeneous_vol", "rgb_albedo_vol", "surfaces_area_envmap", "envmap_direct", "mesh_spot_disk", "ply_smooth", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "rough_surfaces", "textured"]
+SCENES = ["homogeneous_box", "heterogeneous_vol", "rgb_albedo_vol", "surfaces_area_envmap", "envmap_direct", "mesh_spot_disk", "ply_smooth", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "rough_surfaces", "textured", "mesh_media", "nested_media"]
 
 p = argparse.ArgumentParser()
 p.add_argument("--spp", type=int, default=256)
@@ -28,7 +29,10 @@ p.add_argument("--res", type=int, default=128)
 p.add_argument("--variant", default="scalar_rgb")
 p.add_argument("--voltrace", default=os.path.join(ROOT, "target", "release", "voltrace"))
 p.add_argument("--images", help="also write DIR/mitsuba_SCENE.png: voltrace left, Mitsuba right")
+p.add_argument("--only", help="these scenes alone, comma-separated")
 a = p.parse_args()
+if a.only:
+    SCENES = [s for s in SCENES if s in a.only.split(",")]
 mi.set_variant(a.variant)
 rows = []
 with tempfile.TemporaryDirectory() as tmp:

@@ -15,7 +15,9 @@
 use glam::Vec3;
 use voltrace_core::{Bounds3, PhaseFunction, Ray, Rgb};
 
+use crate::region::{Intervals, Region};
 use crate::MediumError;
+use std::sync::Arc;
 
 /// How extinction varies inside the box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,6 +55,8 @@ pub struct AnalyticMedium {
     pub phase: PhaseFunction,
     /// Emitted radiance Le (the medium emits sigma_a Le).
     pub emission: Rgb,
+    /// Where in the box the medium exists; `None`: the whole box.
+    region: Option<Arc<Region>>,
 }
 
 impl AnalyticMedium {
@@ -93,7 +97,19 @@ impl AnalyticMedium {
             albedo,
             phase,
             emission: Vec3::ZERO,
+            region: None,
         })
+    }
+
+    /// The medium only in `region` of its box.
+    pub fn with_region(mut self, region: Region) -> Self {
+        self.region = Some(Arc::new(region));
+        self
+    }
+
+    /// Where in the box the medium exists; `None`: the whole box.
+    pub fn region(&self) -> Option<&Region> {
+        self.region.as_deref()
     }
 
     /// Sets the emitted radiance Le.
@@ -119,7 +135,7 @@ impl AnalyticMedium {
     /// Extinction at a world point.
     #[inline]
     pub fn sigma_t(&self, p: Vec3) -> f32 {
-        if self.bounds.contains(p) {
+        if self.bounds.contains(p) && self.region.as_ref().is_none_or(|r| r.contains(p)) {
             self.profile_sigma(p.z)
         } else {
             0.0
@@ -132,8 +148,34 @@ impl AnalyticMedium {
         self.bounds.intersect(ray, t_min, t_max)
     }
 
+    /// Where `ray` is in the medium (the box, and the region), clipped to
+    /// `[t_min, t_max]`, into `out` (cleared).
+    #[inline]
+    pub fn intervals(&self, ray: &Ray, t_min: f32, t_max: f32, out: &mut Intervals) {
+        out.clear();
+        if let Some((a, b)) = self.interval(ray, t_min, t_max) {
+            match &self.region {
+                None => out.push((a, b)),
+                Some(r) => r.intervals(ray, a, b, out),
+            }
+        }
+    }
+
     /// Exact optical depth along `ray` over `[t0, t1]` (world units).
     pub fn tau(&self, ray: &Ray, t0: f32, t1: f32) -> f32 {
+        let Some(region) = &self.region else {
+            return self.tau_in_box(ray, t0, t1);
+        };
+        let Some((a, b)) = self.interval(ray, t0, t1) else {
+            return 0.0;
+        };
+        let mut parts = Intervals::new();
+        region.intervals(ray, a, b, &mut parts);
+        parts.iter().map(|&(s, e)| self.tau_in_box(ray, s, e)).sum()
+    }
+
+    /// [`tau`](Self::tau) of the whole box.
+    fn tau_in_box(&self, ray: &Ray, t0: f32, t1: f32) -> f32 {
         let Some((a, b)) = self.interval(ray, t0, t1) else {
             return 0.0;
         };
@@ -162,6 +204,22 @@ impl AnalyticMedium {
     /// Appends to `out` a piecewise-constant majorant of sigma_t along `ray` over
     /// `[t0, t1]` as `(t_start, t_end, sigma_maj)`.
     pub fn majorant_pieces(&self, ray: &Ray, t0: f32, t1: f32, out: &mut Vec<(f32, f32, f32)>) {
+        if let Some(region) = &self.region {
+            let Some((a, b)) = self.interval(ray, t0, t1) else {
+                return;
+            };
+            let mut parts = Intervals::new();
+            region.intervals(ray, a, b, &mut parts);
+            for (s, e) in parts {
+                self.box_majorant_pieces(ray, s, e, out);
+            }
+        } else {
+            self.box_majorant_pieces(ray, t0, t1, out);
+        }
+    }
+
+    /// [`majorant_pieces`](Self::majorant_pieces) of the whole box.
+    fn box_majorant_pieces(&self, ray: &Ray, t0: f32, t1: f32, out: &mut Vec<(f32, f32, f32)>) {
         let Some((a, b)) = self.interval(ray, t0, t1) else {
             return;
         };

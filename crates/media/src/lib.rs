@@ -8,7 +8,9 @@
 //!   `kappa` (extinction per unit density), an albedo and a phase function, placed in
 //!   the world by an optional affine transform, with an optional per-voxel
 //!   [`AlbedoGrid`] (grey or RGB); [`AnalyticMedium`]: homogeneous and
-//!   exponential height fog with exact transmittance, no grid.
+//!   exponential height fog with exact transmittance, no grid. Either may fill only a
+//!   [`Region`] of its box: the inside of a sphere, a placed cube or a closed mesh
+//!   ([`Solid`]), less holes.
 //! - [`Light`]: [`DirectionalLight`] (the sun, a delta or a disk), [`PointLight`] (1/r^2,
 //!   may sit inside the density), [`SpotLight`], a [`UniformSky`], an [`Envmap`]
 //!   (importance-sampled lat-long image) and Preetham's [`SunSky`].
@@ -30,6 +32,7 @@ mod analytic;
 mod camera;
 mod light;
 mod medium;
+mod region;
 
 pub use albedo::AlbedoGrid;
 pub use analytic::{AnalyticMedium, Profile};
@@ -39,3 +42,4 @@ pub use light::{
     PointLight, SpotLight, SunSky, SunSkyError, UniformSky,
 };
 pub use medium::{GridMedium, Medium, MediumError, Temperature, MAX_STRENGTH};
+pub use region::{Intervals, Region, Solid, SolidMesh};

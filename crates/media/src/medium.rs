@@ -16,6 +16,7 @@ use std::sync::Arc;
 use voltrace_core::blackbody::BlackbodyTable;
 use voltrace_core::{Bounds3, DensityGrid, PhaseFunction, Ray, Rgb};
 
+use crate::region::{Intervals, Region};
 use crate::{AlbedoGrid, AnalyticMedium};
 
 /// Invalid medium parameters.
@@ -78,6 +79,9 @@ pub enum MediumError {
         /// The limit.
         limit: f32,
     },
+    /// A region's shape is not valid (not closed, degenerate, not finite).
+    #[error("the medium's region: {0}")]
+    Region(String),
 }
 
 /// The largest extinction (per unit length) or emitted radiance a medium may have:
@@ -140,6 +144,25 @@ impl Medium {
         match self {
             Medium::Grid(m) => m.interval(ray, t_min, t_max),
             Medium::Analytic(m) => m.interval(ray, t_min, t_max),
+        }
+    }
+
+    /// Where a world ray is in the medium (its box, and its region), clipped to
+    /// `[t_min, t_max]`, into `out` (cleared).
+    #[inline]
+    pub fn intervals(&self, ray: &Ray, t_min: f32, t_max: f32, out: &mut Intervals) {
+        match self {
+            Medium::Grid(m) => m.intervals(ray, t_min, t_max, out),
+            Medium::Analytic(m) => m.intervals(ray, t_min, t_max, out),
+        }
+    }
+
+    /// Where in its box the medium exists; `None`: the whole box.
+    #[inline]
+    pub fn region(&self) -> Option<&Region> {
+        match self {
+            Medium::Grid(m) => m.region(),
+            Medium::Analytic(m) => m.region(),
         }
     }
 
@@ -247,6 +270,8 @@ pub struct GridMedium {
     time: f32,
     /// `world_from_medium` at time 0.
     placement: Affine3A,
+    /// Where in its box the medium exists (world space); `None`: the whole box.
+    region: Option<Arc<Region>>,
 }
 
 impl GridMedium {
@@ -290,13 +315,36 @@ impl GridMedium {
             velocity: Vec3::ZERO,
             time: 0.0,
             placement: world_from_medium,
+            region: None,
         })
+    }
+
+    /// The medium only in `region` of its box. A moving medium takes none (its region
+    /// would have to move with it).
+    pub fn with_region(mut self, region: Region) -> Result<Self, MediumError> {
+        if self.velocity != Vec3::ZERO {
+            return Err(MediumError::Region(
+                "a moving medium (velocity) cannot be bounded by a shape".into(),
+            ));
+        }
+        self.region = Some(Arc::new(region));
+        Ok(self)
+    }
+
+    /// Where in its box the medium exists; `None`: the whole box.
+    pub fn region(&self) -> Option<&Region> {
+        self.region.as_deref()
     }
 
     /// The medium moving at `velocity` scene units per frame, rigidly, through where it
     /// is now: [`GridMedium::at_time`] places it at another time, and a shutter blurs
     /// it (zero: it stands still where it is).
     pub fn with_velocity(mut self, velocity: Vec3) -> Result<Self, MediumError> {
+        if self.region.is_some() && velocity != Vec3::ZERO {
+            return Err(MediumError::Region(
+                "a medium bounded by a shape cannot move (velocity)".into(),
+            ));
+        }
         if !velocity.is_finite() {
             return Err(MediumError::Velocity(velocity));
         }
@@ -431,6 +479,9 @@ impl GridMedium {
     /// Extinction sigma_t at a world point (inverse scene units).
     #[inline]
     pub fn sigma_t(&self, p: Vec3) -> f32 {
+        if self.region.as_ref().is_some_and(|r| !r.contains(p)) {
+            return 0.0;
+        }
         self.kappa * self.density.sample(self.to_medium(p))
     }
 
@@ -445,6 +496,19 @@ impl GridMedium {
         self.density
             .bounds()
             .intersect(&self.to_medium_ray(ray), t_min, t_max)
+    }
+
+    /// Where a world ray is in the medium (its box, and its region), clipped to
+    /// `[t_min, t_max]`, into `out` (cleared).
+    #[inline]
+    pub fn intervals(&self, ray: &Ray, t_min: f32, t_max: f32, out: &mut Intervals) {
+        out.clear();
+        if let Some((a, b)) = self.interval(ray, t_min, t_max) {
+            match &self.region {
+                None => out.push((a, b)),
+                Some(r) => r.intervals(ray, a, b, out),
+            }
+        }
     }
 
     /// The world length of the grid's shortest voxel edge, axes of fewer than

@@ -410,12 +410,12 @@ fn what_is_not_supported_is_an_error_at_its_element() {
         ),
         (
             "<shape type=\"sphere\">\n<float name=\"radius\" value=\"1\"/>\n<float name=\"radiuss\" value=\"2\"/></shape>",
-            r#"10: <float name="radiuss">: <shape type="sphere"> has no parameter "radiuss" in voltrace (supported: to_world, flip_normals, <bsdf>, <emitter>, exterior, interior, center, radius)"#,
+            r#"10: <float name="radiuss">: <shape type="sphere"> has no parameter "radiuss" in voltrace (supported: interior, to_world, flip_normals, <bsdf>, <emitter>, exterior, center, radius)"#,
         ),
         (r#"<emitter type="area"/>"#, r#"8: <emitter type="area">: an area emitter belongs inside a <shape>"#),
         (
-            r#"<shape type="sphere"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>"#,
-            r#"8: <medium type="homogeneous" name="interior">: media bounded by a sphere are not supported yet"#,
+            r#"<shape type="disk"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>"#,
+            r#"8: <medium type="homogeneous" name="interior">: a disk is not closed"#,
         ),
         (
             r#"<shape type="cube"><bsdf type="null"/><medium type="homogeneous" name="interior"><rgb name="sigma_t" value="1, 2, 3"/></medium></shape>"#,
@@ -438,7 +438,7 @@ fn what_is_not_supported_is_an_error_at_its_element() {
         ),
         (
             r#"<medium type="homogeneous" id="m"/><shape type="sphere"><ref name="exterior" id="m"/></shape>"#,
-            r#"8: <ref name="exterior" id="m">: an exterior medium must be the interior of an axis-aligned cube"#,
+            r#"8: <ref name="exterior" id="m">: an exterior medium must be the interior of a shape of the scene"#,
         ),
         (
             r#"<medium type="homogeneous" id="m"/><shape type="cube"><bsdf type="null"/><ref name="interior" id="m"/></shape>
@@ -447,8 +447,8 @@ fn what_is_not_supported_is_an_error_at_its_element() {
         ),
         (
             r#"<medium type="homogeneous" id="m"/><shape type="cube"><bsdf type="null"/><ref name="interior" id="m"/></shape>
-<shape type="sphere"><bsdf type="dielectric"/><ref name="exterior" id="m"/></shape>"#,
-            r#"9: <ref name="exterior" id="m">: an exterior medium is supported around an opaque shape"#,
+<shape type="rectangle"><transform name="to_world"><scale value="0.5"/></transform><bsdf type="null"/><ref name="exterior" id="m"/></shape>"#,
+            r#"9: <ref name="exterior" id="m">: an exterior medium around a rectangle that rays enter"#,
         ),
         (
             r#"<emitter type="spot"><float name="cutoff_angle" value="30"/></emitter>"#,

@@ -27,7 +27,7 @@
 use glam::Vec3;
 use voltrace_core::exp::linear_source_step;
 use voltrace_core::{Ray, Rgb};
-use voltrace_media::Medium;
+use voltrace_media::{Intervals, Medium};
 
 /// Which media a query covers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -62,36 +62,36 @@ pub(crate) fn nonempty_runs(
 ) {
     out.clear();
     let mut covered = 0;
+    let mut parts = Intervals::new();
     for medium in media.iter().filter(|m| which.covers(m)) {
         covered += 1;
         match medium {
             Medium::Grid(m) => {
-                let Some((a, b)) = m.interval(ray, t0, t1) else {
-                    continue;
-                };
                 if m.kappa == 0.0 {
                     continue;
                 }
-                let first = out.len();
+                m.intervals(ray, t0, t1, &mut parts);
                 let mray = m.to_medium_ray(ray);
-                for seg in m.density.majorant().segments(&mray, a, b) {
-                    if seg.max <= 0.0 {
-                        continue;
-                    }
-                    let len = out.len();
-                    match out.last_mut() {
-                        Some(last) if len > first && seg.t0 <= last.1 => {
-                            last.1 = last.1.max(seg.t1)
+                for &(a, b) in &parts {
+                    // Runs are merged within one part only: a part's ends stay run ends.
+                    let first = out.len();
+                    for seg in m.density.majorant().segments(&mray, a, b) {
+                        let (s, e) = (seg.t0.max(a), seg.t1.min(b));
+                        if seg.max <= 0.0 || e <= s {
+                            continue;
                         }
-                        _ => out.push((seg.t0, seg.t1)),
+                        let len = out.len();
+                        match out.last_mut() {
+                            Some(last) if len > first && s <= last.1 => last.1 = last.1.max(e),
+                            _ => out.push((s, e)),
+                        }
                     }
                 }
             }
             Medium::Analytic(m) => {
-                if let Some((a, b)) = m.interval(ray, t0, t1) {
-                    if b > a && m.sigma0 > 0.0 {
-                        out.push((a, b));
-                    }
+                if m.sigma0 > 0.0 {
+                    m.intervals(ray, t0, t1, &mut parts);
+                    out.extend(parts.iter().copied().filter(|&(a, b)| b > a));
                 }
             }
         }

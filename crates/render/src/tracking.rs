@@ -14,7 +14,7 @@ use crate::Scene;
 use glam::Vec3;
 use rand::Rng as _;
 use voltrace_core::{rng::Rng, Ray};
-use voltrace_media::Medium;
+use voltrace_media::{Intervals, Medium};
 
 /// Most tentative collisions one walk takes before it gives up: a bound on the work of
 /// a single ray, a few milliseconds. A walk takes about one step per unit of the
@@ -51,21 +51,23 @@ pub(crate) fn majorant_segments(
 ) {
     out.clear();
     let mut covered = 0;
+    let mut parts = Intervals::new();
     for medium in media.iter().filter(|m| which.covers(m)) {
         covered += 1;
         match medium {
             Medium::Grid(m) => {
-                let Some((a, b)) = m.interval(ray, t0, t1) else {
-                    continue;
-                };
+                m.intervals(ray, t0, t1, &mut parts);
                 let mray = m.to_medium_ray(ray);
-                out.extend(
-                    m.density
-                        .majorant()
-                        .segments(&mray, a, b)
-                        .filter(|s| s.max > 0.0 && m.kappa > 0.0 && s.t1 > s.t0)
-                        .map(|s| (s.t0, s.t1, s.max * m.kappa)),
-                );
+                for &(a, b) in &parts {
+                    out.extend(
+                        m.density
+                            .majorant()
+                            .segments(&mray, a, b)
+                            .filter(|s| s.max > 0.0 && m.kappa > 0.0 && s.t1 > s.t0)
+                            .map(|s| (s.t0.max(a), s.t1.min(b), s.max * m.kappa))
+                            .filter(|s| s.1 > s.0),
+                    );
+                }
             }
             Medium::Analytic(m) => m.majorant_pieces(ray, t0, t1, out),
         }
@@ -258,5 +260,68 @@ mod tests {
         let tr = ratio_track(&scene, &dense, 2.0, &mut rng, &mut seg, &mut lookups);
         assert_eq!(tr, Ok(0.0));
         assert!(lookups < 100, "{lookups} lookups");
+    }
+
+    /// A constant grid of sigma_t 2 over [-2, 2]^3 inside a unit sphere, and analytic
+    /// fog of sigma_t 2 over the same box with a hole of that sphere: along a ray
+    /// through the centre the transmittance is exp(-2 x 2) in the first, exp(-2 x 2)
+    /// in the second (4 of box less 2 of chord).
+    #[test]
+    fn media_in_and_around_a_sphere_have_the_chords_transmittance() {
+        use voltrace_media::{AnalyticMedium, Profile, Region, Solid};
+        let cube = Bounds3::new(Vec3::splat(-2.0), Vec3::splat(2.0));
+        let ball = || Solid::sphere(Vec3::ZERO, 1.0).unwrap();
+        let grid = DenseGrid::constant(1.0, cube).unwrap();
+        let inside = GridMedium::new(grid.into(), 2.0, Vec3::ONE, PhaseFunction::Isotropic, None)
+            .unwrap()
+            .with_region(Region::new(Some(ball()), vec![]))
+            .unwrap();
+        let around = AnalyticMedium::new(
+            cube,
+            2.0,
+            Profile::Constant,
+            Vec3::ONE,
+            PhaseFunction::Isotropic,
+        )
+        .unwrap()
+        .with_region(Region::new(None, vec![ball()]));
+        let ray = Ray::new(Vec3::new(-3.0, 0.0, 0.0), Vec3::X);
+        let want = (-4.0f64).exp();
+        let (mut rng, mut seg, mut lookups) = (voltrace_core::rng::stream(3, &[]), vec![], 0);
+        // Analytic media enter ratio tracking in closed form: exact.
+        let fog = crate::scene::test_scene::of_media(vec![Medium::Analytic(around)]);
+        let tr = ratio_track(&fog, &ray, 10.0, &mut rng, &mut seg, &mut lookups).unwrap();
+        assert!((tr as f64 - want).abs() < 1e-6, "{tr}");
+        // The grid medium by ratio and delta tracking: means of n estimates, within 4.5
+        // standard errors (the ratio estimator's variance bounded by its second moment,
+        // at most the mean; delta tracking's by p (1 - p)).
+        let ball_scene = crate::scene::test_scene::of_media(vec![Medium::Grid(inside)]);
+        let n = 20_000;
+        let (mut ratio, mut passed) = (0.0f64, 0usize);
+        for _ in 0..n {
+            ratio += ratio_track(&ball_scene, &ray, 10.0, &mut rng, &mut seg, &mut lookups).unwrap()
+                as f64;
+            let hit =
+                delta_track(&ball_scene, &ray, 10.0, &mut rng, &mut seg, &mut lookups).unwrap();
+            match hit {
+                None => passed += 1,
+                // Collisions only where the sphere is.
+                Some(c) => assert!((c.t - 3.0).abs() <= 1.0 + 1e-5, "collision at {}", c.t),
+            }
+        }
+        let sigma = (want / n as f64).sqrt();
+        for (what, got) in [
+            ("ratio", ratio / n as f64),
+            ("delta", passed as f64 / n as f64),
+        ] {
+            assert!(
+                (got - want).abs() < 4.5 * sigma,
+                "{what} tracking: {got} vs {want}"
+            );
+        }
+        // The majorant covers the chord alone.
+        majorant_segments(&ball_scene.media, Media::All, &ray, 0.0, 10.0, &mut seg);
+        let covered: f32 = seg.iter().map(|s| s.1 - s.0).sum();
+        assert!((covered - 2.0).abs() < 1e-4, "{seg:?}");
     }
 }

@@ -17,12 +17,22 @@ use crate::plugin::{Colour, Plugin};
 use crate::xml::Element;
 use glam::{DMat4, DVec3};
 use voltrace_scene::desc::{
-    BoundsDesc, DensityDesc, FileDensity, Layout, MediumDesc, PhaseDesc, Spectrum,
+    BoundsDesc, DensityDesc, FileDensity, Layout, MediumDesc, PhaseDesc, SolidDesc, Spectrum,
 };
 
+/// What bounds a medium: a cube (placed by its `to_world`), or another closed shape.
+pub(crate) enum Bound<'a> {
+    /// A cube's `to_world`.
+    Cube(&'a DMat4),
+    /// A sphere or a mesh.
+    Shape(SolidDesc),
+}
+
+/// Maps the medium `p`, the interior of a shape bounded by `bound` (placed at
+/// `cube_at`), and records which medium it became.
 pub(crate) fn medium(
     p: &Plugin,
-    cube: &DMat4,
+    bound: Bound<'_>,
     cube_at: &Element,
     m: &mut Mapper,
 ) -> Result<(), MitsubaError> {
@@ -38,14 +48,26 @@ pub(crate) fn medium(
         "homogeneous" => {
             let sigma_t = grey(p, "sigma_t", p.rgb_or("sigma_t", [1.0; 3], false)?)?;
             let albedo = p.rgb_or("albedo", [0.75; 3], false)?;
-            let mut d = placed(
-                cube,
-                DVec3::NEG_ONE,
-                DVec3::ONE,
-                cube_at,
-                (sigma_t * scale) as f32,
-                None,
-            )?;
+            let kappa = (sigma_t * scale) as f32;
+            let mut d = match &bound {
+                Bound::Cube(cube) => {
+                    placed(cube, DVec3::NEG_ONE, DVec3::ONE, cube_at, kappa, None)?
+                }
+                Bound::Shape(solid) => {
+                    // Homogeneous over the shape's bounding box, inside the shape.
+                    let mut d = placed(
+                        &DMat4::IDENTITY,
+                        DVec3::NEG_ONE,
+                        DVec3::ONE,
+                        cube_at,
+                        kappa,
+                        None,
+                    )?;
+                    d.bounds = None;
+                    d.inside = Some(solid.clone());
+                    d
+                }
+            };
             d.albedo = Spectrum::Rgb(albedo);
             d.phase = phase;
             d
@@ -53,29 +75,33 @@ pub(crate) fn medium(
         "heterogeneous" => {
             let sigma = volume(p, "sigma_t")?;
             let (lo, hi, g) = (sigma.lo, sigma.hi, sigma.to_world);
-            // The volume's box must lie in the cube.
-            let inv = cube.inverse();
-            for i in 0..8 {
-                let c = DVec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                );
-                let q = inv.transform_point3(g.transform_point3(c));
-                if q.abs().max_element() > 1.0 + 1e-4 {
-                    return Err(sigma.at.error(
-                        "the volume's box reaches outside the cube that bounds the medium: \
-                         voltrace's medium fills the volume's box, Mitsuba's only where box \
-                         and cube overlap; make the cube contain the volume",
-                    ));
+            // Mitsuba's medium exists where the volume's box and the shape overlap: a
+            // volume reaching outside its cube is cut by the cube.
+            let inside = match &bound {
+                Bound::Shape(solid) => Some(solid.clone()),
+                Bound::Cube(cube) => {
+                    let inv = cube.inverse();
+                    let outside = (0..8).any(|i| {
+                        let c = DVec3::new(
+                            if i & 1 == 0 { lo.x } else { hi.x },
+                            if i & 2 == 0 { lo.y } else { hi.y },
+                            if i & 4 == 0 { lo.z } else { hi.z },
+                        );
+                        inv.transform_point3(g.transform_point3(c))
+                            .abs()
+                            .max_element()
+                            > 1.0 + 1e-4
+                    });
+                    outside.then(|| cube_solid(cube, cube_at)).transpose()?
                 }
-            }
+            };
             let (value, file) = match &sigma.source {
                 Source::Constant(v) => (*v, None),
                 Source::File(f) => (1.0, Some(f.clone())),
                 Source::RgbConstant(_) => unreachable!("volume() rejects an RGB sigma_t"),
             };
             let mut d = placed(&g, lo, hi, &sigma.at, (value * scale) as f32, file)?;
+            d.inside = inside;
             d.phase = phase;
             match p.colour("albedo", false)? {
                 None => d.albedo = Spectrum::Scalar(0.75),
@@ -111,8 +137,19 @@ pub(crate) fn medium(
     };
     m.origins
         .add(format!("medium[{}]", m.desc.media.len()), p.el);
+    m.media_of
+        .push((p.el as *const Element, m.desc.media.len()));
     m.desc.media.push(desc);
     p.finish()
+}
+
+/// The closed shape of a cube placed by `to_world`.
+pub(crate) fn cube_solid(to_world: &DMat4, at: &Element) -> Result<SolidDesc, MitsubaError> {
+    Ok(SolidDesc::Box {
+        min: [-1.0; 3],
+        max: [1.0; 3],
+        transform: Some(transform_desc(to_world, at)?),
+    })
 }
 
 /// A medium of extinction `kappa` over the local box `[lo, hi]` placed by `to_world`:
@@ -176,6 +213,8 @@ fn placed(
         interpolation: Default::default(),
         detail: None,
         velocity: None,
+        inside: None,
+        holes: Vec::new(),
     })
 }
 

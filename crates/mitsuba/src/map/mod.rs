@@ -16,7 +16,7 @@ use crate::xml::{Document, Element};
 use glam::{DMat4, DVec3};
 use voltrace_scene::desc::{
     BackgroundDesc, CameraDesc, CameraType, MaterialDesc, OutputDesc, RenderDesc, RotateDesc,
-    SceneDesc, Spectrum, ToneCurve, TransformDesc,
+    SceneDesc, SolidDesc, Spectrum, ToneCurve, TransformDesc,
 };
 
 /// Which element each part of the description came from: `(key prefix, where,
@@ -87,6 +87,8 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
         uses_media: false,
         interiors: Vec::new(),
         interior_at: Vec::new(),
+        media_of: Vec::new(),
+        holes: Vec::new(),
     };
     // Declarations (an object with an id, used by <ref>) are mapped where used.
     for c in doc.root.children.iter() {
@@ -114,23 +116,40 @@ pub fn scene(doc: &Document) -> Result<(SceneDesc, Origins), MitsubaError> {
     for (i, e) in root.objects("emitter").enumerate() {
         emitter::emitter(e, &mut m, i)?;
     }
-    // The media of null or dielectric cubes, with the cube's world box where it stays
-    // axis-aligned: an opaque shape inside one may name it as its exterior.
+    // The media inside shapes, with the shape's world box where it is known (an
+    // axis-aligned cube, a sphere): a shape inside one may name it as its exterior.
     for s in root.objects("shape") {
-        if s.kind()? == "cube" {
-            if let Some(interior) = s.object_named("interior") {
-                let to_world = s.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
-                let b = aligned_box(&to_world, DVec3::NEG_ONE, DVec3::ONE);
-                m.interiors.push((interior.el as *const Element, b));
-                m.interior_at.push((
-                    interior.el as *const Element,
-                    format!("{} at line {}", interior.el.describe(), interior.el.at.line),
-                ));
-            }
+        if let Some(interior) = s.object_named("interior") {
+            let to_world = s.transform("to_world")?.unwrap_or(DMat4::IDENTITY);
+            let b = match s.kind()? {
+                "cube" => aligned_box(&to_world, DVec3::NEG_ONE, DVec3::ONE),
+                "sphere" => shape::sphere_of(s, &to_world)
+                    .ok()
+                    .map(|(c, r)| (c - DVec3::splat(r), c + DVec3::splat(r))),
+                _ => None,
+            };
+            m.interiors.push((interior.el as *const Element, b));
+            m.interior_at.push((
+                interior.el as *const Element,
+                format!("{} at line {}", interior.el.describe(), interior.el.at.line),
+            ));
         }
     }
     for s in root.objects("shape") {
         shape::shape(s, &mut m)?;
+    }
+    // Each hole into every medium its exterior element became.
+    for (el, solid, missing) in std::mem::take(&mut m.holes) {
+        let mut found = false;
+        for &(medium_el, i) in &m.media_of {
+            if std::ptr::eq(medium_el, el) {
+                m.desc.media[i].holes.push(solid.clone());
+                found = true;
+            }
+        }
+        if !found {
+            return Err(missing);
+        }
     }
     for c in ["bsdf", "medium", "texture", "phase", "volume"] {
         root.objects(c).for_each(drop);
@@ -162,6 +181,11 @@ pub(crate) struct Mapper {
     pub interiors: Vec<(*const Element, Option<(DVec3, DVec3)>)>,
     /// Each of those media described with its line, for messages.
     pub interior_at: Vec<(*const Element, String)>,
+    /// Each mapped medium element and the index of the medium it became.
+    pub media_of: Vec<(*const Element, usize)>,
+    /// Shapes cut out of a medium (glass, empty or medium-filled shapes whose exterior
+    /// it is), by the medium's element, with the error to give if no shape holds it.
+    pub holes: Vec<(*const Element, SolidDesc, MitsubaError)>,
 }
 
 /// `volpath`, `volpathmis`, `path` (and `moment` around one of them): voltrace's path

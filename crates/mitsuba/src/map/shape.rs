@@ -5,12 +5,13 @@
 //! inside a cube fills the cube's box (media.rs).
 
 use super::bsdf::{bsdf, Bsdf};
+use super::medium::Bound;
 use super::{aligned_box, f32x3, transform_desc, Mapper};
 use crate::error::MitsubaError;
 use crate::plugin::Plugin;
 use crate::xml::Element;
 use glam::{DMat3, DMat4, DVec3};
-use voltrace_scene::desc::{MaterialDesc, Spectrum, SurfaceDesc};
+use voltrace_scene::desc::{MaterialDesc, SolidDesc, Spectrum, SurfaceDesc};
 
 pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
     let kind = p.kind()?;
@@ -44,42 +45,45 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
         }
     };
     let exterior = p.object_named("exterior");
-    if let Some(ext) = exterior {
-        let opaque = matches!(
-            &surface,
-            Bsdf::Surface {
-                material: MaterialDesc::Diffuse { .. }
-                    | MaterialDesc::Mirror { .. }
-                    | MaterialDesc::Conductor { .. }
-                    | MaterialDesc::Plastic { .. },
-                ..
-            }
-        );
-        if !opaque || p.object_named("interior").is_some() {
-            return Err(ext.used_at.error(
-                "an exterior medium is supported around an opaque shape (diffuse, conductor, \
-                 plastic) only: nested media and media around glass are not supported yet",
-            ));
+    let interior = p.object_named("interior");
+    let opaque = matches!(
+        &surface,
+        Bsdf::Surface {
+            material: MaterialDesc::Diffuse { .. }
+                | MaterialDesc::Mirror { .. }
+                | MaterialDesc::Conductor { .. }
+                | MaterialDesc::Plastic { .. },
+            ..
         }
-        let cube = m
+    );
+    if let Some(ext) = exterior {
+        let known = m
             .interiors
             .iter()
             .find(|(el, _)| std::ptr::eq(*el, ext.el))
             .map(|(_, b)| *b);
-        let Some(Some((lo, hi))) = cube else {
+        let Some(bounds) = known else {
             return Err(ext.used_at.error(
-                "an exterior medium must be the interior of an axis-aligned cube of the scene \
-                 (voltrace's media fill boxes; the shape stands inside the box)",
+                "an exterior medium must be the interior of a shape of the scene (a cube, \
+                 sphere or mesh holding it): voltrace's media are regions",
             ));
         };
-        exterior_box = Some((lo, hi, ext.used_at));
-    }
-    if let Some(interior) = p.object_named("interior") {
-        if kind != "cube" {
-            return Err(interior.used_at.error(format!(
-                "media bounded by a {kind} are not supported yet: only a cube's interior"
-            )));
+        if !opaque || interior.is_some() {
+            // Rays go into the shape: it is cut out of the medium around it.
+            let solid = solid_of(kind, p, &to_world, at)?.ok_or_else(|| {
+                ext.used_at.error(format!(
+                    "an exterior medium around a {kind} that rays enter (a null or glass bsdf): \
+                     only closed shapes (cube, sphere, obj, ply) can stand in a medium"
+                ))
+            })?;
+            let missing = ext
+                .used_at
+                .error("the exterior medium is no shape's interior");
+            m.holes.push((ext.el as *const Element, solid, missing));
         }
+        exterior_box = bounds.map(|(lo, hi)| (lo, hi, ext.used_at));
+    }
+    if let Some(interior) = interior {
         if let Bsdf::Surface { material, .. } = &surface {
             if !matches!(material, MaterialDesc::Glass { .. }) {
                 return Err(
@@ -88,9 +92,18 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
             }
         }
         if emission.is_some() {
-            return Err(p.error("an emitting cube with an interior medium is not supported"));
+            return Err(p.error("an emitting shape with an interior medium is not supported"));
         }
-        super::medium::medium(interior, &to_world, at, m)?;
+        let bound = if kind == "cube" {
+            Bound::Cube(&to_world)
+        } else {
+            Bound::Shape(solid_of(kind, p, &to_world, at)?.ok_or_else(|| {
+                interior.used_at.error(format!(
+                    "a {kind} is not closed: a medium is bounded by a cube, sphere, obj or ply"
+                ))
+            })?)
+        };
+        super::medium::medium(interior, bound, at, m)?;
         m.uses_media = true;
     }
     let Bsdf::Surface { material, .. } = surface else {
@@ -113,10 +126,8 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
     };
     let desc = match kind {
         "sphere" => {
-            let c = p.vector("center")?.unwrap_or(DVec3::ZERO);
-            let r = p.float_or("radius", 1.0)?;
+            let (center, radius) = sphere_of(p, &to_world)?;
             let (s, rotation, _) = crate::transform::split_trs(&to_world)
-                .filter(|(s, _, _)| (s.abs().max_element() - s.abs().min_element()) < 1e-6 * s.abs().max_element())
                 .ok_or_else(|| at.error("a sphere's to_world must scale uniformly"))?;
             // voltrace's sphere coordinates are about the world's +z.
             let turned = rotation.w.abs() < 1.0 - 1e-9 || s.min_element() < 0.0;
@@ -127,8 +138,8 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
                 ));
             }
             SurfaceDesc::Sphere {
-                center: f32x3(to_world.transform_point3(c)),
-                radius: (r * s.x.abs()) as f32,
+                center: f32x3(center),
+                radius: radius as f32,
                 material,
                 emission,
             }
@@ -311,4 +322,47 @@ fn surface_bounds(d: &SurfaceDesc) -> Option<(DVec3, DVec3)> {
         SurfaceDesc::Box { min, max, .. } => Some((v(min), v(max))),
         _ => None,
     }
+}
+
+/// A sphere's world centre and radius; its `to_world` must scale uniformly.
+pub(crate) fn sphere_of(p: &Plugin, to_world: &DMat4) -> Result<(DVec3, f64), MitsubaError> {
+    let at = p.prop_element("to_world").unwrap_or(p.el);
+    let c = p.vector("center")?.unwrap_or(DVec3::ZERO);
+    let r = p.float_or("radius", 1.0)?;
+    let (s, _, _) = crate::transform::split_trs(to_world)
+        .filter(|(s, _, _)| {
+            (s.abs().max_element() - s.abs().min_element()) < 1e-6 * s.abs().max_element()
+        })
+        .ok_or_else(|| at.error("a sphere's to_world must scale uniformly"))?;
+    Ok((to_world.transform_point3(c), r * s.x.abs()))
+}
+
+/// The closed shape of a `kind` shape placed by `to_world`: a sphere, a cube, an OBJ or
+/// PLY mesh; `None` for the open ones (rectangle, disk).
+fn solid_of(
+    kind: &str,
+    p: &Plugin,
+    to_world: &DMat4,
+    at: &Element,
+) -> Result<Option<SolidDesc>, MitsubaError> {
+    Ok(match kind {
+        "sphere" => {
+            let (c, r) = sphere_of(p, to_world)?;
+            Some(SolidDesc::Sphere {
+                center: f32x3(c),
+                radius: r as f32,
+            })
+        }
+        "cube" => Some(super::medium::cube_solid(to_world, at)?),
+        "obj" | "ply" => {
+            let file = p
+                .file("filename")?
+                .ok_or_else(|| p.error(format!("{kind} needs <string name=\"filename\">")))?;
+            Some(SolidDesc::Mesh {
+                file: file.to_string_lossy().into_owned(),
+                transform: Some(transform_desc(to_world, at)?),
+            })
+        }
+        _ => None,
+    })
 }

@@ -135,6 +135,16 @@ impl Integrator {
     ) -> Result<(Film, RenderStats), RenderError> {
         settings.validate()?;
         if !matches!(self, Integrator::Path(_)) {
+            if let Some(i) = scene.media.iter().position(|m| m.region().is_some()) {
+                return Err(RenderError::Settings {
+                    key: "render.integrator",
+                    message: format!(
+                        "{}: medium[{i}] fills a region of its box (a shape's inside, or holes): \
+                         single_scatter and p1 take media that fill their boxes; render it with path",
+                        self.name()
+                    ),
+                });
+            }
             single_scatter::check_step_length(scene, settings)?;
         }
         if let Some(n) = crate::motion::slice_count(scene, settings) {

@@ -16,6 +16,7 @@ mod p1_forward;
 mod path;
 mod properties;
 mod refined;
+mod regions;
 mod robustness;
 mod sky;
 mod surfaces;

@@ -5,14 +5,18 @@
 use super::density::{albedo_density, density, Fill, GridSource};
 use super::transform::{split_scale, transform};
 use crate::checks::{colour, finite, non_negative, vec3};
-use crate::desc::{BoundsDesc, DensityDesc, InterpolationDesc, MediumDesc, PhaseDesc, Spectrum};
+use crate::desc::{
+    BoundsDesc, DensityDesc, InterpolationDesc, MediumDesc, PhaseDesc, SolidDesc, Spectrum,
+    TransformDesc,
+};
 use crate::error::{SceneError, Source};
-use glam::Vec3;
+use glam::{Affine3A, Vec3};
 use std::path::Path;
 use voltrace_core::grid::{DetailNoise, Reconstruction};
 use voltrace_core::phase::TwoLobeError;
 use voltrace_core::{Bounds3, DensityGrid, GridError, PhaseFunction};
-use voltrace_media::{AnalyticMedium, GridMedium, Medium, MediumError, Profile};
+use voltrace_geometry::TriangleMesh;
+use voltrace_media::{AnalyticMedium, GridMedium, Medium, MediumError, Profile, Region, Solid};
 
 /// The medium `m`, whose table is at `at` (`medium[1]`); files are read from `base`.
 pub(crate) fn medium(
@@ -40,7 +44,8 @@ pub(crate) fn medium(
                 "applies to grid media only (a homogeneous or height fog medium fills its box for all time)",
             ));
         }
-        return analytic(m, src, at, kappa, albedo, phase).map(Medium::Analytic);
+        let medium = analytic(m, src, at, kappa, albedo, phase, &region(m, src, at, base)?)?;
+        return Ok(Medium::Analytic(medium));
     }
     let GridSource {
         grid,
@@ -143,7 +148,78 @@ pub(crate) fn medium(
             .with_velocity(vec3(v))
             .map_err(|e| src.error(&key, e.to_string()))?;
     }
+    if let Some(r) = region(m, src, at, base)? {
+        medium = medium
+            .with_region(r)
+            .map_err(|e| src.error(&format!("{at}.inside"), e.to_string()))?;
+    }
     Ok(Medium::Grid(medium))
+}
+
+/// The region of `inside` and `holes`, if either is given.
+fn region(
+    m: &MediumDesc,
+    src: &Source,
+    at: &str,
+    base: &Path,
+) -> Result<Option<Region>, SceneError> {
+    if m.inside.is_none() && m.holes.is_empty() {
+        return Ok(None);
+    }
+    let inside = m
+        .inside
+        .as_ref()
+        .map(|s| solid(s, src, &format!("{at}.inside"), base))
+        .transpose()?;
+    let holes = m
+        .holes
+        .iter()
+        .enumerate()
+        .map(|(i, h)| solid(h, src, &format!("{at}.holes[{i}]"), base))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Some(Region::new(inside, holes)))
+}
+
+/// The closed shape `s` at `at`; a mesh file is read from `base`.
+fn solid(s: &SolidDesc, src: &Source, at: &str, base: &Path) -> Result<Solid, SceneError> {
+    let place = |t: &Option<TransformDesc>| -> Result<Affine3A, SceneError> {
+        t.as_ref()
+            .map(|t| transform(t, src, &format!("{at}.transform")))
+            .transpose()
+            .map(|t| t.unwrap_or(Affine3A::IDENTITY))
+    };
+    match s {
+        SolidDesc::Sphere { center, radius } => {
+            finite(src, &format!("{at}.center"), center)?;
+            Solid::sphere(vec3(*center), *radius)
+                .map_err(|e| src.error(&format!("{at}.radius"), e.to_string()))
+        }
+        SolidDesc::Box {
+            min,
+            max,
+            transform: t,
+        } => {
+            let (lo, hi) = (vec3(*min), vec3(*max));
+            if !(lo.is_finite() && hi.is_finite() && hi.cmpgt(lo).all()) {
+                return Err(src.error(
+                    &format!("{at}.max"),
+                    format!("{max:?}: must be finite and above min {min:?} on every axis"),
+                ));
+            }
+            let unit = Affine3A::from_scale_rotation_translation(
+                0.5 * (hi - lo),
+                glam::Quat::IDENTITY,
+                0.5 * (hi + lo),
+            );
+            Solid::cube(place(t)? * unit).map_err(|e| src.error(at, e.to_string()))
+        }
+        SolidDesc::Mesh { file, transform: t } => {
+            let mesh = TriangleMesh::load_mesh(&base.join(file))
+                .map_err(|e| src.error(&format!("{at}.file"), e.to_string()))?;
+            Solid::mesh(&mesh, &place(t)?)
+                .map_err(|e| src.error(&format!("{at}.file"), e.to_string()))
+        }
+    }
 }
 
 /// The density seen through the medium's `interpolation` and `detail`.
@@ -208,6 +284,7 @@ fn analytic(
     kappa: f32,
     albedo: Vec3,
     phase: PhaseFunction,
+    region: &Option<Region>,
 ) -> Result<AnalyticMedium, SceneError> {
     let kind = m.density.type_name();
     let grid_only = [
@@ -228,11 +305,25 @@ fn analytic(
             format!("does not apply to an analytic medium (density type \"{kind}\")"),
         ));
     }
-    let Some(b) = m.bounds else {
-        return Err(src.error(
-            &format!("{at}.bounds"),
-            format!("density type \"{kind}\" needs bounds = {{ min = [..], max = [..] }}: the box it fills"),
-        ));
+    let inside_box = region
+        .as_ref()
+        .and_then(|r| r.inside.as_ref())
+        .map(|s| s.bounds());
+    let b = match (m.bounds, inside_box) {
+        (Some(b), _) => b,
+        (None, Some(b)) => BoundsDesc {
+            min: b.min.to_array(),
+            max: b.max.to_array(),
+        },
+        (None, None) => {
+            return Err(src.error(
+                &format!("{at}.bounds"),
+                format!(
+                "density type \"{kind}\" needs bounds = {{ min = [..], max = [..] }} (the box it \
+                     fills) or inside = {{ ... }} (a shape)"
+            ),
+            ))
+        }
     };
     let bounds = Bounds3::new(vec3(b.min), vec3(b.max));
     let profile = match m.density {
@@ -260,6 +351,9 @@ fn analytic(
         medium = medium
             .with_emission(le)
             .map_err(|e| src.error(&key, e.to_string()))?;
+    }
+    if let Some(r) = region {
+        medium = medium.with_region(r.clone());
     }
     Ok(medium)
 }
@@ -317,6 +411,55 @@ mod tests {
             e.starts_with("s.toml:8: medium[0].albedo_grid: the albedo grid reaches 1.5"),
             "{e}"
         );
+    }
+
+    /// `inside` and `holes`: a region of spheres, boxes and meshes; a homogeneous medium
+    /// without bounds fills its shape's box; bad shapes are errors at their keys.
+    #[test]
+    fn inside_and_holes_make_a_region() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("tet.obj"),
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+        )
+        .unwrap();
+        let table = "density = { type = \"homogeneous\" }\n\
+                     inside = { type = \"sphere\", center = [1, 2, 3], radius = 0.5 }\n\
+                     holes = [{ type = \"box\", min = [-1, -1, -1], max = [1, 1, 1], transform = { scale = 0.1, translate = [1, 2, 3] } },\n\
+                     { type = \"mesh\", file = \"tet.obj\", transform = { scale = 0.2, translate = [1, 2, 3.2] } }]";
+        let m = medium_in(table, dir.path()).unwrap();
+        let a = m.as_analytic().unwrap();
+        assert_eq!(
+            a.bounds,
+            Bounds3::new(Vec3::new(0.5, 1.5, 2.5), Vec3::new(1.5, 2.5, 3.5))
+        );
+        let c = Vec3::new(1.0, 2.0, 3.0);
+        // In the ball, not in the box hole, not in the tetrahedron hole.
+        assert!(m.sigma_t(c + Vec3::new(0.3, 0.0, 0.0)) > 0.0);
+        assert_eq!(m.sigma_t(c), 0.0);
+        assert_eq!(m.sigma_t(c + Vec3::new(0.02, 0.02, 0.25)), 0.0);
+        assert_eq!(m.sigma_t(c + Vec3::new(0.45, 0.3, 0.0)), 0.0);
+        for (table, want) in [
+            (
+                "density = { type = \"homogeneous\" }\ninside = { type = \"sphere\", center = [0, 0, 0], radius = -1 }",
+                "s.toml:6: medium[0].inside.radius: the medium's region: a sphere needs",
+            ),
+            (
+                "density = { type = \"constant\" }\nholes = [{ type = \"mesh\", file = \"none.obj\" }]",
+                "s.toml:6: medium[0].holes[0].file: ",
+            ),
+            (
+                "density = { type = \"constant\" }\ninside = { type = \"box\", min = [0, 0, 0], max = [1, 0, 1] }",
+                "s.toml:6: medium[0].inside.max: [1.0, 0.0, 1.0]: must be finite and above min",
+            ),
+            (
+                "density = { type = \"constant\" }\ninside = { type = \"sphere\", center = [0, 0, 0], radius = 1 }\nvelocity = [1, 0, 0]",
+                "s.toml:6: medium[0].inside: the medium's region: a moving medium",
+            ),
+        ] {
+            let e = medium_in(table, dir.path()).unwrap_err();
+            assert!(e.starts_with(want), "{e}\nwant {want}");
+        }
     }
 
     /// The phase function of a constant grid medium with `phase = {table}`, files

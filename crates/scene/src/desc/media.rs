@@ -44,6 +44,44 @@ pub struct MediumDesc {
     /// Scene units per frame the medium moves (a grid medium; motion blur over
     /// `camera.shutter`, and its place in each frame of an animation).
     pub velocity: Option<[f32; 3]>,
+    /// The closed shape the medium fills inside its box (a Mitsuba shape's `interior`);
+    /// none: the whole box. A homogeneous or height fog medium without `bounds` fills
+    /// the shape's bounding box.
+    pub inside: Option<SolidDesc>,
+    /// Closed shapes cut out of the medium (nested media, glass or empty shapes in it).
+    #[serde(default)]
+    pub holes: Vec<SolidDesc>,
+}
+
+/// A closed shape: `{ type = "sphere", center, radius }`, `{ type = "box", min, max,
+/// transform }` or `{ type = "mesh", file, transform }` (a closed OBJ or PLY mesh, its
+/// outside by its triangles' winding).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SolidDesc {
+    /// A ball.
+    Sphere {
+        /// Centre.
+        center: [f32; 3],
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// A box `[min, max]`, then placed by `transform` (turned or scaled boxes).
+    Box {
+        /// Lower corner.
+        min: [f32; 3],
+        /// Upper corner.
+        max: [f32; 3],
+        /// Placement after the box.
+        transform: Option<TransformDesc>,
+    },
+    /// A closed triangle mesh from an OBJ or PLY file (relative to the scene file).
+    Mesh {
+        /// The file.
+        file: String,
+        /// Placement.
+        transform: Option<TransformDesc>,
+    },
 }
 
 /// `interpolation = "trilinear" | "tricubic" | "bspline"`.

@@ -17,7 +17,7 @@ mod surfaces;
 pub use camera::{CameraDesc, CameraType, KeyframeDesc, ShutterDesc};
 pub use density::{DensityDesc, EnvelopeDesc, FileDensity, Layout, NoiseDesc, ParticleField};
 pub use lights::LightDesc;
-pub use media::{DetailDesc, InterpolationDesc, MediumDesc, PhaseDesc};
+pub use media::{DetailDesc, InterpolationDesc, MediumDesc, PhaseDesc, SolidDesc};
 pub use render::{FilterDesc, OutputDesc, RenderDesc, ToneCurve};
 pub use surfaces::{
     DistributionDesc, MaterialDesc, SurfaceDesc, TerrainDesc, TextureDesc, TextureFilterDesc,
