@@ -293,6 +293,68 @@ impl Bvh {
         })
     }
 
+    /// Calls `visit(t, prim)` for every hit in `(t_min, t_max)`, in no particular
+    /// order: one traversal for all the crossings of a ray (a closed mesh's inside
+    /// along it).
+    pub fn for_each_hit(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        mut visit: impl FnMut(f32, &Prim),
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let (o, inv) = (Vec3A::from(ray.o), Vec3A::from(ray.d.recip()));
+        let slab = |n: &Node| -> bool {
+            let t0 = (Vec3A::from(n.min) - o) * inv;
+            let t1 = (Vec3A::from(n.max) - o) * inv;
+            t0.min(t1).max_element().max(t_min) <= t0.max(t1).min_element().min(t_max)
+        };
+        let mut stack = [0u32; STACK];
+        let mut top = 0usize;
+        let mut node = 0usize;
+        if !slab(&self.nodes[0]) {
+            return;
+        }
+        loop {
+            let n = &self.nodes[node];
+            if n.count > 0 {
+                let first = n.offset as usize;
+                for p in &self.prims[first..first + n.count as usize] {
+                    if let Some((t, _)) = p.kind.hit(ray, t_min, t_max) {
+                        visit(t, p);
+                    }
+                }
+            } else {
+                let (a, b) = (node + 1, n.offset as usize);
+                match (slab(&self.nodes[a]), slab(&self.nodes[b])) {
+                    (true, true) => {
+                        stack[top] = b as u32;
+                        top += 1;
+                        node = a;
+                        continue;
+                    }
+                    (true, false) => {
+                        node = a;
+                        continue;
+                    }
+                    (false, true) => {
+                        node = b;
+                        continue;
+                    }
+                    (false, false) => {}
+                }
+            }
+            if top == 0 {
+                break;
+            }
+            top -= 1;
+            node = stack[top] as usize;
+        }
+    }
+
     /// Whether the root box is hit at all (cheap early out).
     pub fn hits_bounds(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
         self.bounds()
@@ -363,6 +425,34 @@ mod tests {
             misses > 100 && misses < 1900,
             "rays should both hit and miss: {misses}"
         );
+    }
+
+    #[test]
+    fn for_each_hit_visits_every_hit_in_the_range() {
+        let prims = random_spheres(400);
+        let bvh = Bvh::new(prims.clone());
+        let mut hits = 0;
+        for k in 0..200 {
+            let f = k as f32;
+            let ray = Ray::new(
+                Vec3::new(-1.0, 0.5 * (k % 20) as f32, (k / 20) as f32),
+                Vec3::new(1.0, 0.05 * (f % 3.0) - 0.05, 0.02).normalize(),
+            );
+            let (t_min, t_max) = (0.5 + 0.01 * f, 9.0);
+            let mut got = Vec::new();
+            bvh.for_each_hit(&ray, t_min, t_max, |t, p| got.push((t, p.surface)));
+            got.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // Brute force: each sphere's nearest hit in the range (a sphere crossed twice
+            // in it has its entry found here, both by the BVH: compare entries alone).
+            let mut want: Vec<(f32, u32)> = prims
+                .iter()
+                .filter_map(|p| p.kind.hit(&ray, t_min, t_max).map(|(t, _)| (t, p.surface)))
+                .collect();
+            want.sort_by(|a, b| a.0.total_cmp(&b.0));
+            assert_eq!(got, want, "ray {k}");
+            hits += got.len();
+        }
+        assert!(hits > 50, "{hits} hits: the rays must meet spheres");
     }
 
     #[test]

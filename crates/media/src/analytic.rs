@@ -142,6 +142,16 @@ impl AnalyticMedium {
         }
     }
 
+    /// Extinction at a world point, the region left out (the box kept).
+    #[inline]
+    pub fn sigma_t_in_box(&self, p: Vec3) -> f32 {
+        if self.bounds.contains(p) {
+            self.profile_sigma(p.z)
+        } else {
+            0.0
+        }
+    }
+
     /// Where `ray` is inside the box, clipped to `[t_min, t_max]`.
     #[inline]
     pub fn interval(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32)> {

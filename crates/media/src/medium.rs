@@ -130,6 +130,16 @@ impl Medium {
         }
     }
 
+    /// Extinction at a world point known to lie in the medium's region (its box test
+    /// kept, its region's shape test left out).
+    #[inline]
+    pub fn sigma_t_inside(&self, p: Vec3) -> f32 {
+        match self {
+            Medium::Grid(m) => m.kappa * m.density.sample(m.to_medium(p)),
+            Medium::Analytic(m) => m.sigma_t_in_box(p),
+        }
+    }
+
     /// World-space bounding box.
     pub fn world_bounds(&self) -> Bounds3 {
         match self {

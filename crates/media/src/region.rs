@@ -20,8 +20,8 @@ use crate::MediumError;
 /// Intervals of a ray, sorted and disjoint.
 pub type Intervals = SmallVec<[(f32, f32); 4]>;
 
-/// Most crossings of one shape followed along one ray: a bound on the work of a query
-/// (a closed mesh crossed more often is taken to end at the last crossing followed).
+/// Most crossings of one mesh followed along one ray (a closed mesh crossed more often
+/// is taken to end at the last crossing followed).
 const MAX_CROSSINGS: usize = 256;
 
 /// A closed shape.
@@ -163,27 +163,27 @@ impl Solid {
                 }
             }
             Solid::Mesh(m) => {
-                // Crossings from a on, until one past b: the state at a is the first's.
-                let (mut t, mut open, mut first) = (a, None, true);
-                for _ in 0..MAX_CROSSINGS {
-                    let Some((hit, _)) = m.bvh.intersect(ray, t, f32::INFINITY, &[], &[], false)
-                    else {
-                        break;
-                    };
-                    let entering = hit.n.dot(ray.d) < 0.0;
-                    if first && !entering {
-                        open = Some(a);
+                // Every crossing after a, in order; the state at a is the first's.
+                let mut crossings: SmallVec<[(f32, bool); 8]> = SmallVec::new();
+                m.bvh.for_each_hit(ray, a, f32::INFINITY, |t, prim| {
+                    if let PrimKind::Triangle { e1, e2, .. } = prim.kind {
+                        crossings.push((t, e1.cross(e2).dot(ray.d) < 0.0));
                     }
-                    first = false;
+                });
+                crossings.sort_by(|x, y| x.0.total_cmp(&y.0));
+                let mut open = match crossings.first() {
+                    Some(&(_, entering)) if !entering => Some(a),
+                    _ => None,
+                };
+                for &(t, entering) in crossings.iter().take(MAX_CROSSINGS) {
                     if entering {
-                        open.get_or_insert(hit.t);
+                        open.get_or_insert(t);
                     } else if let Some(s) = open.take() {
-                        push(s, hit.t);
+                        push(s, t);
                     }
-                    if hit.t >= b {
+                    if t >= b {
                         break;
                     }
-                    t = hit.t;
                 }
                 if let Some(s) = open {
                     push(s, b);

@@ -434,7 +434,7 @@ fn what_is_not_supported_is_an_error_at_its_element() {
         (
             r#"<shape type="cube"><bsdf type="null"/><medium type="homogeneous" name="interior"/></shape>
 <shape type="rectangle"><transform name="to_world"><translate z="-1"/></transform><bsdf type="twosided"><bsdf type="diffuse"/></bsdf></shape>"#,
-            r#"9: <shape type="rectangle">: the shape is in or touches the box of a medium (the interior of a cube, <medium type="homogeneous" name="interior"> at line 8) without naming it as its exterior"#,
+            r#"9: <shape type="rectangle">: the shape is in or touches the box of a medium (the interior of a shape, <medium type="homogeneous" name="interior"> at line 8) without naming it as its exterior"#,
         ),
         (
             r#"<medium type="homogeneous" id="m"/><shape type="sphere"><ref name="exterior" id="m"/></shape>"#,

@@ -9,7 +9,7 @@
 //! - ratio tracking (Novák et al. 2014) weights by 1 - sigma_t / sigma_maj for an
 //!   unbiased transmittance estimate.
 
-use crate::march::{analytic_optical_depth, grid_sigma_t, Media};
+use crate::march::{analytic_optical_depth, Media};
 use crate::Scene;
 use glam::Vec3;
 use rand::Rng as _;
@@ -37,23 +37,65 @@ pub(crate) struct Collision {
     pub(crate) medium: usize,
 }
 
-/// Collects into `out` the majorant along `ray` over `[t0, t1]` as pieces
-/// `(t_start, t_end, sigma_maj)`: each grid medium's block maxima times kappa, each
-/// analytic medium's own bound, summed where media overlap. Pieces where it is zero
-/// are left out.
+/// A piece of the majorant along a ray: `sigma_maj` over `[t0, t1]`, bounding the
+/// extinction of the media in `media`, those that may be non-zero there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Piece {
+    pub(crate) t0: f32,
+    pub(crate) t1: f32,
+    pub(crate) sigma_maj: f32,
+    pub(crate) media: MediaSet,
+}
+
+/// A set of the scene's media by index. Media past the 63rd share bit 63 (a scene of
+/// more media evaluates those with their region tests).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub(crate) struct MediaSet(u64);
+
+impl MediaSet {
+    fn one(i: usize) -> Self {
+        Self(1 << i.min(63))
+    }
+
+    /// Whether medium `i` may be in the set.
+    #[inline]
+    pub(crate) fn has(self, i: usize) -> bool {
+        self.0 & (1 << i.min(63)) != 0
+    }
+
+    /// Whether medium `i`'s membership says it covers the piece, so that its
+    /// extinction there needs no region test (indices past 63 share a bit).
+    #[inline]
+    pub(crate) fn covers(self, i: usize) -> bool {
+        i < 63 && self.has(i)
+    }
+}
+
+/// Collects into `out` the majorant along `ray` over `[t0, t1]` as pieces: each grid
+/// medium's block maxima times kappa, each analytic medium's own bound, over the
+/// intervals where each medium exists (its box and region), summed where media
+/// overlap, with the set of media covering each. Pieces where it is zero are left out.
 pub(crate) fn majorant_segments(
     media: &[Medium],
     which: Media,
     ray: &Ray,
     t0: f32,
     t1: f32,
-    out: &mut Vec<(f32, f32, f32)>,
+    out: &mut Vec<Piece>,
 ) {
     out.clear();
     let mut covered = 0;
     let mut parts = Intervals::new();
-    for medium in media.iter().filter(|m| which.covers(m)) {
+    let mut pieces = Vec::new();
+    for (i, medium) in media.iter().enumerate().filter(|(_, m)| which.covers(m)) {
         covered += 1;
+        let set = MediaSet::one(i);
+        let piece = |t0: f32, t1: f32, sigma_maj: f32| Piece {
+            t0,
+            t1,
+            sigma_maj,
+            media: set,
+        };
         match medium {
             Medium::Grid(m) => {
                 m.intervals(ray, t0, t1, &mut parts);
@@ -63,38 +105,65 @@ pub(crate) fn majorant_segments(
                         m.density
                             .majorant()
                             .segments(&mray, a, b)
-                            .filter(|s| s.max > 0.0 && m.kappa > 0.0 && s.t1 > s.t0)
-                            .map(|s| (s.t0.max(a), s.t1.min(b), s.max * m.kappa))
-                            .filter(|s| s.1 > s.0),
+                            .filter(|s| s.max > 0.0 && m.kappa > 0.0)
+                            .map(|s| piece(s.t0.max(a), s.t1.min(b), s.max * m.kappa))
+                            .filter(|p| p.t1 > p.t0),
                     );
                 }
             }
-            Medium::Analytic(m) => m.majorant_pieces(ray, t0, t1, out),
+            Medium::Analytic(m) => {
+                pieces.clear();
+                m.majorant_pieces(ray, t0, t1, &mut pieces);
+                out.extend(pieces.iter().map(|&(a, b, s)| piece(a, b, s)));
+            }
         }
     }
     if covered > 1 && out.len() > 1 {
-        // Split at every piece end and sum the pieces covering each part.
-        let mut cuts: Vec<f32> = out.iter().flat_map(|&(a, b, _)| [a, b]).collect();
+        // Split at every piece end; sum the pieces covering each part.
+        let mut cuts: Vec<f32> = out.iter().flat_map(|p| [p.t0, p.t1]).collect();
         cuts.sort_by(f32::total_cmp);
         cuts.dedup();
         let pieces = std::mem::take(out);
         for w in cuts.windows(2) {
             let mid = 0.5 * (w[0] + w[1]);
-            let sum: f32 = pieces
-                .iter()
-                .filter(|&&(a, b, _)| a <= mid && mid <= b)
-                .map(|p| p.2)
-                .sum();
+            let (mut sum, mut set) = (0.0f32, MediaSet::default());
+            for p in pieces.iter().filter(|p| p.t0 <= mid && mid <= p.t1) {
+                sum += p.sigma_maj;
+                set.0 |= p.media.0;
+            }
             if sum > 0.0 && w[1] > w[0] {
-                out.push((w[0], w[1], sum));
+                out.push(Piece {
+                    t0: w[0],
+                    t1: w[1],
+                    sigma_maj: sum,
+                    media: set,
+                });
             }
         }
     }
 }
 
+/// Extinction at `p`, a point of a majorant piece covered by `set`, of the media in
+/// `set` that `which` takes: those the piece covers without their region tests.
+#[inline]
+fn sigma_t_in(media: &[Medium], which: Media, set: MediaSet, p: Vec3) -> f32 {
+    media
+        .iter()
+        .enumerate()
+        .filter(|(i, m)| set.has(*i) && which.covers(m))
+        .map(|(i, m)| {
+            if set.covers(i) {
+                m.sigma_t_inside(p)
+            } else {
+                m.sigma_t(p)
+            }
+        })
+        .sum()
+}
+
 /// Walks the tentative collisions of `ray` over `[0, t_max]` against the media's
 /// piecewise-constant majorant (exponential steps of rate sigma_maj in each piece),
-/// calling `visit(t, p, sigma_maj, rng)` at each until it returns `false`. Shared by
+/// calling `visit(t, p, piece, rng)` at each until it returns `false`. Shared by
 /// delta and ratio tracking, as pbrt-v4's `SampleT_maj`. Each step advances `t` by at
 /// least one ulp (in a majorant so dense that the exponential step is below it, `t`
 /// would stand still); after [`MAX_MAJORANT_STEPS`] the walk stops with [`Truncated`].
@@ -105,24 +174,24 @@ pub(crate) fn walk_majorant(
     ray: &Ray,
     t_max: f32,
     rng: &mut Rng,
-    segments: &mut Vec<(f32, f32, f32)>,
-    mut visit: impl FnMut(f32, Vec3, f32, &mut Rng) -> bool,
+    segments: &mut Vec<Piece>,
+    mut visit: impl FnMut(f32, Vec3, &Piece, &mut Rng) -> bool,
 ) -> Result<(), Truncated> {
     majorant_segments(&scene.media, which, ray, 0.0, t_max, segments);
     let mut steps = 0u32;
-    for &(a, b, sigma_maj) in segments.iter() {
-        let mut t = a;
+    for piece in segments.iter() {
+        let mut t = piece.t0;
         loop {
-            let next = t - (1.0 - rng.gen::<f32>()).ln() / sigma_maj;
+            let next = t - (1.0 - rng.gen::<f32>()).ln() / piece.sigma_maj;
             t = if next > t { next } else { t.next_up() };
-            if t >= b {
+            if t >= piece.t1 {
                 break;
             }
             steps += 1;
             if steps > MAX_MAJORANT_STEPS {
                 return Err(Truncated);
             }
-            if !visit(t, ray.at(t), sigma_maj, rng) {
+            if !visit(t, ray.at(t), piece, rng) {
                 return Ok(());
             }
         }
@@ -138,7 +207,7 @@ pub(crate) fn delta_track(
     ray: &Ray,
     t_max: f32,
     rng: &mut Rng,
-    segments: &mut Vec<(f32, f32, f32)>,
+    segments: &mut Vec<Piece>,
     density_lookups: &mut u64,
 ) -> Result<Option<Collision>, Truncated> {
     let mut hit = None;
@@ -149,12 +218,19 @@ pub(crate) fn delta_track(
         t_max,
         rng,
         segments,
-        |t, p, sigma_maj, rng| {
+        |t, p, piece, rng| {
             // Real collision if u falls under the cumulative extinction of the media.
-            let u = rng.gen::<f32>() * sigma_maj;
+            let u = rng.gen::<f32>() * piece.sigma_maj;
             let mut acc = 0.0;
             for (i, medium) in scene.media.iter().enumerate() {
-                acc += medium.sigma_t(p);
+                if !piece.media.has(i) {
+                    continue;
+                }
+                acc += if piece.media.covers(i) {
+                    medium.sigma_t_inside(p)
+                } else {
+                    medium.sigma_t(p)
+                };
                 *density_lookups += 1;
                 if u < acc {
                     hit = Some(Collision { t, medium: i });
@@ -176,7 +252,7 @@ pub(crate) fn ratio_track(
     ray: &Ray,
     t_max: f32,
     rng: &mut Rng,
-    segments: &mut Vec<(f32, f32, f32)>,
+    segments: &mut Vec<Piece>,
     density_lookups: &mut u64,
 ) -> Result<f32, Truncated> {
     let mut tr = (-analytic_optical_depth(&scene.media, ray, 0.0, t_max)).exp();
@@ -187,10 +263,10 @@ pub(crate) fn ratio_track(
         t_max,
         rng,
         segments,
-        |_, p, sigma_maj, rng| {
-            let sigma_t = grid_sigma_t(&scene.media, p);
-            *density_lookups += scene.media.len() as u64;
-            tr *= (1.0 - sigma_t / sigma_maj).max(0.0);
+        |_, p, piece, rng| {
+            let sigma_t = sigma_t_in(&scene.media, Media::Grids, piece.media, p);
+            *density_lookups += u64::from(piece.media.0.count_ones());
+            tr *= (1.0 - sigma_t / piece.sigma_maj).max(0.0);
             if tr < 0.05 {
                 if rng.gen::<f32>() < 0.75 {
                     tr = 0.0;
@@ -321,7 +397,7 @@ mod tests {
         }
         // The majorant covers the chord alone.
         majorant_segments(&ball_scene.media, Media::All, &ray, 0.0, 10.0, &mut seg);
-        let covered: f32 = seg.iter().map(|s| s.1 - s.0).sum();
+        let covered: f32 = seg.iter().map(|s| s.t1 - s.t0).sum();
         assert!((covered - 2.0).abs() < 1e-4, "{seg:?}");
     }
 }

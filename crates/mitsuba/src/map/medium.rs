@@ -1,5 +1,6 @@
-//! Media inside a cube: `homogeneous` (sigma_t times `scale`, albedo) as voltrace's
-//! analytic medium over the cube's box, `heterogeneous` with a `gridvolume` (.vol) or
+//! Media inside a shape: `homogeneous` (sigma_t times `scale`, albedo) as voltrace's
+//! analytic medium over the cube's box (or a sphere's or mesh's, inside the shape),
+//! `heterogeneous` with a `gridvolume` (.vol) or
 //! `constvolume` sigma_t (times `scale`, voltrace's kappa) over the volume's box, its
 //! albedo a constant or a one-channel (grey) or three-channel (RGB, trilinear per
 //! channel) grid over the same box; phase functions `isotropic`, `hg` (the same g:
@@ -9,7 +10,8 @@
 //! Mitsuba's heterogeneous medium exists where the shape's interior and the sigma_t
 //! volume's box overlap (its bounding box is the volume's: `[0, 1]^3` under the
 //! volume's `to_world`, or the .vol file's own box with `use_grid_bbox`); voltrace's
-//! fills the volume's box, so the box must lie inside the cube.
+//! fills the volume's box, cut by the shape (an `inside` region) where the box reaches
+//! out of it.
 
 use super::{aligned_box, transform_desc, Mapper};
 use crate::error::MitsubaError;

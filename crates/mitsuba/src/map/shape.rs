@@ -1,8 +1,10 @@
 //! Shapes: `sphere`, `rectangle`, `disk` and `cube` as voltrace's analytic surfaces,
 //! `obj` and `ply` as meshes (without normals in the file and without `face_normals`:
 //! smooth normals computed as Mitsuba computes them); an `area` emitter inside one
-//! makes it emissive (one-sided, toward its normal, as Mitsuba's); an `interior` medium
-//! inside a cube fills the cube's box (media.rs).
+//! makes it emissive (one-sided, toward its normal, as Mitsuba's). An `interior` medium
+//! fills a cube, sphere or closed mesh (medium.rs: voltrace's `inside` region); a shape
+//! that rays enter (null or glass, or holding its own medium) and names an `exterior`
+//! medium is cut out of that medium (its `holes`), so media nest as Mitsuba's do.
 
 use super::bsdf::{bsdf, Bsdf};
 use super::medium::Bound;
@@ -256,11 +258,11 @@ pub(crate) fn shape(p: &Plugin, m: &mut Mapper) -> Result<(), MitsubaError> {
                 let eps = 1e-6 * (*hi - *lo).max_element();
                 if (b - *lo).min_element() >= -eps && (*hi - a).min_element() >= -eps {
                     return Err(p.error(format!(
-                        "the shape is in or touches the box of a medium (the interior of a cube, \
-                         {}) without naming it as its exterior: Mitsuba would take the rays \
-                         leaving the shape to be outside the medium, voltrace inside; give \
-                         <ref name=\"exterior\" id=\"...\"/> (an opaque shape inside), or move \
-                         the shape off the box",
+                        "the shape is in or touches the box of a medium (the interior of a \
+                         shape, {}) without naming it as its exterior: Mitsuba would take the \
+                         rays leaving the shape to be outside the medium, voltrace inside; give \
+                         <ref name=\"exterior\" id=\"...\"/> (a shape inside), or move the \
+                         shape off the box",
                         describe_at(*el, m)
                     )));
                 }

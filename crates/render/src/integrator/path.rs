@@ -226,7 +226,7 @@ const MIN_SHADOW_SURVIVAL: f32 = 0.05;
 /// Per-row scratch.
 #[derive(Default)]
 struct Scratch {
-    segments: Vec<(f32, f32, f32)>,
+    segments: Vec<crate::tracking::Piece>,
 }
 
 /// Per-row counters.
