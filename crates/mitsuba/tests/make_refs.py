@@ -144,8 +144,8 @@ def write_smooth_meshes():
 
 
 def write_textures():
-    """A 16 x 8 PNG of sharp, coloured texel-scale marks (so that a wrong filter, wrap
-    or orientation shows), and a quad OBJ with texture coordinates beyond [0, 1]."""
+    """A 16 x 8 PNG (and JPEG) of sharp, coloured texel-scale marks (so that a wrong
+    filter, wrap or orientation shows), and a quad OBJ with texture coordinates beyond [0, 1]."""
     h, w = 8, 16
     img = np.zeros((h, w, 3), np.uint8)
     for y in range(h):
@@ -154,6 +154,8 @@ def write_textures():
     img[0, :] = (250, 250, 40)  # the top row bright yellow: flips show
     img[:, 0] = (30, 200, 230)  # the first column cyan
     mi.Bitmap(img).write(os.path.join(HERE, "marks_16x8.png"))
+    # The same marks as a JPEG (Mitsuba's writer, quality 95), for the OBJ quad.
+    mi.Bitmap(img).write(os.path.join(HERE, "marks_16x8.jpg"), quality=95)
     with open(os.path.join(HERE, "textured_quad.obj"), "w") as f:
         f.write("# a unit quad in the xz plane facing -y, uv over [0, 1.5] x [0, 1] (make_refs.py)\n")
         for x, z in [(-1, -1), (1, -1), (1, 1), (-1, 1)]:

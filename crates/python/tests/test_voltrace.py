@@ -468,3 +468,29 @@ def test_load_mitsuba_reads_xml_with_parameters():
     assert rgba.shape == (16, 16, 4) and np.isfinite(rgba).all() and rgba[..., :3].mean() > 0.1
     with pytest.raises(ValueError, match=r"parameter `nope` was given"):
         voltrace.load_mitsuba(xml, nope=1)
+
+
+def test14_media_inside_shapes_and_their_holes():
+    # An absorber (albedo 0) of sigma_t 2 filling a unit ball, seen along its diameter
+    # (a view 0.09 across) before a white sky: exp(-2 x 2); with a hole of radius 0.5,
+    # exp(-2 x 1). Each sample passes or not: 4 standard errors of the Bernoulli mean.
+    def scene(**region):
+        return {
+            "render": {"integrator": "path", "width": 9, "height": 9, "spp": 256},
+            "camera": {"type": "orthographic", "position": [0, 0, 3], "look_at": [0, 0, 0],
+                       "up": [0, 1, 0], "height": 0.09},
+            "background": {"color": [1.0, 1.0, 1.0]},
+            "medium": [{"kappa": 2.0, "albedo": 0.0, "density": {"type": "homogeneous"},
+                        "inside": {"type": "sphere", "center": [0, 0, 0], "radius": 1.0},
+                        **region}],
+        }
+    for region, chord in [({}, 2.0), ({"holes": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.5}]}, 1.0)]:
+        rgba = voltrace.render(voltrace.load_dict(scene(**region)))
+        want = np.exp(-2.0 * chord)
+        se = np.sqrt(want * (1 - want) / (81 * 256))
+        got = rgba[..., 0].mean()
+        assert abs(got - want) < 4 * se + 2e-3 * want, (region, got, want)
+    d = scene()
+    d["render"]["integrator"] = "p1"
+    with pytest.raises(ValueError, match=r"render.integrator: p1: medium\[0\] fills a region"):
+        voltrace.render(voltrace.load_dict(d))

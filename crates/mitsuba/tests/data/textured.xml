@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- Textured diffuse surfaces around a fog box: a checkerboard floor (to_uv scaled
      and shifted), a sphere with a PNG bitmap (nearest, repeat), an OBJ quad with
-     texture coordinates beyond [0, 1] and the same bitmap (bilinear, mirror), a
+     texture coordinates beyond [0, 1] and the same marks as a JPEG (bilinear, mirror), a
      one-sided diffuse rectangle turned away from the camera (black from behind); a
      constant sky and a sun. References: crates/mitsuba/tests/make_refs.py. -->
 <scene version="3.0.0">
@@ -78,7 +78,7 @@
         <bsdf type="twosided">
             <bsdf type="diffuse">
                 <texture type="bitmap" name="reflectance">
-                    <string name="filename" value="marks_16x8.png"/>
+                    <string name="filename" value="marks_16x8.jpg"/>
                     <string name="wrap_mode" value="mirror"/>
                 </texture>
             </bsdf>

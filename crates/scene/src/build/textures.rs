@@ -1,5 +1,5 @@
 //! `texture = { ... }` tables into [`Texture`]s: checkerboards, and bitmaps read from
-//! PNG (sRGB-decoded unless `raw`), OpenEXR or Radiance .hdr files, each file read once
+//! PNG or JPEG (sRGB-decoded unless `raw`), OpenEXR or Radiance .hdr files, each file read once
 //! however many surfaces use it.
 
 use crate::checks::colour;
@@ -104,8 +104,8 @@ pub(super) fn texture(
     }
 }
 
-/// The linear RGB texels of a PNG (decoded from sRGB unless `raw`), OpenEXR or .hdr
-/// image: (width, height, RGB row by row from the top).
+/// The linear RGB texels of a PNG or JPEG (decoded from sRGB unless `raw`), OpenEXR or
+/// .hdr image: (width, height, RGB row by row from the top).
 fn read_bitmap(path: &Path, raw: bool) -> Result<(usize, usize, Vec<f32>), String> {
     let ext = path
         .extension()
@@ -113,7 +113,7 @@ fn read_bitmap(path: &Path, raw: bool) -> Result<(usize, usize, Vec<f32>), Strin
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("exr" | "hdr") => super::lights::read_image(path),
-        Some("png") => {
+        Some("png" | "jpg" | "jpeg") => {
             let image = image::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
             let rgb = image.to_rgb32f();
             let (w, h) = (rgb.width() as usize, rgb.height() as usize);
@@ -124,7 +124,7 @@ fn read_bitmap(path: &Path, raw: bool) -> Result<(usize, usize, Vec<f32>), Strin
             Ok((w, h, v))
         }
         _ => Err(format!(
-            "{}: a bitmap texture must be .png, .exr or .hdr",
+            "{}: a bitmap texture must be .png, .jpg, .exr or .hdr",
             path.display()
         )),
     }
