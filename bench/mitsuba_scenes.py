@@ -21,7 +21,7 @@ import mitsuba as mi
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "crates", "mitsuba", "tests", "data")
-SCENES = ["homogeneous_box", "heterogeneous_vol", "rgb_albedo_vol", "surfaces_area_envmap", "envmap_direct", "mesh_spot_disk", "ply_smooth", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "rough_surfaces", "textured", "mesh_media", "nested_media"]
+SCENES = ["homogeneous_box", "heterogeneous_vol", "rgb_albedo_vol", "surfaces_area_envmap", "envmap_direct", "mesh_spot_disk", "ply_smooth", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "rough_surfaces", "textured", "mesh_media", "nested_media", "textured_bsdfs"]
 
 p = argparse.ArgumentParser()
 p.add_argument("--spp", type=int, default=256)

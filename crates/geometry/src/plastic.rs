@@ -84,6 +84,12 @@ impl Plastic {
         }
     }
 
+    /// The same plastic over a base of another albedo (a texture's value at a hit);
+    /// the lobe sampling keeps the weights of the material's own albedo.
+    pub fn with_albedo(&self, albedo: Rgb) -> Self {
+        Self { albedo, ..*self }
+    }
+
     /// The coating's transmittance from outside at cosine `mu`.
     fn t(&self, mu: f32) -> f32 {
         if self.microfacet.is_none() {

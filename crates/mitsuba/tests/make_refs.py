@@ -20,7 +20,7 @@ import numpy as np
 import mitsuba as mi
 
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
-SCENES = ["homogeneous_box", "thinlens_box", "gaussian_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "ply_smooth", "rough_surfaces", "envmap_direct", "textured", "rgb_albedo_vol", "mesh_media", "nested_media"]
+SCENES = ["homogeneous_box", "thinlens_box", "gaussian_box", "heterogeneous_vol", "surfaces_area_envmap", "mesh_spot_disk", "thin_glass_fog", "glass_box_fog", "sphere_in_fog", "ply_smooth", "rough_surfaces", "envmap_direct", "textured", "rgb_albedo_vol", "mesh_media", "nested_media", "textured_bsdfs"]
 
 
 def write_vol(path, data, bbox=(0, 0, 0, 1, 1, 1)):

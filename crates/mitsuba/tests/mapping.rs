@@ -223,6 +223,7 @@ fn shapes_and_bsdfs_become_surfaces() {
         material,
         &MaterialDesc::Mirror {
             albedo: Some(Spectrum::Rgb([1.0; 3])),
+            texture: None,
             one_sided: false,
         }
     );

@@ -415,3 +415,10 @@ fn nested_media_and_glass_standing_in_fog_match_mitsuba() {
     // A dense sphere inside a fog box, and an empty glass sphere cut out of the fog.
     compare("nested_media", 1024);
 }
+
+#[test]
+fn textures_on_plastic_gold_and_a_mirror_match_mitsuba() {
+    // A checkerboard rough plastic, a bitmap-tinted rough gold, a JPEG plastic quad and
+    // a checkerboard-tinted mirror.
+    compare("textured_bsdfs", 256);
+}

@@ -19,8 +19,9 @@ pub struct Surfaces {
     pub geometry: Geometry,
     /// `materials[surface]`.
     pub materials: Vec<Material>,
-    /// `textures[surface]`: the albedo texture of a diffuse surface, read at each hit
-    /// instead of its material's albedo (empty, or `None` for an untextured surface).
+    /// `textures[surface]`: the colour texture of an opaque surface (a diffuse or
+    /// plastic base's albedo, a mirror's or conductor's tint), read at each hit instead
+    /// of its material's colour (empty, or `None` for an untextured surface).
     pub textures: Vec<Option<Texture>>,
     /// `one_sided[surface]`: black seen from behind its shading normal (empty, or
     /// false: both sides shade alike).
@@ -34,16 +35,33 @@ impl Surfaces {
     }
 
     /// The material at `hit`: its surface's, with a texture's value at the hit's
-    /// coordinates where the surface has one.
+    /// coordinates as its colour where the surface has one.
     #[inline]
     pub fn material_at(&self, hit: &SurfaceHit) -> Option<Cow<'_, Material>> {
         let material = self.materials.get(hit.surface as usize)?;
-        match (self.textures.get(hit.surface as usize), material) {
-            (Some(Some(t)), Material::Diffuse { .. }) => Some(Cow::Owned(Material::Diffuse {
-                albedo: t.eval(hit.uv),
-            })),
-            _ => Some(Cow::Borrowed(material)),
-        }
+        let Some(Some(t)) = self.textures.get(hit.surface as usize) else {
+            return Some(Cow::Borrowed(material));
+        };
+        let c = t.eval(hit.uv);
+        Some(Cow::Owned(match material {
+            Material::Diffuse { .. } => Material::Diffuse { albedo: c },
+            Material::Mirror { .. } => Material::Mirror { reflectance: c },
+            &Material::Conductor { eta, k, .. } => Material::Conductor {
+                eta,
+                k,
+                specular: c,
+            },
+            &Material::RoughConductor {
+                eta, k, microfacet, ..
+            } => Material::RoughConductor {
+                eta,
+                k,
+                specular: c,
+                microfacet,
+            },
+            Material::Plastic(p) => Material::Plastic(p.with_albedo(c)),
+            other => *other,
+        }))
     }
 
     /// Whether `hit` is seen from the back of a one-sided surface along `wo` (toward

@@ -8,7 +8,7 @@
 
 use crate::error::MitsubaError;
 use crate::plugin::{Colour, Plugin};
-use voltrace_scene::desc::{DistributionDesc, MaterialDesc, Spectrum};
+use voltrace_scene::desc::{DistributionDesc, MaterialDesc, Spectrum, TextureDesc};
 
 /// What a BSDF becomes.
 pub(crate) enum Bsdf {
@@ -24,15 +24,24 @@ pub(crate) enum Bsdf {
     Null,
 }
 
+/// The colour `name` of a BSDF (`default` where absent), or the texture giving it.
+fn colour_or_texture(
+    p: &Plugin,
+    name: &str,
+    default: [f32; 3],
+) -> Result<(Option<Spectrum>, Option<TextureDesc>), MitsubaError> {
+    Ok(match p.colour(name, false)? {
+        None => (Some(Spectrum::Rgb(default)), None),
+        Some(Colour::Rgb(c)) => (Some(Spectrum::Rgb(c)), None),
+        Some(Colour::Texture(t)) => (None, Some(super::texture::texture(t)?)),
+    })
+}
+
 pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
     let kind = p.kind()?;
     let out = match kind {
         "diffuse" => {
-            let (albedo, texture) = match p.colour("reflectance", false)? {
-                None => (Some(Spectrum::Rgb([0.5; 3])), None),
-                Some(Colour::Rgb(c)) => (Some(Spectrum::Rgb(c)), None),
-                Some(Colour::Texture(t)) => (None, Some(super::texture::texture(t)?)),
-            };
+            let (albedo, texture) = colour_or_texture(p, "reflectance", [0.5; 3])?;
             Bsdf::Surface {
                 material: MaterialDesc::Diffuse {
                     albedo,
@@ -70,11 +79,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
         "null" => Bsdf::Null,
         "conductor" | "roughconductor" => {
             let material = p.string("material")?.unwrap_or("none");
-            let specular = Some(Spectrum::Rgb(p.rgb_or(
-                "specular_reflectance",
-                [1.0; 3],
-                false,
-            )?));
+            let (specular, texture) = colour_or_texture(p, "specular_reflectance", [1.0; 3])?;
             let explicit = p.prop_element("eta").is_some() || p.prop_element("k").is_some();
             if explicit && material != "none" {
                 return Err(p.error("give either (eta, k) or a material, not both (as Mitsuba)"));
@@ -89,6 +94,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                     eta: Some(Spectrum::Rgb(eta)),
                     k: Some(Spectrum::Rgb(k)),
                     albedo: specular,
+                    texture,
                     alpha: alpha.map(|a| a.0),
                     distribution: alpha.map(|a| a.1),
                     one_sided: true,
@@ -96,6 +102,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
             } else if material == "none" {
                 MaterialDesc::Mirror {
                     albedo: specular,
+                    texture,
                     one_sided: true,
                 }
             } else {
@@ -112,6 +119,7 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
                     eta: None,
                     k: None,
                     albedo: specular,
+                    texture,
                     alpha: alpha.map(|a| a.0),
                     distribution: alpha.map(|a| a.1),
                     one_sided: true,
@@ -152,13 +160,11 @@ pub(crate) fn bsdf(p: &Plugin) -> Result<Bsdf, MitsubaError> {
             let int = ior(p, "int_ior", 1.49)?;
             let ext = ior(p, "ext_ior", 1.000277)?;
             let alpha = roughness(p, kind == "roughplastic")?;
+            let (albedo, texture) = colour_or_texture(p, "diffuse_reflectance", [0.5; 3])?;
             Bsdf::Surface {
                 material: MaterialDesc::Plastic {
-                    albedo: Some(Spectrum::Rgb(p.rgb_or(
-                        "diffuse_reflectance",
-                        [0.5; 3],
-                        false,
-                    )?)),
+                    albedo,
+                    texture,
                     specular: Some(Spectrum::Rgb(p.rgb_or(
                         "specular_reflectance",
                         [1.0; 3],

@@ -37,12 +37,8 @@ pub(crate) fn surfaces(
         let at = format!("surface[{i}]");
         materials.push(material(s.material(), src, &format!("{at}.material"))?);
         one_sided.push(s.material().one_sided());
-        textures.push(match s.material() {
-            MaterialDesc::Diffuse {
-                texture: Some(t),
-                albedo,
-                ..
-            } => {
+        textures.push(match s.material().texture() {
+            Some((t, albedo)) => {
                 let key = format!("{at}.material.texture");
                 if albedo.is_some() {
                     return Err(src.error(&key, "give either an albedo or a texture, not both"));
@@ -58,7 +54,7 @@ pub(crate) fn surfaces(
                 }
                 Some(texture(t, src, &key, base, &mut bitmaps)?)
             }
-            _ => None,
+            None => None,
         });
         let triangles = shape(s, src, &at, base, i as u32, &mut builder)?;
         if let Some(light) = area_light(s, src, &at, i as u32, triangles)? {

@@ -164,6 +164,8 @@ pub enum MaterialDesc {
     Mirror {
         /// Reflectance in [0, 1]. Default 1.
         albedo: Option<Spectrum>,
+        /// A reflectance that varies over the surface, instead of `albedo`.
+        texture: Option<TextureDesc>,
         /// Black seen from behind its shading normal, as Mitsuba's BSDFs are unless
         /// wrapped in `twosided`. Default false: both sides shade alike.
         #[serde(default)]
@@ -182,6 +184,8 @@ pub enum MaterialDesc {
         k: Option<Spectrum>,
         /// A tint of the reflection in [0, 1]. Default 1.
         albedo: Option<Spectrum>,
+        /// A tint that varies over the surface, instead of `albedo`.
+        texture: Option<TextureDesc>,
         /// Microfacet roughness alpha; absent: a smooth mirror-like surface.
         alpha: Option<f32>,
         /// The microfacet distribution. Default `"ggx"`.
@@ -214,6 +218,8 @@ pub enum MaterialDesc {
     Plastic {
         /// The base's albedo in [0, 1]. Default 0.5.
         albedo: Option<Spectrum>,
+        /// A base albedo that varies over the surface, instead of `albedo`.
+        texture: Option<TextureDesc>,
         /// A tint of the coating's reflection in [0, 1]. Default 1.
         specular: Option<Spectrum>,
         /// The coating's index of refraction in (1, 4]. Default 1.49 (polypropylene).
@@ -298,6 +304,26 @@ pub enum DistributionDesc {
 voltrace_toml::impl_by_type!(MaterialDesc);
 
 impl MaterialDesc {
+    /// The texture of an opaque material's colour (a diffuse or plastic base's albedo,
+    /// a mirror's or conductor's tint), and the colour it replaces.
+    pub fn texture(&self) -> Option<(&TextureDesc, &Option<Spectrum>)> {
+        match self {
+            Self::Diffuse {
+                texture, albedo, ..
+            }
+            | Self::Mirror {
+                texture, albedo, ..
+            }
+            | Self::Conductor {
+                texture, albedo, ..
+            }
+            | Self::Plastic {
+                texture, albedo, ..
+            } => texture.as_ref().map(|t| (t, albedo)),
+            Self::Glass { .. } | Self::ThinGlass { .. } => None,
+        }
+    }
+
     /// Whether it is black seen from behind (`one_sided` of an opaque material).
     pub fn one_sided(&self) -> bool {
         match self {
