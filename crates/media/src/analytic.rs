@@ -162,25 +162,16 @@ impl AnalyticMedium {
     /// `[t_min, t_max]`, into `out` (cleared).
     #[inline]
     pub fn intervals(&self, ray: &Ray, t_min: f32, t_max: f32, out: &mut Intervals) {
-        out.clear();
-        if let Some((a, b)) = self.interval(ray, t_min, t_max) {
-            match &self.region {
-                None => out.push((a, b)),
-                Some(r) => r.intervals(ray, a, b, out),
-            }
-        }
+        crate::region::clip(self.region(), ray, self.interval(ray, t_min, t_max), out);
     }
 
     /// Exact optical depth along `ray` over `[t0, t1]` (world units).
     pub fn tau(&self, ray: &Ray, t0: f32, t1: f32) -> f32 {
-        let Some(region) = &self.region else {
+        if self.region.is_none() {
             return self.tau_in_box(ray, t0, t1);
-        };
-        let Some((a, b)) = self.interval(ray, t0, t1) else {
-            return 0.0;
-        };
+        }
         let mut parts = Intervals::new();
-        region.intervals(ray, a, b, &mut parts);
+        self.intervals(ray, t0, t1, &mut parts);
         parts.iter().map(|&(s, e)| self.tau_in_box(ray, s, e)).sum()
     }
 
@@ -214,12 +205,9 @@ impl AnalyticMedium {
     /// Appends to `out` a piecewise-constant majorant of sigma_t along `ray` over
     /// `[t0, t1]` as `(t_start, t_end, sigma_maj)`.
     pub fn majorant_pieces(&self, ray: &Ray, t0: f32, t1: f32, out: &mut Vec<(f32, f32, f32)>) {
-        if let Some(region) = &self.region {
-            let Some((a, b)) = self.interval(ray, t0, t1) else {
-                return;
-            };
+        if self.region.is_some() {
             let mut parts = Intervals::new();
-            region.intervals(ray, a, b, &mut parts);
+            self.intervals(ray, t0, t1, &mut parts);
             for (s, e) in parts {
                 self.box_majorant_pieces(ray, s, e, out);
             }

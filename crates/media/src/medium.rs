@@ -512,13 +512,7 @@ impl GridMedium {
     /// `[t_min, t_max]`, into `out` (cleared).
     #[inline]
     pub fn intervals(&self, ray: &Ray, t_min: f32, t_max: f32, out: &mut Intervals) {
-        out.clear();
-        if let Some((a, b)) = self.interval(ray, t_min, t_max) {
-            match &self.region {
-                None => out.push((a, b)),
-                Some(r) => r.intervals(ray, a, b, out),
-            }
-        }
+        crate::region::clip(self.region(), ray, self.interval(ray, t_min, t_max), out);
     }
 
     /// The world length of the grid's shortest voxel edge, axes of fewer than

@@ -1,7 +1,8 @@
 //! The region a medium fills inside its box: the inside of a closed shape (a sphere, a
 //! box under any affine placement, a closed triangle mesh), less the insides of other
 //! shapes (its holes: nested media, glass or empty shapes standing in it). Mitsuba 3's
-//! media bounded by shapes (`interior` / `exterior`; docs/MITSUBA.md), as regions.
+//! media bounded by shapes (`interior` / `exterior`; docs/MITSUBA.md), as regions
+//! (docs/THEORY.md §7, "Media in regions").
 //!
 //! Along a ray the region is a sorted list of intervals. A mesh's inside is known by the
 //! orientation of its crossings, as Mitsuba knows a ray's medium: a crossing against the
@@ -271,6 +272,24 @@ impl Region {
                 let b = s.bounds();
                 Bounds3::new(b.min.max(medium_box.min), b.max.min(medium_box.max))
             }
+        }
+    }
+}
+
+/// The parts of a medium's box interval `interval` of `ray` in its `region` (all of it
+/// without one), into `out` (cleared).
+#[inline]
+pub(crate) fn clip(
+    region: Option<&Region>,
+    ray: &Ray,
+    interval: Option<(f32, f32)>,
+    out: &mut Intervals,
+) {
+    out.clear();
+    if let Some((a, b)) = interval {
+        match region {
+            None => out.push((a, b)),
+            Some(r) => r.intervals(ray, a, b, out),
         }
     }
 }

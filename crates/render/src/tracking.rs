@@ -151,14 +151,19 @@ fn sigma_t_in(media: &[Medium], which: Media, set: MediaSet, p: Vec3) -> f32 {
         .iter()
         .enumerate()
         .filter(|(i, m)| set.has(*i) && which.covers(m))
-        .map(|(i, m)| {
-            if set.covers(i) {
-                m.sigma_t_inside(p)
-            } else {
-                m.sigma_t(p)
-            }
-        })
+        .map(|(i, m)| piece_sigma_t(set, i, m, p))
         .sum()
+}
+
+/// Medium `i`'s extinction at `p`, a point of a piece covered by `set` (which holds
+/// `i`): without its region test where the piece is known to be its own.
+#[inline]
+fn piece_sigma_t(set: MediaSet, i: usize, m: &Medium, p: Vec3) -> f32 {
+    if set.covers(i) {
+        m.sigma_t_inside(p)
+    } else {
+        m.sigma_t(p)
+    }
 }
 
 /// Walks the tentative collisions of `ray` over `[0, t_max]` against the media's
@@ -226,11 +231,7 @@ pub(crate) fn delta_track(
                 if !piece.media.has(i) {
                     continue;
                 }
-                acc += if piece.media.covers(i) {
-                    medium.sigma_t_inside(p)
-                } else {
-                    medium.sigma_t(p)
-                };
+                acc += piece_sigma_t(piece.media, i, medium, p);
                 *density_lookups += 1;
                 if u < acc {
                     hit = Some(Collision { t, medium: i });
