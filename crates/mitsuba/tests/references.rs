@@ -379,11 +379,10 @@ fn an_opaque_sphere_in_fog_matches_mitsuba() {
 
 #[test]
 fn ply_and_obj_meshes_with_computed_normals_match_mitsuba() {
-    // The 8 x 8 block test is printed, not asserted: one block below the torus's
-    // smoothly shaded silhouette differs by 4.5 standard errors (green channel, 2026-12-18),
-    // a difference in how the two renderers shade interpolated normals facing away,
-    // not yet found (docs/MITSUBA.md).
-    compare_with("ply_smooth", 256, true, false);
+    // Directions below the geometric surface but above the shading normal are lit and
+    // followed, as in Mitsuba: refusing them (as voltrace once did) darkened a block
+    // below the torus's smoothly shaded rim by 1%, 4.5 standard errors.
+    compare("ply_smooth", 256);
 }
 
 #[test]

@@ -491,6 +491,6 @@ def test14_media_inside_shapes_and_their_holes():
         got = rgba[..., 0].mean()
         assert abs(got - want) < 4 * se + 2e-3 * want, (region, got, want)
     d = scene()
-    d["render"]["integrator"] = "p1"
-    with pytest.raises(ValueError, match=r"render.integrator: p1: medium\[0\] fills a region"):
+    d["render"]["integrator"] = "single_scatter"
+    with pytest.raises(ValueError, match=r"render.integrator: single_scatter: medium\[0\] fills a region"):
         voltrace.render(voltrace.load_dict(d))

@@ -428,7 +428,7 @@ impl Session {
                 .prepare(&self.loaded.scene, settings, cancel)
                 .map(Arc::new)?
         } else {
-            voltrace_render::check_step_length(&self.loaded.scene, settings)?;
+            integrator.check_scene(&self.loaded.scene, settings)?;
             match self.prepared(settings, cancel, reused, rebuilt) {
                 Err(SessionError::Render(RenderError::Interrupted(_))) => return Ok(None),
                 r => r?,
@@ -485,6 +485,9 @@ impl Session {
         settings.validate()?;
         let scene = &self.loaded.scene;
         voltrace_render::check_step_length(scene, settings)?;
+        if !matches!(self.loaded.integrator, Integrator::Path(_)) {
+            self.loaded.integrator.check_scene(scene, settings)?;
+        }
         let mut grid = settings.light_grid;
         match grid.resolution {
             Some(r) => grid.resolution = Some(r.map(|n| (n / 4).max(2))),

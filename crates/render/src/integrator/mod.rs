@@ -134,19 +134,7 @@ impl Integrator {
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), RenderError> {
         settings.validate()?;
-        if !matches!(self, Integrator::Path(_)) {
-            if let Some(i) = scene.media.iter().position(|m| m.region().is_some()) {
-                return Err(RenderError::Settings {
-                    key: "render.integrator",
-                    message: format!(
-                        "{}: medium[{i}] fills a region of its box (a shape's inside, or holes): \
-                         single_scatter and p1 take media that fill their boxes; render it with path",
-                        self.name()
-                    ),
-                });
-            }
-            single_scatter::check_step_length(scene, settings)?;
-        }
+        self.check_scene(scene, settings)?;
         if let Some(n) = crate::motion::slice_count(scene, settings) {
             return self.render_shutter(scene, settings, n, progress, cancel);
         }
@@ -155,6 +143,25 @@ impl Integrator {
             Integrator::Path(i) => Ok(i.render(scene, settings, progress, cancel, &mut |_, _| {})),
             Integrator::P1(p1) => p1.render(scene, settings, progress, cancel),
         }
+    }
+
+    /// Whether this integrator renders `scene`: the two-pass and P1 methods take media
+    /// that fill their boxes (no region), and steps that keep each ray's work bounded.
+    pub fn check_scene(&self, scene: &Scene, settings: &RenderSettings) -> Result<(), RenderError> {
+        if matches!(self, Integrator::Path(_)) {
+            return Ok(());
+        }
+        if let Some(i) = scene.media.iter().position(|m| m.region().is_some()) {
+            return Err(RenderError::Settings {
+                key: "render.integrator",
+                message: format!(
+                    "{}: medium[{i}] fills a region of its box (a shape's inside, or holes): \
+                     single_scatter and p1 take media that fill their boxes; render it with path",
+                    self.name()
+                ),
+            });
+        }
+        single_scatter::check_step_length(scene, settings)
     }
 
     /// A frame whose media move over the shutter: the `n` slices of

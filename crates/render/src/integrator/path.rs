@@ -457,10 +457,10 @@ impl PathTracer {
                             else {
                                 continue;
                             };
+                            // As Mitsuba 3 and pbrt-v4, by the shading normal alone: a
+                            // direction below the geometric surface is not refused.
                             let f = material.eval_cos(wo, ls.wi, n);
-                            let leaks =
-                                !material.transmits() && wo.dot(hit.n) * ls.wi.dot(hit.n) <= 0.0;
-                            if f == Vec3::ZERO || leaks {
+                            if f == Vec3::ZERO {
                                 continue;
                             }
                             let shadow = Ray::new(p, ls.wi);
@@ -506,13 +506,6 @@ impl PathTracer {
                     let Some(bs) = bs else {
                         break;
                     };
-                    // Paths that leak through an opaque surface (shading normals) end.
-                    if !bs.specular
-                        && !material.transmits()
-                        && bs.wi.dot(hit.n) * wo.dot(hit.n) <= 0.0
-                    {
-                        break;
-                    }
                     beta *= bs.weight;
                     last_pdf = (!bs.specular).then(|| material.pdf(wo, bs.wi, n));
                     ray = Ray::new(p, bs.wi);

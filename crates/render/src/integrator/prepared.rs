@@ -47,16 +47,15 @@ impl Integrator {
         cancel: &AtomicBool,
     ) -> Result<Prepared, RenderError> {
         settings.validate()?;
+        self.check_scene(scene, settings)?;
         let fingerprint = self.fingerprint(scene, settings);
         let (work, light_pass_seconds, solve_seconds) = match self {
             Integrator::Path(_) => (Work::Nothing, 0.0, 0.0),
             Integrator::SingleScatter(_) => {
-                super::single_scatter::check_step_length(scene, settings)?;
                 let (pass, seconds) = timed_light_pass(scene, settings, cancel)?;
                 (Work::SingleScatter(pass), seconds, 0.0)
             }
             Integrator::P1(p1) => {
-                super::single_scatter::check_step_length(scene, settings)?;
                 let transport = p1.transport_scene(scene);
                 let (pass, seconds) =
                     timed_light_pass(&p1.lit_scene(&transport), settings, cancel)?;

@@ -319,9 +319,9 @@ impl<'a> EyeRays<'a> {
         // The other lobes: direct light only.
         for (li, light) in scene.lights.iter().enumerate() {
             let ls = light.sample(hit.p);
+            // By the shading normal alone, as the path tracer (and Mitsuba 3).
             let f = material.eval_cos(wo, ls.wi, n);
-            let leaks = !material.transmits() && wo.dot(hit.n) * ls.wi.dot(hit.n) <= 0.0;
-            if f == Vec3::ZERO || leaks {
+            if f == Vec3::ZERO {
                 continue;
             }
             let shadow = Ray::new(hit.p, ls.wi);
