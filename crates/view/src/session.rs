@@ -484,10 +484,8 @@ impl Session {
     ) -> Result<Option<Film>, SessionError> {
         settings.validate()?;
         let scene = &self.loaded.scene;
-        voltrace_render::check_step_length(scene, settings)?;
-        if !matches!(self.loaded.integrator, Integrator::Path(_)) {
-            self.loaded.integrator.check_scene(scene, settings)?;
-        }
+        // Only the two-pass and P1 integrators preview (a path render keeps no pass 1).
+        self.loaded.integrator.check_scene(scene, settings)?;
         let mut grid = settings.light_grid;
         match grid.resolution {
             Some(r) => grid.resolution = Some(r.map(|n| (n / 4).max(2))),
