@@ -202,22 +202,34 @@ impl AnalyticMedium {
         }
     }
 
-    /// Appends to `out` a piecewise-constant majorant of sigma_t along `ray` over
-    /// `[t0, t1]` as `(t_start, t_end, sigma_maj)`.
-    pub fn majorant_pieces(&self, ray: &Ray, t0: f32, t1: f32, out: &mut Vec<(f32, f32, f32)>) {
+    /// Gives `piece(t_start, t_end, sigma_maj)` the pieces of a piecewise-constant
+    /// majorant of sigma_t along `ray` over `[t0, t1]`, in order.
+    pub fn majorant_pieces(
+        &self,
+        ray: &Ray,
+        t0: f32,
+        t1: f32,
+        piece: &mut impl FnMut(f32, f32, f32),
+    ) {
         if self.region.is_some() {
             let mut parts = Intervals::new();
             self.intervals(ray, t0, t1, &mut parts);
             for (s, e) in parts {
-                self.box_majorant_pieces(ray, s, e, out);
+                self.box_majorant_pieces(ray, s, e, piece);
             }
         } else {
-            self.box_majorant_pieces(ray, t0, t1, out);
+            self.box_majorant_pieces(ray, t0, t1, piece);
         }
     }
 
     /// [`majorant_pieces`](Self::majorant_pieces) of the whole box.
-    fn box_majorant_pieces(&self, ray: &Ray, t0: f32, t1: f32, out: &mut Vec<(f32, f32, f32)>) {
+    fn box_majorant_pieces(
+        &self,
+        ray: &Ray,
+        t0: f32,
+        t1: f32,
+        piece: &mut impl FnMut(f32, f32, f32),
+    ) {
         let Some((a, b)) = self.interval(ray, t0, t1) else {
             return;
         };
@@ -225,7 +237,7 @@ impl AnalyticMedium {
             return;
         }
         match self.profile {
-            Profile::Constant => out.push((a, b, self.sigma0)),
+            Profile::Constant => piece(a, b, self.sigma0),
             Profile::Exponential { scale_height, .. } => {
                 // Pieces spanning at most one scale height of z: sigma varies by <= e.
                 let dz = (ray.d.z * (b - a)).abs();
@@ -236,7 +248,7 @@ impl AnalyticMedium {
                     let e = if i + 1 == n { b } else { s + dt };
                     let z_low = ray.at(s).z.min(ray.at(e).z).max(self.bounds.min.z);
                     // A hair above the true maximum so rounding never undercuts it.
-                    out.push((s, e, self.profile_sigma(z_low) * (1.0 + 1e-5)));
+                    piece(s, e, self.profile_sigma(z_low) * (1.0 + 1e-5));
                 }
             }
         }
@@ -325,7 +337,9 @@ mod tests {
             Vec3::new(1.0, 0.0, -0.3).normalize(),
         );
         let mut pieces = Vec::new();
-        m.majorant_pieces(&ray, 0.0, f32::INFINITY, &mut pieces);
+        m.majorant_pieces(&ray, 0.0, f32::INFINITY, &mut |a, b, s| {
+            pieces.push((a, b, s))
+        });
         assert!(pieces.len() > 3, "{pieces:?}");
         for &(a, b, maj) in &pieces {
             for i in 0..=100 {

@@ -86,7 +86,6 @@ pub(crate) fn majorant_segments(
     out.clear();
     let mut covered = 0;
     let mut parts = Intervals::new();
-    let mut pieces = Vec::new();
     for (i, medium) in media.iter().enumerate().filter(|(_, m)| which.covers(m)) {
         covered += 1;
         let set = MediaSet::one(i);
@@ -112,9 +111,7 @@ pub(crate) fn majorant_segments(
                 }
             }
             Medium::Analytic(m) => {
-                pieces.clear();
-                m.majorant_pieces(ray, t0, t1, &mut pieces);
-                out.extend(pieces.iter().map(|&(a, b, s)| piece(a, b, s)));
+                m.majorant_pieces(ray, t0, t1, &mut |a, b, s| out.push(piece(a, b, s)));
             }
         }
     }
